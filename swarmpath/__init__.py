@@ -1,0 +1,7 @@
+"""swarmpath: feasible, synchronized trajectories for teams of cooperating MAVs."""
+
+import logging
+
+__version__ = "0.1.0"
+
+logging.getLogger(__name__).addHandler(logging.NullHandler())

@@ -1,0 +1,5 @@
+import sys
+
+from swarmpath.cli import main
+
+sys.exit(main())

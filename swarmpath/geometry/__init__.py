@@ -1,0 +1,1 @@
+"""Exact geometry: closed forms, the feasibility checker, shortest paths."""

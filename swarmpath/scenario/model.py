@@ -1,0 +1,98 @@
+"""Immutable scenario objects, every default of FORMATS.md applied.
+
+Arrays held here are read-only float64 copies, so a scenario can be shared by every
+stage (and sent to worker processes) without anyone changing it underneath the others.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from types import MappingProxyType
+from typing import Any, Mapping
+
+import numpy as np
+
+LOCALIZATION_MODES = ("connected", "nearest", "all")
+
+
+def frozen_array(a: Any) -> np.ndarray:
+    """A read-only float64 copy of ``a``."""
+    out = np.array(a, dtype=float)
+    out.setflags(write=False)
+    return out
+
+
+@dataclass(frozen=True)
+class World:
+    """The map.
+
+    bounds, (xmin, ymin, xmax, ymax), m
+    obstacles, simple polygons, each a (v, 2) array of vertices, m
+    goal_areas, simple polygons the cameras must watch, each (v, 2), m
+    """
+
+    bounds: tuple[float, float, float, float]
+    obstacles: tuple[np.ndarray, ...] = ()
+    goal_areas: tuple[np.ndarray, ...] = ()
+
+
+@dataclass(frozen=True)
+class Team:
+    """start, (n, 2) array, m; mav_radius, m (obstacles and bounds are inflated by it)."""
+
+    start: np.ndarray
+    mav_radius: float = 0.0
+
+    @property
+    def n(self) -> int:
+        return int(self.start.shape[0])
+
+
+@dataclass(frozen=True)
+class Constraints:
+    """Mutual rules: min_separation and max_range in m, centre to centre."""
+
+    min_separation: float
+    max_range: float
+    localization: str = "connected"
+    min_neighbors: int = 1
+    line_of_sight: bool = False
+
+
+@dataclass(frozen=True)
+class Camera:
+    """footprint, (w, h) of the ground rectangle centred on each MAV, m."""
+
+    footprint: tuple[float, float] = (1.0, 1.0)
+
+
+@dataclass(frozen=True)
+class Motion:
+    """max_speed m/s, max_acceleration m/s^2 (magnitudes, per MAV), altitude m."""
+
+    max_speed: float = 2.0
+    max_acceleration: float = 1.0
+    altitude: float = 2.0
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One planning problem (FORMATS.md, section Scenario).
+
+    ``source`` is the file it came from (for messages), ``planner`` the raw
+    implementation-specific options, validated by the planning stage.
+    """
+
+    name: str
+    world: World
+    team: Team
+    constraints: Constraints
+    camera: Camera = Camera()
+    motion: Motion = Motion()
+    planner: Mapping[str, Any] = field(default_factory=lambda: MappingProxyType({}))
+    source: str = "<scenario>"
+
+    @property
+    def n(self) -> int:
+        """Number of MAVs."""
+        return self.team.n

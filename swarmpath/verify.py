@@ -1,0 +1,45 @@
+"""`swarmpath verify`: a plan judged by the exact checker, with its metrics (FORMATS.md)."""
+
+from __future__ import annotations
+
+from dataclasses import asdict
+from pathlib import Path
+
+from swarmpath import metrics
+from swarmpath.geometry.feasibility import FeasibilityChecker
+from swarmpath.scenario.io import Plan, load_plan, load_scenario
+from swarmpath.scenario.model import Scenario
+
+
+def verify_plan(scenario_path: Path, plan_path: Path) -> dict:
+    """Load both files and return the verification report of :func:`report`."""
+    scenario = load_scenario(scenario_path)
+    return report(scenario, load_plan(plan_path, scenario))
+
+
+def report(scenario: Scenario, plan: Plan, checker: FeasibilityChecker | None = None) -> dict:
+    """Feasibility of the waypoint path (exact) and of the samples, and the metrics.
+
+    Keys: feasible, violations (strings naming rule, MAVs, segment and place),
+    violation_records, length, lower_bound, coverage, coverage_value, and counts.
+    """
+    checker = checker or FeasibilityChecker(scenario)
+    W = plan.waypoints
+    found = checker.violations(W)
+    if plan.samples_positions is not None:
+        found += checker.sample_violations(plan.samples_positions)
+    end = W[-1]
+    return {
+        "scenario": scenario.name,
+        "feasible": not found,
+        "violations": [str(v) for v in found],
+        "violation_records": [asdict(v) for v in found],
+        "length": metrics.length(W),
+        "lower_bound": metrics.lower_bound(scenario, W),
+        "coverage": metrics.coverage(scenario, end),
+        "coverage_value": metrics.coverage_value(scenario, end),
+        "mavs": scenario.n,
+        "configurations": int(W.shape[0]),
+        "samples": 0 if plan.samples_t is None else int(plan.samples_t.shape[0]),
+        "duration": None if plan.times is None else float(plan.times[-1]),
+    }

@@ -42,13 +42,15 @@ def _verify(args: argparse.Namespace) -> int:
 
 def format_report(report: dict) -> str:
     """A short human-readable verification summary."""
-    ratio = report["length"] / report["lower_bound"] if report["lower_bound"] > 0 else float("nan")
+    bound = report["lower_bound"]
+    bound_text = "unreachable" if bound is None else f"{bound:10.3f} m"
+    ratio = report["length"] / bound if bound else float("nan")
     state = "feasible" if report["feasible"] else f"INFEASIBLE ({len(report['violations'])} violations)"
     lines = [
         f"{report['scenario']}: {state} - {report['mavs']} MAVs, {report['configurations']} configurations"
         + (f", {report['samples']} samples" if report.get("samples") else ""),
         f"  length          {report['length']:10.3f} m",
-        f"  lower bound     {report['lower_bound']:10.3f} m   (length / lower bound {ratio:.3f})",
+        f"  lower bound     {bound_text}   (length / lower bound {ratio:.3f})",
         f"  coverage        {report['coverage']:10.3f}",
         f"  coverage value  {report['coverage_value']:10.3f} m^2",
     ]

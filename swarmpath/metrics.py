@@ -21,7 +21,8 @@ def lower_bound(scenario: Scenario, W: np.ndarray, *, paths: ShortestPaths | Non
 
     Minimised over assignments of MAVs to the final positions (MAVs are interchangeable),
     with ``scipy.optimize.linear_sum_assignment``; ``paths`` may be passed to reuse its
-    visibility graph. Returns inf if some final position is unreachable.
+    visibility graph. Returns inf if some final position is unreachable (outside free
+    space, or cut off from the starts).
     """
     paths = paths or ShortestPaths(scenario)
     cost = paths.distances(scenario.team.start, np.asarray(W, dtype=float)[-1])

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict
 from pathlib import Path
 
@@ -21,7 +22,8 @@ def report(scenario: Scenario, plan: Plan, checker: FeasibilityChecker | None = 
     """Feasibility of the waypoint path (exact) and of the samples, and the metrics.
 
     Keys: feasible, violations (strings naming rule, MAVs, segment and place),
-    violation_records, length, lower_bound, coverage, coverage_value, and counts.
+    violation_records, length, lower_bound (None where some final position has no
+    free-space path from the starts), coverage, coverage_value, and counts.
     """
     checker = checker or FeasibilityChecker(scenario)
     W = plan.waypoints
@@ -29,13 +31,14 @@ def report(scenario: Scenario, plan: Plan, checker: FeasibilityChecker | None = 
     if plan.samples_positions is not None:
         found += checker.sample_violations(plan.samples_positions)
     end = W[-1]
+    bound = metrics.lower_bound(scenario, W)
     return {
         "scenario": scenario.name,
         "feasible": not found,
         "violations": [str(v) for v in found],
         "violation_records": [asdict(v) for v in found],
         "length": metrics.length(W),
-        "lower_bound": metrics.lower_bound(scenario, W),
+        "lower_bound": bound if math.isfinite(bound) else None,
         "coverage": metrics.coverage(scenario, end),
         "coverage_value": metrics.coverage_value(scenario, end),
         "mavs": scenario.n,

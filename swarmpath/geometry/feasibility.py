@@ -146,9 +146,13 @@ class FeasibilityChecker:
 
     def is_valid_samples(self, P: np.ndarray) -> bool:
         """Whether every sampled configuration of P (m, n, 2) obeys rules 1 to 4."""
+        return bool(self.is_valid_configs(P).all())
+
+    def is_valid_configs(self, P: np.ndarray) -> np.ndarray:
+        """Rules 1 to 4 for each of m configurations (m, n, 2) -> (m,) bool."""
         P = _as_configs(P, self.n)
         self.n_config_checks += P.shape[0]
-        return bool(self._valid(P, P).all())
+        return self._valid(P, P)
 
     # ------------------------------------------------ building blocks for planners
 

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 import shapely
+import shapely.ops
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
@@ -66,14 +67,19 @@ class ShortestPaths:
         self.nodes = _reflex_vertices(self.space)
         self._node_graph = self._visibility(self.nodes, self.nodes)
 
-    def snap(self, points: np.ndarray) -> np.ndarray:
-        """Points moved onto free space where they lie just outside it (within the slack)."""
+    def snap(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Points moved onto free space where they lie outside it by at most the slack.
+
+        Returns the points and a mask of those in free space (after snapping); the
+        others have no free-space path to or from them.
+        """
         points = np.array(points, dtype=float).reshape(-1, 2)
-        outside = ~shapely.covers(self.space, shapely.points(points))
-        for k in np.flatnonzero(outside):
-            near = shapely.ops.nearest_points(self.space, shapely.Point(points[k]))[0]
-            points[k] = np.asarray(near.coords[0])
-        return points
+        geoms = shapely.points(points)
+        free = shapely.covers(self.space, geoms)
+        near = ~free & shapely.dwithin(self.space, geoms, SLACK)
+        for k in np.flatnonzero(near):
+            points[k] = np.asarray(shapely.ops.nearest_points(self.space, geoms[k])[0].coords[0])
+        return points, free | near
 
     def _visibility(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """Length of the straight segment a_i -> b_j where it stays in free space, else inf."""
@@ -88,8 +94,8 @@ class ShortestPaths:
 
     def distances(self, sources: np.ndarray, targets: np.ndarray) -> np.ndarray:
         """Shortest free-space path lengths, (len(sources), len(targets)), m (inf if none)."""
-        src = self.snap(sources)
-        dst = self.snap(targets)
+        src, src_free = self.snap(sources)
+        dst, dst_free = self.snap(targets)
         k, s, t = len(self.nodes), len(src), len(dst)
         # Node order: graph nodes, sources, targets; edges only where a path may use them.
         size = k + s + t
@@ -102,5 +108,7 @@ class ShortestPaths:
         # Zero-length edges would vanish in a sparse matrix: keep them as tiny weights.
         weights = np.maximum(dense[rows, cols], 1e-300)
         graph = coo_matrix((weights, (rows, cols)), shape=(size, size)).tocsr()
-        dist = dijkstra(graph, directed=True, indices=np.arange(k, k + s))
-        return dist[:, k + s:]
+        dist = dijkstra(graph, directed=True, indices=np.arange(k, k + s))[:, k + s:]
+        dist[~src_free, :] = np.inf
+        dist[:, ~dst_free] = np.inf
+        return dist

@@ -13,7 +13,8 @@ import yaml
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
 import oracle as O  # noqa: E402
 
-SCENARIOS = sorted((pathlib.Path(__file__).resolve().parents[2] / "shared" / "scenarios").glob("*.yaml"))
+SCENARIOS = sorted((pathlib.Path(__file__).resolve().parents[1] / "swarmpath" / "scenarios").glob("*.yaml"))
+assert SCENARIOS, "bundled scenarios not found"
 GOAL = [[0, 0], [5, 0], [5, 5], [0, 5]]
 
 
@@ -40,7 +41,7 @@ def make(start, bounds=(-5, -5, 10, 10), obstacles=(), goals=(GOAL,), sep=0.5, R
 
 
 @pytest.mark.parametrize("path", SCENARIOS, ids=lambda p: p.stem)
-def test_shared_scenarios_start_is_feasible(path):
+def test_bundled_scenarios_start_is_feasible(path):
     scn = yaml.safe_load(path.read_text())
     start = np.asarray(scn["team"]["start"], float)
     assert O.config_violations(scn, start) == set()

@@ -40,6 +40,62 @@ def _verify(args: argparse.Namespace) -> int:
     return 0 if report["feasible"] else 1
 
 
+def _time(args: argparse.Namespace) -> int:
+    from swarmpath.geometry.feasibility import FeasibilityChecker
+    from swarmpath.scenario.io import load_plan, load_scenario, save_plan
+    from swarmpath.timing.schedule import schedule
+
+    scenario = load_scenario(resolve_scenario(args.scenario))
+    plan = load_plan(args.plan, scenario)
+    checker = FeasibilityChecker(scenario)
+    _require_feasible(checker, plan, args.plan)
+    timed, result, durations = schedule(plan, checker, profile=args.profile, dt=args.dt)
+    out = Path(args.out or args.plan)
+    save_plan(out, timed)
+    print(format_durations(scenario.name, durations, args.profile))
+    print(f"wrote {out} ({len(timed.samples_t)} samples, {args.dt:g} s apart)")
+    if args.figures:
+        from swarmpath.plots.timing import timing_figures
+
+        Path(args.figures).mkdir(parents=True, exist_ok=True)
+        for f in timing_figures(result.path, scenario, Path(args.figures), label=args.profile):
+            print(f"wrote {f}")
+    return 0
+
+
+def _export(args: argparse.Namespace) -> int:
+    from swarmpath.export import export
+    from swarmpath.geometry.feasibility import FeasibilityChecker
+    from swarmpath.scenario.io import load_plan, load_scenario
+    from swarmpath.timing.parametrise import parametrise
+
+    scenario = load_scenario(resolve_scenario(args.scenario))
+    plan = load_plan(args.plan, scenario)
+    checker = FeasibilityChecker(scenario)
+    _require_feasible(checker, plan, args.plan)
+    profile = args.profile or plan.meta.get("timing", {}).get("profile", "smooth")
+    result = parametrise(plan.waypoints, checker, profile=profile)
+    files = export(result.path, args.format, Path(args.out), altitude=scenario.motion.altitude, dt=args.dt)
+    print(f"{scenario.name}: {profile} profile, {result.duration:.2f} s; wrote {len(files)} {args.format} files to {args.out}")
+    return 0
+
+
+def _require_feasible(checker, plan, label) -> None:
+    found = checker.violations(plan.waypoints)
+    if found:
+        raise SwarmpathError(f"{label}: the waypoint path is infeasible ({found[0]}); nothing timed")
+
+
+def format_durations(name: str, durations: dict, chosen: str) -> str:
+    """Mission duration per profile, with the ratio to ``stop``."""
+    stop = durations["stop"]
+    lines = [f"{name}: mission duration by profile (ratio to stop)"]
+    for p, d in durations.items():
+        mark = "  <- written" if p == chosen else ""
+        lines.append(f"  {p:9s} {d:9.2f} s  {d / stop:6.3f}{mark}")
+    return "\n".join(lines)
+
+
 def format_report(report: dict) -> str:
     """A short human-readable verification summary."""
     bound = report["lower_bound"]
@@ -76,6 +132,30 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("plan", help="plan file (JSON, swarmpath.plan/1)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_verify)
+
+    from swarmpath.timing.parametrise import PROFILES
+
+    p = sub.add_parser("time", help="time a plan: fill its times and samples (FORMATS.md)")
+    p.add_argument("scenario", help="scenario file or bundled scenario name")
+    p.add_argument("plan", help="plan file; rewritten in place unless --out is given")
+    p.add_argument("--profile", choices=PROFILES, default="smooth",
+                   help="constant (thesis baseline), stop (time-optimal rest to rest), smooth "
+                        "(minimum-jerk rest to rest, default), blend (through waypoints)")
+    p.add_argument("--dt", type=float, default=0.05, help="sample spacing, s (at most 0.05)")
+    p.add_argument("--out", help="write the timed plan here instead")
+    p.add_argument("--figures", metavar="DIR", help="also draw speed/acceleration and pair distances")
+    p.set_defaults(func=_time)
+
+    from swarmpath.export import FORMATS
+
+    p = sub.add_parser("export", help="export a timed plan for real fleets (csv, mrs, crazyswarm)")
+    p.add_argument("scenario", help="scenario file or bundled scenario name")
+    p.add_argument("plan", help="plan file")
+    p.add_argument("--format", required=True, choices=FORMATS)
+    p.add_argument("--out", required=True, metavar="DIR", help="folder for one file per MAV")
+    p.add_argument("--profile", choices=PROFILES, help="default: the plan's own (meta.timing), else smooth")
+    p.add_argument("--dt", type=float, help="sample spacing for csv (0.05 s) and mrs (0.2 s)")
+    p.set_defaults(func=_export)
     return parser
 
 

@@ -117,3 +117,36 @@ def test_missing_files_and_unknown_scenario(tmp_path):
 def test_usage_errors_exit_2():
     out = swarmpath("verify")
     assert out.returncode == 2 and "usage" in out.stderr
+
+
+def test_time_fills_times_and_samples_then_verifies(tmp_path):
+    plan = tmp_path / "plan.json"
+    plan.write_text(EXAMPLE.read_text())
+    out = swarmpath("time", "corridor", plan, "--profile", "blend", "--figures", tmp_path / "fig")
+    assert out.returncode == 0, out.stderr
+    assert "blend" in out.stdout and "stop" in out.stdout and "<- written" in out.stdout
+    data = json.loads(plan.read_text())
+    assert len(data["times"]) == len(data["waypoints"]) and data["times"][0] == 0
+    assert data["meta"]["timing"]["profile"] == "blend"
+    assert np.diff(data["samples"]["t"]).max() <= 0.05 + 1e-9
+    assert sorted(p.name for p in (tmp_path / "fig").iterdir()) == ["timing-distances.png", "timing-speed.png"]
+    report = json.loads(swarmpath("verify", "corridor", plan, "--json").stdout)
+    assert report["feasible"] and report["samples"] == len(data["samples"]["t"])
+    out = swarmpath("export", "corridor", plan, "--format", "csv", "--out", tmp_path / "csv")
+    assert out.returncode == 0 and "blend profile" in out.stdout
+    assert len(list((tmp_path / "csv").glob("mav*.csv"))) == 3
+
+
+def test_time_refuses_infeasible_plan_and_bad_dt(tmp_path):
+    plan = json.loads(EXAMPLE.read_text())
+    W = np.array(plan["waypoints"])
+    W[2, 1] = W[2, 0]
+    plan["waypoints"] = W.tolist()
+    path = tmp_path / "bad.json"
+    path.write_text(json.dumps(plan))
+    out = swarmpath("time", "corridor", path)
+    assert out.returncode == 2 and "infeasible" in out.stderr and "Traceback" not in out.stderr
+    good = tmp_path / "good.json"
+    good.write_text(EXAMPLE.read_text())
+    out = swarmpath("time", "corridor", good, "--dt", "0.5")
+    assert out.returncode == 2 and "--dt must be in" in out.stderr

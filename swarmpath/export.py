@@ -1,0 +1,89 @@
+"""Exports that put a timed plan on real vehicles: CSV, CTU MRS, Crazyswarm.
+
+- ``csv``: per MAV, ``t,x,y,z,vx,vy,vz,ax,ay,az`` at a fixed dt.
+- ``mrs``: the MRS UAV system's trajectory loader text, one ``x,y,z,heading`` line per
+  sample at a fixed dt (the loader's default is 0.2 s), one file per MAV.
+- ``crazyswarm``: Crazyswarm's ``uav_trajectory`` CSV, a header then one row per
+  polynomial piece: ``Duration,x^0..x^7,y^0..y^7,z^0..z^7,yaw^0..yaw^7`` with ascending
+  coefficients in time since the piece began; the firmware holds at most 31 pieces.
+"""
+
+from __future__ import annotations
+
+import io
+from pathlib import Path
+
+import numpy as np
+
+from swarmpath.errors import SwarmpathError
+from swarmpath.scenario.io import write_atomic
+from swarmpath.timing.trajectory import TimedPath
+
+FORMATS = ("csv", "mrs", "crazyswarm")
+DEFAULT_DT = {"csv": 0.05, "mrs": 0.2}
+CRAZYSWARM_MAX_PIECES = 31
+CRAZYSWARM_ORDER = 7
+
+
+def export(path: TimedPath, fmt: str, out_dir: Path, *, altitude: float, dt: float | None = None) -> list[Path]:
+    """Write one file per MAV into ``out_dir`` (created); returns the files written."""
+    if fmt not in FORMATS:
+        raise SwarmpathError(f"--format must be one of {', '.join(FORMATS)} (got {fmt!r})")
+    if dt is not None and not dt > 0:
+        raise SwarmpathError(f"--dt must be > 0 (got {dt:g})")
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    if fmt == "crazyswarm":
+        tables = crazyswarm_tables(path, altitude)
+        texts = [_table_text(t, "Duration," + ",".join(f"{a}^{k}" for a in ("x", "y", "z", "yaw") for k in range(8)))
+                 for t in tables]
+        names = [f"cf{i + 1}.csv" for i in range(path.n)]
+    else:
+        step = dt or DEFAULT_DT[fmt]
+        m = max(int(np.ceil(path.duration / step - 1e-9)), 1)
+        t = np.arange(m + 1) * step  # a fixed dt; past the end the team holds its place
+        P, V, A = (path.evaluate(t, k) for k in range(3))
+        z = np.full_like(t, altitude)
+        texts, names = [], []
+        for i in range(path.n):
+            if fmt == "csv":
+                zeros = np.zeros_like(t)
+                cols = np.column_stack([t, P[:, i, 0], P[:, i, 1], z, V[:, i, 0], V[:, i, 1], zeros, A[:, i, 0], A[:, i, 1], zeros])
+                texts.append(_table_text(cols, "t,x,y,z,vx,vy,vz,ax,ay,az"))
+                names.append(f"mav{i}.csv")
+            else:
+                cols = np.column_stack([P[:, i, 0], P[:, i, 1], z, np.zeros_like(t)])
+                texts.append(_table_text(cols, None))
+                names.append(f"uav{i + 1}.txt")
+    files = [out_dir / name for name in names]
+    for f, text in zip(files, texts):
+        write_atomic(f, text)
+    return files
+
+
+def crazyswarm_tables(path: TimedPath, altitude: float) -> list[np.ndarray]:
+    """Per MAV, the (pieces, 33) table of durations and ascending 8-coefficient polynomials."""
+    pieces = path.poly.c.shape[1]
+    if pieces > CRAZYSWARM_MAX_PIECES:
+        raise SwarmpathError(
+            f"crazyswarm: the trajectory has {pieces} polynomial pieces, the firmware holds "
+            f"{CRAZYSWARM_MAX_PIECES}; use --profile smooth (one piece per segment) or fewer configurations"
+        )
+    durations = np.diff(path.breaks)
+    c = path.poly.c[::-1]  # ascending powers, (order + 1, pieces, n, 2)
+    order = c.shape[0]
+    tables = []
+    for i in range(path.n):
+        row = np.zeros((pieces, 1 + 4 * (CRAZYSWARM_ORDER + 1)))
+        row[:, 0] = durations
+        row[:, 1:1 + order] = c[:, :, i, 0].T
+        row[:, 9:9 + order] = c[:, :, i, 1].T
+        row[:, 17] = altitude
+        tables.append(row)
+    return tables
+
+
+def _table_text(rows: np.ndarray, header: str | None) -> str:
+    buf = io.StringIO()
+    np.savetxt(buf, rows, delimiter=",", fmt="%.9g", header=header or "", comments="")
+    return buf.getvalue()

@@ -1,0 +1,1 @@
+"""Time parametrisation: synchronized speed profiles and trajectory objects."""

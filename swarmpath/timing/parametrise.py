@@ -1,0 +1,204 @@
+"""Synchronized time parametrisation of a certified joint path.
+
+Every MAV flies its straight segment ``W[k] -> W[k+1]`` with one shared progress
+``s(t)``, so MAV i's speed is ``L_ik * s'(t)`` and, on a straight line, its acceleration
+``L_ik * s''(t)``: the limits of the MAV with the longest segment ``L_k = max_i L_ik``
+bind for the whole team. Profiles:
+
+- ``constant``: the thesis's dummies (Hobza 2015, section 5.2): ``s`` linear, the longest
+  segment at ``max_speed``, instant turns (infinite acceleration at waypoints). Baseline.
+- ``stop``: rest to rest on each segment, time-optimal under both limits (trapezoid or
+  triangle in speed); the team stays on the certified segments.
+- ``smooth``: rest to rest with the minimum-jerk quintic ``s = 10u^3 - 15u^4 + 6u^5``,
+  acceleration continuous everywhere; the default for flying.
+- ``blend``: through waypoints without stopping (:mod:`swarmpath.timing.blend`).
+"""
+
+from __future__ import annotations
+
+import enum
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.interpolate import PPoly
+
+from swarmpath.errors import SwarmpathError
+from swarmpath.timing.trajectory import TimedPath
+
+#: Polynomial order used for every piece (quintic covers all profiles).
+ORDER = 5
+#: Peak of s' and s'' of the minimum-jerk quintic over unit time: 15/8 and 10/sqrt(3).
+QUINTIC_PEAK_SPEED = 1.875
+QUINTIC_PEAK_ACCEL = 10.0 / np.sqrt(3.0)
+#: A segment on which no MAV moves (a hover) lasts this long, s.
+HOVER_S = 0.1
+
+
+class Profile(str, enum.Enum):
+    CONSTANT = "constant"
+    STOP = "stop"
+    SMOOTH = "smooth"
+    BLEND = "blend"
+
+
+PROFILES = tuple(p.value for p in Profile)
+
+
+@dataclass(frozen=True)
+class TimingResult:
+    """A timed path and how it was made.
+
+    path, the trajectory; times (r,), when the team is at each configuration, s (for
+    ``blend``, the middle of the corner's blend); duration s; profile; time_s, run time of
+    the stage; n_blends_shrunk and n_stops, corners ``blend`` had to shrink or stop at.
+    """
+
+    path: TimedPath
+    times: np.ndarray
+    duration: float
+    profile: str
+    time_s: float
+    n_blends_shrunk: int = 0
+    n_stops: int = 0
+
+
+@dataclass(frozen=True)
+class Piece:
+    """A polynomial piece of the joint trajectory: ``p(tau) = sum_m coef[m] tau^m``.
+
+    coef (ORDER + 1, n, 2), ascending powers, tau from 0 to duration s.
+    """
+
+    duration: float
+    coef: np.ndarray
+
+
+def pieces_to_path(pieces: list[Piece]) -> TimedPath:
+    """Join consecutive pieces into one :class:`TimedPath` (zero-length pieces dropped)."""
+    pieces = [p for p in pieces if p.duration > 0]
+    breaks = np.concatenate([[0.0], np.cumsum([p.duration for p in pieces])])
+    c = np.stack([p.coef[::-1] for p in pieces], axis=1)  # PPoly wants highest power first
+    return TimedPath(PPoly(c, breaks, extrapolate=True))
+
+
+def progress_piece(start: np.ndarray, delta: np.ndarray, duration: float, s_coef) -> Piece:
+    """The piece ``start + delta * s(tau)`` for a polynomial progress ``s`` (ascending coefs)."""
+    coef = np.zeros((ORDER + 1,) + start.shape)
+    for m, a in enumerate(s_coef):
+        coef[m] = a * delta
+    coef[0] += start
+    return Piece(duration, coef)
+
+
+def segment_lengths(W: np.ndarray) -> np.ndarray:
+    """Longest MAV displacement of every segment, (r - 1,) m."""
+    return np.linalg.norm(np.diff(W, axis=0), axis=-1).max(axis=-1)
+
+
+def trapezoid(length: float, v: float, a: float) -> tuple[float, float]:
+    """Time-optimal rest-to-rest over ``length`` m under speed v and acceleration a.
+
+    Returns (duration s, time spent accelerating s). A triangle when the distance is too
+    short to reach v (``length < v^2 / a``).
+
+    >>> trapezoid(10.0, 2.0, 1.0)
+    (7.0, 2.0)
+    >>> trapezoid(1.0, 2.0, 1.0)
+    (2.0, 1.0)
+    """
+    if length * a >= v * v:
+        return length / v + v / a, v / a
+    ramp = float(np.sqrt(length / a))
+    return 2.0 * ramp, ramp
+
+
+def _stop_pieces(q0, q1, length, v, a) -> list[Piece]:
+    """Trapezoid in s: accelerate, cruise, decelerate (in units of the longest segment)."""
+    delta = q1 - q0
+    duration, ramp = trapezoid(length, v, a)
+    acc = a / length  # s''
+    peak = acc * ramp  # s' at cruise
+    cruise = duration - 2 * ramp
+    s1 = 0.5 * acc * ramp**2
+    return [
+        progress_piece(q0, delta, ramp, [0.0, 0.0, 0.5 * acc]),
+        progress_piece(q0, delta, cruise, [s1, peak]),
+        progress_piece(q0, delta, ramp, [1.0 - s1, peak, -0.5 * acc]),
+    ]
+
+
+def _smooth_piece(q0, q1, length, v, a) -> Piece:
+    T = max(QUINTIC_PEAK_SPEED * length / v, float(np.sqrt(QUINTIC_PEAK_ACCEL * length / a)))
+    return progress_piece(q0, q1 - q0, T, [0.0, 0.0, 0.0, 10 / T**3, -15 / T**4, 6 / T**5])
+
+
+def _rest_to_rest(W: np.ndarray, v: float, a: float, profile: Profile) -> tuple[list[Piece], np.ndarray]:
+    pieces: list[Piece] = []
+    times = [0.0]
+    for k, L in enumerate(segment_lengths(W)):
+        q0, q1 = W[k], W[k + 1]
+        if L <= 0:
+            new = [Piece(HOVER_S, progress_piece(q0, q1 - q0, 1.0, [0.0]).coef)]
+        elif profile is Profile.CONSTANT:
+            new = [progress_piece(q0, q1 - q0, L / v, [0.0, v / L])]
+        elif profile is Profile.STOP:
+            new = _stop_pieces(q0, q1, L, v, a)
+        else:
+            new = [_smooth_piece(q0, q1, L, v, a)]
+        pieces += new
+        times.append(times[-1] + sum(p.duration for p in new))
+    return pieces, np.array(times)
+
+
+def parametrise(
+    W: np.ndarray,
+    checker=None,
+    *,
+    profile: str = "smooth",
+    max_speed: float | None = None,
+    max_acceleration: float | None = None,
+) -> TimingResult:
+    """Time a certified joint path (r, n, 2) under per-MAV speed and acceleration limits.
+
+    Parameters
+    ----------
+    W : (r, n, 2) joint waypoint path, m, feasible by the checker
+    checker : FeasibilityChecker, required for ``blend`` (its pieces leave the segments)
+    profile : 'constant' | 'stop' | 'smooth' | 'blend'
+    max_speed, max_acceleration : limits in m/s and m/s^2 (default: the checker's
+        scenario's ``motion``)
+
+    Raises
+    ------
+    SwarmpathError
+        for a path of one configuration, an unknown profile, or non-positive limits.
+    """
+    started = time.perf_counter()
+    W = np.asarray(W, dtype=float)
+    if profile not in PROFILES:
+        raise SwarmpathError(f"--profile must be one of {', '.join(PROFILES)} (got {profile!r})")
+    motion = checker.scenario.motion if checker is not None else None
+    v = float(max_speed if max_speed is not None else motion.max_speed)
+    a = float(max_acceleration if max_acceleration is not None else motion.max_acceleration)
+    if not (v > 0 and a > 0):
+        raise SwarmpathError(f"max_speed and max_acceleration must be > 0 (got {v:g}, {a:g})")
+    if W.shape[0] < 2:
+        raise SwarmpathError("the plan has a single configuration: there is no motion to time")
+    kind = Profile(profile)
+    if kind is Profile.BLEND:
+        if checker is None:
+            raise ValueError("blend needs the feasibility checker to certify its corners")
+        from swarmpath.timing.blend import blend
+
+        out = blend(W, checker, v=v, a=a)
+        stop_duration = _rest_to_rest(W, v, a, Profile.STOP)[1][-1]
+        if out.path.duration > stop_duration:  # never slower than stopping everywhere
+            pieces, times = _rest_to_rest(W, v, a, Profile.STOP)
+            path = pieces_to_path(pieces)
+            return TimingResult(path, times, path.duration, profile, time.perf_counter() - started, n_stops=W.shape[0] - 2)
+        return TimingResult(out.path, out.times, out.path.duration, profile, time.perf_counter() - started,
+                            n_blends_shrunk=out.n_shrunk, n_stops=out.n_stops)
+    pieces, times = _rest_to_rest(W, v, a, kind)
+    path = pieces_to_path(pieces)
+    return TimingResult(path, times, path.duration, profile, time.perf_counter() - started)

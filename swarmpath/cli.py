@@ -41,14 +41,10 @@ def _verify(args: argparse.Namespace) -> int:
 
 
 def _time(args: argparse.Namespace) -> int:
-    from swarmpath.geometry.feasibility import FeasibilityChecker
-    from swarmpath.scenario.io import load_plan, load_scenario, save_plan
+    from swarmpath.scenario.io import save_plan
     from swarmpath.timing.schedule import schedule
 
-    scenario = load_scenario(resolve_scenario(args.scenario))
-    plan = load_plan(args.plan, scenario)
-    checker = FeasibilityChecker(scenario)
-    _require_feasible(checker, plan, args.plan)
+    scenario, plan, checker = _load_feasible(args)
     timed, result, durations = schedule(plan, checker, profile=args.profile, dt=args.dt)
     out = Path(args.out or args.plan)
     save_plan(out, timed)
@@ -65,14 +61,9 @@ def _time(args: argparse.Namespace) -> int:
 
 def _export(args: argparse.Namespace) -> int:
     from swarmpath.export import export
-    from swarmpath.geometry.feasibility import FeasibilityChecker
-    from swarmpath.scenario.io import load_plan, load_scenario
     from swarmpath.timing.parametrise import parametrise
 
-    scenario = load_scenario(resolve_scenario(args.scenario))
-    plan = load_plan(args.plan, scenario)
-    checker = FeasibilityChecker(scenario)
-    _require_feasible(checker, plan, args.plan)
+    scenario, plan, checker = _load_feasible(args)
     profile = args.profile or plan.meta.get("timing", {}).get("profile", "smooth")
     result = parametrise(plan.waypoints, checker, profile=profile)
     files = export(result.path, args.format, Path(args.out), altitude=scenario.motion.altitude, dt=args.dt)
@@ -80,10 +71,18 @@ def _export(args: argparse.Namespace) -> int:
     return 0
 
 
-def _require_feasible(checker, plan, label) -> None:
+def _load_feasible(args: argparse.Namespace):
+    """Scenario, plan and checker from ``args.scenario`` and ``args.plan``; the plan must be feasible."""
+    from swarmpath.geometry.feasibility import FeasibilityChecker
+    from swarmpath.scenario.io import load_plan, load_scenario
+
+    scenario = load_scenario(resolve_scenario(args.scenario))
+    plan = load_plan(args.plan, scenario)
+    checker = FeasibilityChecker(scenario)
     found = checker.violations(plan.waypoints)
     if found:
-        raise SwarmpathError(f"{label}: the waypoint path is infeasible ({found[0]}); nothing timed")
+        raise SwarmpathError(f"{args.plan}: the waypoint path is infeasible ({found[0]}); nothing timed")
+    return scenario, plan, checker
 
 
 def format_durations(name: str, durations: dict, chosen: str) -> str:
@@ -119,6 +118,11 @@ def format_report(report: dict) -> str:
     return "\n".join(lines)
 
 
+def _scenario_and_plan(p: argparse.ArgumentParser, plan_help: str) -> None:
+    p.add_argument("scenario", help="scenario file (YAML or JSON) or bundled scenario name")
+    p.add_argument("plan", help=plan_help)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="swarmpath",
@@ -128,16 +132,14 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     p = sub.add_parser("verify", help="check a plan exactly against its scenario and print its metrics")
-    p.add_argument("scenario", help="scenario file (YAML or JSON) or bundled scenario name")
-    p.add_argument("plan", help="plan file (JSON, swarmpath.plan/1)")
+    _scenario_and_plan(p, "plan file (JSON, swarmpath.plan/1)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_verify)
 
     from swarmpath.timing.parametrise import PROFILES
 
     p = sub.add_parser("time", help="time a plan: fill its times and samples (FORMATS.md)")
-    p.add_argument("scenario", help="scenario file or bundled scenario name")
-    p.add_argument("plan", help="plan file; rewritten in place unless --out is given")
+    _scenario_and_plan(p, "plan file; rewritten in place unless --out is given")
     p.add_argument("--profile", choices=PROFILES, default="smooth",
                    help="constant (thesis baseline), stop (time-optimal rest to rest), smooth "
                         "(minimum-jerk rest to rest, default), blend (through waypoints)")
@@ -149,8 +151,7 @@ def build_parser() -> argparse.ArgumentParser:
     from swarmpath.export import FORMATS
 
     p = sub.add_parser("export", help="export a timed plan for real fleets (csv, mrs, crazyswarm)")
-    p.add_argument("scenario", help="scenario file or bundled scenario name")
-    p.add_argument("plan", help="plan file")
+    _scenario_and_plan(p, "plan file")
     p.add_argument("--format", required=True, choices=FORMATS)
     p.add_argument("--out", required=True, metavar="DIR", help="folder for one file per MAV")
     p.add_argument("--profile", choices=PROFILES, help="default: the plan's own (meta.timing), else smooth")

@@ -75,7 +75,7 @@ def within_interval(D0: np.ndarray, V: np.ndarray, radius: float) -> tuple[np.nd
     safe_a = np.where(moving, a, 1.0)
     # Numerically stable roots: avoid cancellation in -b +- root.
     q = -(b + np.copysign(root, b))
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):  # far roots are clipped
         r1 = q / safe_a
         r2 = np.where(q != 0, c / np.where(q != 0, q, 1.0), 0.0)
     lo = np.minimum(r1, r2)

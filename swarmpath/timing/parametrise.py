@@ -50,8 +50,9 @@ class TimingResult:
     """A timed path and how it was made.
 
     path, the trajectory; times (r,), when the team is at each configuration, s (for
-    ``blend``, the middle of the corner's blend); duration s; profile; time_s, run time of
-    the stage; n_blends_shrunk and n_stops, corners ``blend`` had to shrink or stop at.
+    ``blend``, the middle of the corner's window); duration s; profile; time_s, run time of
+    the stage; for ``blend``, n_through corners flown through their waypoint (the others
+    are cut), n_blends_shrunk corners it had to slow down, n_stops corners it stops at.
     """
 
     path: TimedPath
@@ -61,6 +62,7 @@ class TimingResult:
     time_s: float
     n_blends_shrunk: int = 0
     n_stops: int = 0
+    n_through: int = 0
 
 
 @dataclass(frozen=True)
@@ -198,7 +200,7 @@ def parametrise(
             path = pieces_to_path(pieces)
             return TimingResult(path, times, path.duration, profile, time.perf_counter() - started, n_stops=W.shape[0] - 2)
         return TimingResult(out.path, out.times, out.path.duration, profile, time.perf_counter() - started,
-                            n_blends_shrunk=out.n_shrunk, n_stops=out.n_stops)
+                            n_blends_shrunk=out.n_shrunk, n_stops=out.n_stops, n_through=out.n_through)
     pieces, times = _rest_to_rest(W, v, a, kind)
     path = pieces_to_path(pieces)
     return TimingResult(path, times, path.duration, profile, time.perf_counter() - started)

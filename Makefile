@@ -8,7 +8,7 @@ STAMP   = $(VENV)/.installed
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
-	$(PY) -m pip install --quiet --disable-pip-version-check -e '.[test,plots]'
+	$(PY) -m pip install --quiet --disable-pip-version-check -e '.[test,plots,dask,simulation-batched]'
 	touch $(STAMP)
 
 install: $(STAMP)

@@ -40,6 +40,220 @@ def _verify(args: argparse.Namespace) -> int:
     return 0 if report["feasible"] else 1
 
 
+def _run(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from swarmpath import __version__, metrics
+    from swarmpath.geometry.feasibility import FeasibilityChecker
+    from swarmpath.pipeline import SmoothingConfig, run, summary_table
+    from swarmpath.scenario.io import Plan, load_scenario, save_plan, write_atomic
+    from swarmpath.timing.schedule import schedule
+
+    scenario = load_scenario(resolve_scenario(args.scenario))
+    out = Path(args.out)
+    _make_folder(out)
+    smoothing = SmoothingConfig(min_points=args.min_points, shortcut_iterations=args.shortcut_iterations,
+                                optimizer=args.optimizer)
+    planner_options = {k: getattr(args, k) for k in PLANNER_OPTIONS}
+    checker = FeasibilityChecker(scenario)
+    result = run(scenario, seed=args.seed, planner_options=planner_options, smoothing=smoothing, checker=checker)
+    final = result.final.W
+    stages = {s.name: {"configurations": s.configurations, "length": s.length, "time_s": s.time_s, **s.info}
+              for s in result.stages}
+    meta = {
+        "swarmpath": __version__,
+        "seed": args.seed,
+        "planner": {k: v for k, v in planner_options.items() if v is not None},
+        "smoothing": {"min_points": smoothing.min_points, "shortcut_iterations": smoothing.shortcut_iterations,
+                      "optimizer": smoothing.optimizer},
+        "stages": stages,
+        "lower_bound": result.lower_bound,
+        "coverage": metrics.coverage(scenario, final[-1]),
+        "coverage_value": metrics.coverage_value(scenario, final[-1]),
+        "raw_path": result.stage("raw").W,
+        "shortcut_path": result.stage("shortcut").W,
+        "tree_file": "tree.npz",
+    }
+    plan = Plan(scenario=scenario.name, waypoints=final, meta=meta)
+    plan, timing, durations = schedule(plan, checker, profile=args.profile)
+    save_plan(out / "plan.json", plan)
+    nodes, parent = result.tree
+    import io
+
+    buf = io.BytesIO()
+    np.savez_compressed(buf, nodes=nodes, parent=parent)
+    write_atomic(out / "tree.npz", buf.getvalue())
+    print(summary_table(result))
+    print(f"coverage {meta['coverage']:.3f}, coverage value {meta['coverage_value']:.3f} m^2; "
+          f"{args.profile} timing {timing.duration:.2f} s (stop {durations['stop']:.2f} s, blend {durations['blend']:.2f} s)")
+    print(f"wrote {out / 'plan.json'}")
+    if not args.no_figure:
+        from swarmpath.plots.paths import plan_figure
+
+        file = plan_figure(scenario, out / "plan.png", final=final, raw=result.stage("raw").W,
+                           shortcut=result.stage("shortcut").W, tree=result.tree if args.tree else None,
+                           title=f"{scenario.name}: {scenario.n} MAVs, seed {args.seed}")
+        print(f"wrote {file}")
+    return 0
+
+
+def _experiment(args: argparse.Namespace) -> int:
+    from swarmpath.experiments.runner import Experiment, run_batch
+    from swarmpath.pipeline import SmoothingConfig
+
+    if args.trajectories < 1:
+        raise SwarmpathError(f"--trajectories must be >= 1 (got {args.trajectories})")
+    if args.repeats < 1:
+        raise SwarmpathError(f"--repeats must be >= 1 (got {args.repeats})")
+    smoothing = SmoothingConfig(min_points=args.min_points, shortcut_iterations=args.shortcut_iterations,
+                                optimizer=args.optimizer)
+    planner_options = {k: getattr(args, k) for k in PLANNER_OPTIONS if getattr(args, k) is not None}
+    experiments = [Experiment(label=label, scenario_text=text, trajectories=args.trajectories, repeats=args.repeats,
+                              seed=args.seed, planner_options=planner_options, smoothing=smoothing)
+                   for label, text in _scenario_texts(args.scenarios)]
+    counts = _run_batches(args, run_batch, experiments)
+    print(f"{args.db}: {counts['runs']} runs done, {counts['skipped']} already there, {counts['failed']} failed")
+    return 0
+
+
+def _scenario_texts(names: list[str]) -> list[tuple[str, str]]:
+    """(label, file text) of each scenario, validated here so errors name the file."""
+    from swarmpath.scenario.io import load_scenario
+
+    out = []
+    for name in names:
+        path = resolve_scenario(name)
+        load_scenario(path)
+        out.append((str(path), path.read_text(encoding="utf-8")))
+    return out
+
+
+def _run_batches(args: argparse.Namespace, runner, batches) -> dict:
+    """Open the database and the executor, run, and close both."""
+    from swarmpath.experiments.executors import make_executor
+    from swarmpath.experiments.store import open_store
+
+    with open_store(args.db) as store:
+        executor = make_executor(workers=args.workers, scheduler=args.scheduler)
+        try:
+            return runner(batches, store, executor, progress=not args.quiet)
+        finally:
+            executor.close()
+
+
+def _reliability(args: argparse.Namespace) -> int:
+    from swarmpath.experiments.reliability import Reliability, run_reliability
+    from swarmpath.timing.parametrise import PROFILES
+
+    for name, value in (("--runs", args.runs), ("--plans", args.plans), ("--chunk", args.chunk)):
+        if value < 1:
+            raise SwarmpathError(f"{name} must be >= 1 (got {value})")
+    if not 0 <= args.severity <= 1:
+        raise SwarmpathError(f"--severity must be in [0, 1] (got {args.severity:g})")
+    profiles = tuple(p.strip() for p in args.profiles.split(","))
+    unknown = [p for p in profiles if p not in PROFILES]
+    if unknown:
+        raise SwarmpathError(f"--profiles: unknown profile {unknown[0]!r} (known: {', '.join(PROFILES)})")
+    planner_options = {k: getattr(args, k) for k in PLANNER_OPTIONS if getattr(args, k) is not None}
+    batches = [Reliability(label=label, scenario_text=text, plans=args.plans, runs=args.runs, profiles=profiles,
+                           vehicle=args.vehicle, severity=args.severity, seed=args.seed, chunk=args.chunk,
+                           planner_options=planner_options)
+               for label, text in _scenario_texts(args.scenarios)]
+    counts = _run_batches(args, run_reliability, batches)
+    print(f"{args.db}: {counts['runs']} flights done, {counts['skipped']} already there, {counts['failed']} failed")
+    return 0
+
+
+def _report(args: argparse.Namespace) -> int:
+    from swarmpath.experiments.report import reliability_summary, summary, write_report
+    from swarmpath.experiments.store import open_store
+
+    out = Path(args.out)
+    _make_folder(out)
+    with open_store(args.db, must_exist=True) as store:
+        files = write_report(store, out, trajectory=args.trajectory)
+        tables = [summary(store), reliability_summary(store)]
+    for header, rows in tables:
+        if rows:
+            print(" | ".join(header))
+            for row in rows:
+                print(" | ".join(str(c) for c in row))
+    print(f"wrote {len(files)} files to {out}")
+    return 0
+
+
+def _pair(text: str) -> tuple[float, float]:
+    try:
+        x, y = (float(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected two numbers as X,Y (got {text!r})") from None
+    return x, y
+
+
+def _simulate(args: argparse.Namespace) -> int:
+    from swarmpath.simulation import Disturbance, fly, judge, load_flight
+    from swarmpath.plots.flight import flight_figures
+
+    scenario, plan, checker = _load_feasible(args)
+    out = Path(args.out)
+    _make_folder(out)
+    disturbance = Disturbance(wind=args.wind, gust=args.gust, gust_frequency=args.gust_frequency,
+                              gust_spread=args.gust_spread, start_offset=args.start_offset,
+                              mass_error=args.mass_error, mass_spread=args.mass_spread)
+    profile = args.profile or plan.meta.get("timing", {}).get("profile", "smooth")
+    result = fly(scenario, plan.waypoints, profile=profile, vehicle=args.vehicle, disturbance=disturbance,
+                 seed=args.seed, engine=args.engine, workers=args.workers, out=out)
+    state = "no violation" if result["feasible"] else f"{result['n_violations']} violations"
+    print(f"{scenario.name}: {args.vehicle}, {profile} profile, {result['duration']:.1f} s flown: {state}")
+    sep_t = result["min_separation_time"]
+    print(f"  min separation  {result['min_separation']:.3f} m (planned {result['planned_min_separation']:.3f} m, "
+          f"limit {scenario.constraints.min_separation:g} m) at t={sep_t:.2f} s, MAVs {result['min_separation_pair']}")
+    print(f"  localized       {100 * result['localized_share']:.1f} % of the time")
+    if result.get("min_clearance") is not None:
+        print(f"  min clearance   {result['min_clearance']:.3f} m to obstacles")
+    errors = ", ".join(f"{e:.3f}" for e in result["max_tracking_error"])
+    print(f"  tracking error  max per MAV [m]: {errors}")
+    for v in result["violations"][:10]:
+        print(f"  - {v['text']}")
+    flight = load_flight(out)
+    for f in flight_figures(flight, scenario, out, report=judge(flight, checker), animate=not args.no_animation):
+        print(f"wrote {f}")
+    return 0 if result["feasible"] else 1
+
+
+def _plot(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from swarmpath.plots.paths import plan_figure
+    from swarmpath.scenario.io import load_plan, load_scenario
+
+    scenario = load_scenario(resolve_scenario(args.scenario))
+    plan = load_plan(args.plan, scenario)
+    tree = None
+    if args.tree:
+        tree_file = Path(args.plan).parent / plan.meta.get("tree_file", "tree.npz")
+        if not tree_file.exists():
+            raise SwarmpathError(f"{tree_file}: no such file (written by swarmpath run beside plan.json)")
+        with np.load(tree_file) as data:
+            tree = (data["nodes"], data["parent"])
+    meta = plan.meta
+    raw = np.asarray(meta["raw_path"]) if "raw_path" in meta else None
+    short = np.asarray(meta["shortcut_path"]) if "shortcut_path" in meta else None
+    out = Path(args.out) if args.out else Path(args.plan).with_suffix(".png")
+    print(f"wrote {plan_figure(scenario, out, final=plan.waypoints, raw=raw, shortcut=short, tree=tree)}")
+    return 0
+
+
+def _make_folder(path: Path) -> None:
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise SwarmpathError(f"{path}: cannot create the output folder ({exc.strerror})") from None
+
+
+PLANNER_OPTIONS = ("step", "branching", "heading_spread", "iterations", "coverage_start", "goal_bias")
+
+
 def _time(args: argparse.Namespace) -> int:
     from swarmpath.scenario.io import save_plan
     from swarmpath.timing.schedule import schedule
@@ -118,6 +332,26 @@ def format_report(report: dict) -> str:
     return "\n".join(lines)
 
 
+def _planner_options(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("planner (override the scenario's planner: section)")
+    g.add_argument("--step", type=float, help="step length d of every MAV, m (default 1.0)")
+    g.add_argument("--branching", type=int, help="candidate steps per MAV, the thesis's BF (default 5)")
+    g.add_argument("--heading-spread", dest="heading_spread", type=float,
+                   help="half fan of candidate headings, rad (default pi/4)")
+    g.add_argument("--iterations", type=int, help="iteration budget (default 6000)")
+    g.add_argument("--coverage-start", dest="coverage_start", type=int,
+                   help="first iteration of the coverage phase (default 0)")
+    g.add_argument("--goal-bias", dest="goal_bias", type=float, help="share of samples drawn in goal areas (default 0)")
+
+
+def _smoothing_options(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("smoothing")
+    g.add_argument("--min-points", type=int, default=3, help="stop shortcutting at this many configurations (3)")
+    g.add_argument("--shortcut-iterations", type=int, default=1000, help="shortcut attempts (1000)")
+    g.add_argument("--optimizer", choices=("fast", "nelder-mead"), default="fast",
+                   help="length minimiser: fast (constrained, certified) or the thesis's nelder-mead")
+
+
 def _scenario_and_plan(p: argparse.ArgumentParser, plan_help: str) -> None:
     p.add_argument("scenario", help="scenario file (YAML or JSON) or bundled scenario name")
     p.add_argument("plan", help=plan_help)
@@ -131,12 +365,88 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"swarmpath {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
+    from swarmpath.timing.parametrise import PROFILES
+
+    p = sub.add_parser("run", help="plan, shortcut and minimise; write DIR/plan.json and DIR/plan.png")
+    p.add_argument("scenario", help="scenario file (YAML or JSON) or bundled scenario name")
+    p.add_argument("--out", required=True, metavar="DIR", help="output folder")
+    p.add_argument("--seed", type=int, default=0, help="random seed (same seed, same plan)")
+    _planner_options(p)
+    _smoothing_options(p)
+    g = p.add_argument_group("timing and output")
+    g.add_argument("--profile", choices=PROFILES, default="smooth", help="speed profile for times and samples")
+    g.add_argument("--tree", action="store_true", help="draw the RRT tree in plan.png")
+    g.add_argument("--no-figure", action="store_true", help="do not draw plan.png")
+    p.set_defaults(func=_run)
+
+    p = sub.add_parser("simulate", help="fly a plan with RotorPy quadrotor dynamics and judge the flight")
+    _scenario_and_plan(p, "plan file (its waypoints are timed with --profile)")
+    p.add_argument("--out", required=True, metavar="DIR", help="flight.npz, flight.json and figures go here")
+    p.add_argument("--vehicle", choices=("crazyflie", "hummingbird"), default="crazyflie")
+    p.add_argument("--profile", choices=PROFILES, help="timing profile (default: the plan's own, else smooth)")
+    p.add_argument("--seed", type=int, default=0, help="seed of start offsets and mass errors")
+    g = p.add_argument_group("disturbances (defaults: calm air, exact hardware)")
+    g.add_argument("--wind", type=_pair, default=(0.0, 0.0), metavar="WX,WY", help="constant wind, m/s (speed <= 10)")
+    g.add_argument("--gust", type=_pair, default=(0.0, 0.0), metavar="AX,AY", help="sinusoidal gust amplitudes, m/s (<= 5)")
+    g.add_argument("--gust-frequency", type=float, default=0.2, help="gust frequency, Hz (0.01 to 2; 0.2)")
+    g.add_argument("--gust-spread", type=float, default=0.0, help="per-MAV gust phase spread, share of a period (0 to 1)")
+    g.add_argument("--start-offset", type=float, default=0.0, help="std of each MAV's start error, m (0 to 0.5)")
+    g.add_argument("--mass-error", type=float, default=0.0, help="mass error of every MAV, fraction (-0.3 to 0.3)")
+    g.add_argument("--mass-spread", type=float, default=0.0, help="per-MAV uniform mass error, fraction (0 to 0.3)")
+    g = p.add_argument_group("engine")
+    g.add_argument("--engine", choices=("auto", "per-mav", "batched"), default="auto",
+                   help="RotorPy per-MAV stepping or batched (torch); auto picks by team size")
+    g.add_argument("--workers", type=int, default=1, help="processes splitting the MAVs (1)")
+    g.add_argument("--no-animation", action="store_true", help="skip flight.gif")
+    p.set_defaults(func=_simulate)
+
+    p = sub.add_parser("experiment", help="batch runs of the thesis's protocol, stored in SQLite (resumable)")
+    p.add_argument("scenarios", nargs="+", metavar="SCENARIO", help="scenario files or bundled names")
+    p.add_argument("--trajectories", type=int, default=20, help="planner seeds per map (20)")
+    p.add_argument("--repeats", type=int, default=10, help="shortcut + minimise repeats per trajectory (10)")
+    p.add_argument("--db", required=True, help="SQLite results database (created if missing)")
+    p.add_argument("--seed", type=int, default=0, help="base seed")
+    p.add_argument("--workers", type=int, help="local worker processes (default: CPU count; 0 runs inline)")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="run on an existing Dask cluster, e.g. tcp://host:8786")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    _smoothing_options(p)
+    _planner_options(p)
+    p.set_defaults(func=_experiment)
+
+    p = sub.add_parser("reliability", help="fly planned missions under random disturbances; success statistics in SQLite")
+    p.add_argument("scenarios", nargs="+", metavar="SCENARIO", help="scenario files or bundled names")
+    p.add_argument("--runs", type=int, default=200, help="flights per plan and profile (200)")
+    p.add_argument("--plans", type=int, default=1, help="planner seeds per map (1)")
+    p.add_argument("--profiles", default="constant,stop,blend", help="timing profiles, comma-separated")
+    p.add_argument("--vehicle", choices=("crazyflie", "hummingbird"), default="crazyflie")
+    p.add_argument("--severity", type=float, default=1.0,
+                   help="disturbance severity in [0, 1]: at 1 wind up to 6 m/s, gusts up to 2 m/s, 0.2 m start "
+                        "errors, +-20 %% mass error")
+    p.add_argument("--chunk", type=int, default=25, help="flights simulated together per task (25)")
+    p.add_argument("--db", required=True, help="SQLite results database (created if missing)")
+    p.add_argument("--seed", type=int, default=0, help="base seed")
+    p.add_argument("--workers", type=int, help="local worker processes (default: CPU count; 0 runs inline)")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="run on an existing Dask cluster")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    _planner_options(p)
+    p.set_defaults(func=_reliability)
+
+    p = sub.add_parser("report", help="tables (Markdown, CSV) and figures from a results database")
+    p.add_argument("db", help="SQLite results database")
+    p.add_argument("--out", required=True, metavar="DIR")
+    p.add_argument("--trajectory", type=int, default=0, help="trajectory shown in the Table 5.1 layout (0)")
+    p.set_defaults(func=_report)
+
+    p = sub.add_parser("plot", help="draw a plan over its map (PNG)")
+    _scenario_and_plan(p, "plan file")
+    p.add_argument("--tree", action="store_true", help="also draw the RRT tree (tree.npz beside the plan)")
+    p.add_argument("--out", help="PNG file (default: the plan's name with .png)")
+    p.set_defaults(func=_plot)
+
     p = sub.add_parser("verify", help="check a plan exactly against its scenario and print its metrics")
     _scenario_and_plan(p, "plan file (JSON, swarmpath.plan/1)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_verify)
-
-    from swarmpath.timing.parametrise import PROFILES
 
     p = sub.add_parser("time", help="time a plan: fill its times and samples (FORMATS.md)")
     _scenario_and_plan(p, "plan file; rewritten in place unless --out is given")

@@ -154,17 +154,24 @@ def read_mapping(path: str | os.PathLike, label: str | None = None) -> Mapping[s
         raise SwarmpathError(f"{label}: no such file") from None
     except (OSError, UnicodeDecodeError) as exc:
         raise SwarmpathError(f"{label}: cannot read ({exc.__class__.__name__}: {exc})") from None
+    return parse_mapping(text, label, json_text=str(path).endswith(".json"))
+
+
+def parse_mapping(text: str, label: str, *, json_text: bool = False) -> Mapping[str, Any]:
+    """Parse YAML (or JSON) text into a mapping; SwarmpathError naming ``label`` on failure."""
     try:
-        if str(path).endswith(".json"):
-            data = json.loads(text)
-        else:
-            data = yaml.safe_load(text)
+        data = json.loads(text) if json_text else yaml.safe_load(text)
     except (json.JSONDecodeError, yaml.YAMLError) as exc:
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else exc.__class__.__name__
-        raise SwarmpathError(f"{label}: not valid {'JSON' if str(path).endswith('.json') else 'YAML'} ({first})") from None
+        raise SwarmpathError(f"{label}: not valid {'JSON' if json_text else 'YAML'} ({first})") from None
     if not isinstance(data, Mapping):
         raise SwarmpathError(f"{label}: must hold a mapping at the top level (got {type(data).__name__})")
     return data
+
+
+def scenario_from_text(text: str, label: str) -> Scenario:
+    """A scenario from the text of its file (how worker processes rebuild it)."""
+    return scenario_from_mapping(parse_mapping(text, label), label=label, default_name=Path(label).stem)
 
 
 def load_scenario(path: str | os.PathLike) -> Scenario:
@@ -399,19 +406,22 @@ def plan_to_mapping(plan: Plan) -> dict[str, Any]:
         out["times"] = np.asarray(plan.times).tolist()
     if plan.samples_t is not None:
         out["samples"] = {"t": np.asarray(plan.samples_t).tolist(), "positions": np.asarray(plan.samples_positions).tolist()}
-    out["meta"] = _jsonable(plan.meta)
+    out["meta"] = jsonable(plan.meta)
     return out
 
 
-def _jsonable(value: Any) -> Any:
+def jsonable(value: Any) -> Any:
+    """Plain JSON values: arrays to lists, numpy scalars to Python, non-finite floats to None."""
     if isinstance(value, Mapping):
-        return {str(k): _jsonable(v) for k, v in value.items()}
+        return {str(k): jsonable(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
-        return [_jsonable(v) for v in value]
+        return [jsonable(v) for v in value]
     if isinstance(value, np.ndarray):
-        return value.tolist()
+        return jsonable(value.tolist())
     if isinstance(value, np.generic):
-        return value.item()
+        value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
     return value
 
 

@@ -1,0 +1,1 @@
+"""Batch experiments: SQLite store, runners (local or Dask), reports."""

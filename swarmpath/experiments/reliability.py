@@ -1,0 +1,170 @@
+"""Statistical reliability: plans flown with quadrotor dynamics under random disturbances.
+
+For each map, ``plans`` planner seeds each give a final (shortcut and minimised) path;
+each path is timed with every profile and flown ``runs`` times, draw j of the
+disturbances being the same for every profile (paired comparison). Draws are simulated
+in chunks (RotorPy's batched engine steps a chunk together); each finished chunk is
+committed at once, and a batch started again skips the runs already stored.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from swarmpath.errors import SwarmpathError
+from swarmpath.experiments.executors import Executor
+from swarmpath.experiments.store import Store
+
+
+@dataclass(frozen=True)
+class Reliability:
+    """One map's reliability batch."""
+
+    label: str
+    scenario_text: str
+    plans: int
+    runs: int
+    profiles: tuple[str, ...] = ("constant", "stop", "blend")
+    vehicle: str = "crazyflie"
+    severity: float = 1.0
+    seed: int = 0
+    chunk: int = 25
+    planner_options: dict = field(default_factory=dict)
+
+    @property
+    def config(self) -> dict:
+        return {"seed": self.seed, "vehicle": self.vehicle, "severity": self.severity, "planner": self.planner_options}
+
+    @property
+    def key(self) -> str:
+        blob = json.dumps({"kind": "reliability", "scenario": self.scenario_text, **self.config}, sort_keys=True)
+        return hashlib.sha256(blob.encode()).hexdigest()[:20]
+
+    def sim_seed(self, t: int, j: int) -> int:
+        return int(np.random.SeedSequence([self.seed, t, j, 7]).generate_state(1)[0])
+
+
+def final_path_task(scenario_text: str, label: str, seed: int, planner_options: dict) -> dict:
+    """Worker: plan, shortcut and minimise with ``seed``; a ``trajectories`` row."""
+    from swarmpath import metrics, pipeline
+    from swarmpath.scenario.io import scenario_from_text
+
+    scenario = scenario_from_text(scenario_text, label)
+    try:
+        result = pipeline.run(scenario, seed=seed, planner_options=planner_options)
+    except SwarmpathError as exc:
+        return {"status": "failed", "message": str(exc)}
+    raw, final = result.stages[0].W, result.final.W
+    return {"status": "ok", "raw_path": json.dumps(raw.tolist()), "final_path": json.dumps(final.tolist()),
+            "original_length": metrics.length(raw), "raw_configurations": int(raw.shape[0]),
+            "plan_time": sum(s.time_s for s in result.stages),
+            "coverage": metrics.coverage(scenario, final[-1]), "coverage_value": metrics.coverage_value(scenario, final[-1])}
+
+
+def flight_task(scenario_text: str, label: str, final_path: str, profile: str, vehicle: str, severity: float,
+                seeds: list[int]) -> list[dict]:
+    """Worker: fly one timed plan under the disturbances drawn from ``seeds``; ``flights`` rows."""
+    from swarmpath.scenario.io import scenario_from_text
+    from swarmpath.simulation import Disturbance, fly_batch
+
+    scenario = scenario_from_text(scenario_text, label)
+    W = np.array(json.loads(final_path), dtype=float)
+    draws = [Disturbance.draw(np.random.default_rng(s), severity) for s in seeds]
+    results = fly_batch(scenario, W, profile=profile, vehicle=vehicle, disturbances=draws, seeds=seeds)
+    rows = []
+    for result in results:
+        first = result["violations"][0]["text"] if result["violations"] else None
+        rows.append({
+            "status": "ok", "disturbance": json.dumps(result["disturbance"]), "duration": result["plan_duration"],
+            "success": int(result["feasible"]), "violations": result["n_violations"], "first_violation": first,
+            "planned_min_separation": result["planned_min_separation"], "flown_min_separation": result["min_separation"],
+            "localized_share": result["localized_share"], "min_clearance": result["min_clearance"],
+            "max_tracking_error": result["worst_tracking_error"], "wall_time": result["wall_time_s"],
+        })
+    return rows
+
+
+def run_reliability(batches: list[Reliability], store: Store, executor: Executor, *, progress: bool = True) -> dict:
+    """Run every missing flight of ``batches``; returns counts."""
+    from tqdm import tqdm
+
+    pending: dict = {}
+    counts = {"runs": 0, "skipped": 0, "failed": 0}
+    total = sum(b.plans * b.runs * len(b.profiles) for b in batches)
+    bar = tqdm(total=total, unit="flight", disable=not progress, dynamic_ncols=True)
+
+    def submit_flights(b: Reliability, eid: int, t: int, final_path: str, done: set):
+        for profile in b.profiles:
+            todo = [j for j in range(b.runs) if (t, profile, j) not in done]
+            for start in range(0, len(todo), b.chunk):
+                part = todo[start:start + b.chunk]
+                f = executor.submit(flight_task, b.scenario_text, b.label, final_path, profile, b.vehicle, b.severity,
+                                    [b.sim_seed(t, j) for j in part])
+                pending[f] = ("flights", b, eid, t, (profile, part))
+
+    for b in batches:
+        eid = store.experiment(key=b.key, kind="reliability", scenario=_stem(b.label), scenario_text=b.scenario_text,
+                               config=b.config)
+        done = store.done("flights", eid, ("trajectory", "profile", "repeat"))
+        planned = {r["trajectory"]: r for r in store.rows(
+            "SELECT trajectory, status, final_path FROM trajectories WHERE experiment_id = ?", (eid,))}
+        for t in range(b.plans):
+            finished = sum((t, p, j) in done for p in b.profiles for j in range(b.runs))
+            counts["skipped"] += finished
+            bar.update(finished)
+            if t in planned and planned[t]["status"] != "ok":
+                bar.update(b.runs * len(b.profiles) - finished)
+                continue
+            if finished == b.runs * len(b.profiles):
+                continue
+            if t in planned:
+                submit_flights(b, eid, t, planned[t]["final_path"], done)
+            else:
+                f = executor.submit(final_path_task, b.scenario_text, b.label, b.seed + t, b.planner_options)
+                pending[f] = ("plan", b, eid, t, None)
+    try:
+        while pending:
+            for f in executor.wait_any(list(pending)):
+                kind, b, eid, t, extra = pending.pop(f)
+                result = f.result()
+                if kind == "plan":
+                    store.insert("trajectories", {"experiment_id": eid, "trajectory": t, "plan_seed": b.seed + t, **result})
+                    if result["status"] == "ok":
+                        submit_flights(b, eid, t, result["final_path"], set())
+                    else:
+                        counts["failed"] += b.runs * len(b.profiles)
+                        bar.update(b.runs * len(b.profiles))
+                    continue
+                profile, part = extra
+                rows = [{"experiment_id": eid, "trajectory": t, "profile": profile, "repeat": j, "plan_seed": b.seed + t,
+                         "sim_seed": b.sim_seed(t, j), **row} for j, row in zip(part, result)]
+                store.insert_many("flights", rows)
+                counts["runs"] += len(rows)
+                bar.update(len(rows))
+    finally:
+        bar.close()
+    return counts
+
+
+def _stem(label: str) -> str:
+    from pathlib import Path
+
+    return Path(label).stem
+
+
+def wilson(successes: int, n: int, z: float = 1.959963984540054) -> tuple[float, float]:
+    """95 % Wilson score interval of a success rate.
+
+    >>> [round(x, 4) for x in wilson(190, 200)]
+    [0.91, 0.9726]
+    """
+    if n == 0:
+        return (0.0, 1.0)
+    p = successes / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    return (float(centre - half), float(centre + half))

@@ -1,0 +1,139 @@
+"""Tables and figures from the experiments database; analysis reads SQLite, never re-plans."""
+
+from __future__ import annotations
+
+import csv
+import io
+from pathlib import Path
+
+import numpy as np
+
+from swarmpath.errors import SwarmpathError
+from swarmpath.experiments.store import Store
+from swarmpath.scenario.io import write_atomic
+
+
+def _median_iqr(values) -> str:
+    v = np.asarray([x for x in values if x is not None and np.isfinite(x)], dtype=float)
+    if v.size == 0:
+        return "-"
+    q1, med, q3 = np.percentile(v, [25, 50, 75])
+    return f"{med:.3f} [{q1:.3f}, {q3:.3f}]"
+
+
+def _write_table(out: Path, stem: str, header: list[str], rows: list[list], title: str) -> list[Path]:
+    buf = io.StringIO()
+    csv.writer(buf).writerows([header, *rows])
+    write_atomic(out / f"{stem}.csv", buf.getvalue())
+    md = [f"# {title}", "", "| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    md += ["| " + " | ".join(str(c) for c in row) + " |" for row in rows]
+    write_atomic(out / f"{stem}.md", "\n".join(md) + "\n")
+    return [out / f"{stem}.csv", out / f"{stem}.md"]
+
+
+def smoothing_experiments(store: Store) -> list:
+    return store.rows("SELECT * FROM experiments WHERE kind = 'smoothing' ORDER BY id")
+
+
+def runs_of(store: Store, eid: int) -> list:
+    return store.rows("SELECT * FROM runs WHERE experiment_id = ? AND status = 'ok' ORDER BY trajectory, repeat", (eid,))
+
+
+def summary(store: Store) -> tuple[list[str], list[list]]:
+    """Per experiment: counts and median [IQR] of the thesis's figures."""
+    header = ["scenario", "experiment", "trajectories", "runs", "failed", "feasible",
+              "minimised / original", "length / lower bound", "configurations after shortcut",
+              "minimising time s"]
+    rows = []
+    for e in smoothing_experiments(store):
+        runs = runs_of(store, e["id"])
+        failed = store.rows("SELECT COUNT(*) FROM runs WHERE experiment_id = ? AND status != 'ok'", (e["id"],))[0][0]
+        failed += store.rows("SELECT COUNT(*) FROM trajectories WHERE experiment_id = ? AND status != 'ok'", (e["id"],))[0][0]
+        trajectories = store.rows("SELECT COUNT(*) FROM trajectories WHERE experiment_id = ? AND status = 'ok'", (e["id"],))[0][0]
+        rows.append([
+            e["scenario"], e["key"][:8], trajectories, len(runs), failed,
+            f"{sum(r['feasible'] for r in runs)}/{len(runs)}",
+            _median_iqr(r["minimised_length"] / r["original_length"] for r in runs),
+            _median_iqr(r["minimised_length"] / r["lower_bound"] if r["lower_bound"] else None for r in runs),
+            _median_iqr(r["shortcut_configurations"] for r in runs),
+            _median_iqr(r["minimising_time"] for r in runs),
+        ])
+    return header, rows
+
+
+def table_51(store: Store, eid: int, trajectory: int) -> tuple[list[str], list[list]]:
+    """The thesis's Table 5.1 for one trajectory: one row per repeat."""
+    header = ["repeat", "original length m", "configurations after shortcut", "minimising time s", "minimised length m",
+              "length / lower bound"]
+    rows = [[r["repeat"], f"{r['original_length']:.2f}", r["shortcut_configurations"], f"{r['minimising_time']:.4f}",
+             f"{r['minimised_length']:.2f}", f"{r['minimised_length'] / r['lower_bound']:.4f}" if r["lower_bound"] else "-"]
+            for r in runs_of(store, eid) if r["trajectory"] == trajectory]
+    return header, rows
+
+
+def _quantile(values, q) -> str:
+    v = np.asarray([x for x in values if x is not None], dtype=float)
+    return f"{np.percentile(v, q):.3f}" if v.size else "-"
+
+
+def _first_rules(flights) -> str:
+    """How often each rule was the first broken, e.g. ``obstacles 12, separation 3``."""
+    from collections import Counter
+
+    counts = Counter(r["first_violation"].split(":")[0] for r in flights if r["first_violation"])
+    return ", ".join(f"{rule} {k}" for rule, k in counts.most_common()) or "-"
+
+
+def reliability_summary(store: Store) -> tuple[list[str], list[list]]:
+    """Per scenario and timing profile: success rate (95 % Wilson interval), flown
+    minimum separation, tracking error, and the margin the planner would need."""
+    from swarmpath.experiments.reliability import wilson
+
+    header = ["scenario", "profile", "runs", "success", "95 % interval", "min separation flown m: median [IQR]",
+              "5th pct", "tracking error m: median [IQR]", "95th pct", "margin needed m: median", "95th pct", "max",
+              "obstacle clearance m: 5th pct", "first broken rule", "mission s"]
+    rows = []
+    for e in store.rows("SELECT * FROM experiments WHERE kind = 'reliability' ORDER BY id"):
+        profiles = [r[0] for r in store.rows("SELECT DISTINCT profile FROM flights WHERE experiment_id = ? ORDER BY profile", (e["id"],))]
+        order = {"constant": 0, "stop": 1, "smooth": 2, "blend": 3}
+        for profile in sorted(profiles, key=lambda p: order.get(p, 9)):
+            f = store.rows("SELECT * FROM flights WHERE experiment_id = ? AND profile = ? AND status = 'ok'", (e["id"], profile))
+            n, ok = len(f), sum(r["success"] for r in f)
+            lo, hi = wilson(ok, n)
+            margin = [r["planned_min_separation"] - r["flown_min_separation"] for r in f]
+            rows.append([
+                e["scenario"], profile, n, f"{ok / n:.1%}" if n else "-", f"[{lo:.1%}, {hi:.1%}]",
+                _median_iqr(r["flown_min_separation"] for r in f), _quantile([r["flown_min_separation"] for r in f], 5),
+                _median_iqr(r["max_tracking_error"] for r in f), _quantile([r["max_tracking_error"] for r in f], 95),
+                _quantile(margin, 50), _quantile(margin, 95), f"{max(margin):.3f}" if margin else "-",
+                _quantile([r["min_clearance"] for r in f], 5), _first_rules(f),
+                _quantile([r["duration"] for r in f], 50),
+            ])
+    return header, rows
+
+
+def write_report(store: Store, out: Path, *, trajectory: int = 0) -> list[Path]:
+    """Markdown and CSV tables and PNG figures into ``out``; returns the files written."""
+    experiments = smoothing_experiments(store)
+    reliability = store.rows("SELECT id FROM experiments WHERE kind = 'reliability'")
+    if not experiments and not reliability:
+        raise SwarmpathError(f"{store.path}: holds no experiments yet")
+    out.mkdir(parents=True, exist_ok=True)
+    files = []
+    if reliability:
+        files += _write_table(out, "reliability", *reliability_summary(store),
+                              title="Reliability in simulation: success = no rule broken in flight")
+        from swarmpath.plots.stats import reliability_figures
+
+        files += reliability_figures(store, out)
+    if not experiments:
+        return files
+    files += _write_table(out, "summary", *summary(store), title="Shortcut and minimise: median [IQR] per scenario")
+    for e in experiments:
+        stem = f"table51-{e['scenario']}-{e['key'][:8]}"
+        files += _write_table(out, stem, *table_51(store, e["id"], trajectory),
+                              title=f"{e['scenario']}: trajectory {trajectory} (Table 5.1 layout)")
+    from swarmpath.plots.stats import experiment_figures
+
+    files += experiment_figures(store, experiments, out)
+    return files

@@ -1,0 +1,194 @@
+"""The experiments database (SQLite), after OMPL's benchmark database.
+
+Tables: ``experiments`` (one per distinct configuration: scenario content, parameters,
+package version, host), ``trajectories`` (one planned raw path per planner seed) and
+``runs`` (one shortcut + minimise per trajectory and repeat seed), and ``flights`` (one
+simulated flight per reliability run). Every row is committed as soon as it is known;
+uniqueness constraints make a resumed or concurrent batch skip what is done instead of
+duplicating it. WAL journal and a busy timeout let several batches share one file.
+"""
+
+from __future__ import annotations
+
+import json
+import socket
+import sqlite3
+from contextlib import closing
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Any, Iterable
+
+from swarmpath import __version__
+from swarmpath.errors import SwarmpathError
+
+SCHEMA = """
+CREATE TABLE IF NOT EXISTS experiments (
+    id INTEGER PRIMARY KEY,
+    key TEXT NOT NULL UNIQUE,
+    kind TEXT NOT NULL,
+    scenario TEXT NOT NULL,
+    scenario_text TEXT NOT NULL,
+    config TEXT NOT NULL,
+    version TEXT NOT NULL,
+    host TEXT NOT NULL,
+    created TEXT NOT NULL
+);
+CREATE TABLE IF NOT EXISTS trajectories (
+    id INTEGER PRIMARY KEY,
+    experiment_id INTEGER NOT NULL REFERENCES experiments(id),
+    trajectory INTEGER NOT NULL,
+    plan_seed INTEGER NOT NULL,
+    status TEXT NOT NULL,
+    message TEXT,
+    raw_path TEXT,
+    final_path TEXT,
+    original_length REAL,
+    raw_configurations INTEGER,
+    plan_iterations INTEGER,
+    plan_nodes INTEGER,
+    plan_checks INTEGER,
+    plan_time REAL,
+    coverage REAL,
+    coverage_value REAL,
+    created TEXT NOT NULL,
+    UNIQUE (experiment_id, trajectory)
+);
+CREATE TABLE IF NOT EXISTS runs (
+    id INTEGER PRIMARY KEY,
+    experiment_id INTEGER NOT NULL REFERENCES experiments(id),
+    trajectory INTEGER NOT NULL,
+    repeat INTEGER NOT NULL,
+    plan_seed INTEGER NOT NULL,
+    smooth_seed INTEGER NOT NULL,
+    status TEXT NOT NULL,
+    message TEXT,
+    original_length REAL,
+    raw_configurations INTEGER,
+    shortcut_configurations INTEGER,
+    shortcut_length REAL,
+    minimised_configurations INTEGER,
+    minimised_length REAL,
+    lower_bound REAL,
+    coverage REAL,
+    coverage_value REAL,
+    feasible INTEGER,
+    plan_time REAL,
+    shortcut_time REAL,
+    minimising_time REAL,
+    wall_time REAL,
+    final_path TEXT,
+    created TEXT NOT NULL,
+    UNIQUE (experiment_id, trajectory, repeat)
+);
+CREATE TABLE IF NOT EXISTS flights (
+    id INTEGER PRIMARY KEY,
+    experiment_id INTEGER NOT NULL REFERENCES experiments(id),
+    trajectory INTEGER NOT NULL,
+    profile TEXT NOT NULL,
+    repeat INTEGER NOT NULL,
+    plan_seed INTEGER NOT NULL,
+    sim_seed INTEGER NOT NULL,
+    status TEXT NOT NULL,
+    message TEXT,
+    disturbance TEXT,
+    duration REAL,
+    success INTEGER,
+    violations INTEGER,
+    first_violation TEXT,
+    planned_min_separation REAL,
+    flown_min_separation REAL,
+    localized_share REAL,
+    min_clearance REAL,
+    max_tracking_error REAL,
+    wall_time REAL,
+    created TEXT NOT NULL,
+    UNIQUE (experiment_id, trajectory, profile, repeat)
+);
+"""
+
+
+def now() -> str:
+    return datetime.now(timezone.utc).isoformat(timespec="seconds")
+
+
+class Store:
+    """One experiments database file; open with :func:`open_store`."""
+
+    def __init__(self, path: Path):
+        self.path = Path(path)
+        try:
+            self.db = sqlite3.connect(self.path, timeout=60.0, isolation_level=None)  # autocommit
+            self.db.execute("PRAGMA journal_mode=WAL")
+            self.db.execute("PRAGMA busy_timeout=60000")
+            self.db.executescript(SCHEMA)
+        except sqlite3.Error as exc:
+            raise SwarmpathError(f"{self.path}: cannot open the results database ({exc})") from None
+        self.db.row_factory = sqlite3.Row
+
+    def close(self) -> None:
+        self.db.close()
+
+    def __enter__(self) -> "Store":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    # ------------------------------------------------------------------ writing
+
+    def experiment(self, *, key: str, kind: str, scenario: str, scenario_text: str, config: dict) -> int:
+        """The id of the experiment with this key, created on first use."""
+        self.db.execute(
+            "INSERT OR IGNORE INTO experiments (key, kind, scenario, scenario_text, config, version, host, created)"
+            " VALUES (?, ?, ?, ?, ?, ?, ?, ?)",
+            (key, kind, scenario, scenario_text, json.dumps(config, sort_keys=True), __version__, socket.gethostname(), now()),
+        )
+        return int(self.db.execute("SELECT id FROM experiments WHERE key = ?", (key,)).fetchone()[0])
+
+    def insert(self, table: str, row: dict[str, Any]) -> bool:
+        """Insert one row and commit it; False if an equal key is already there (skipped)."""
+        row = {**row, "created": now()}
+        names = ", ".join(row)
+        marks = ", ".join("?" for _ in row)
+        cur = self.db.execute(f"INSERT OR IGNORE INTO {table} ({names}) VALUES ({marks})", list(row.values()))
+        return cur.rowcount == 1
+
+    def insert_many(self, table: str, rows: list[dict[str, Any]]) -> int:
+        """Insert rows in one transaction (all or none); returns how many were new."""
+        if not rows:
+            return 0
+        stamp = now()
+        names = list(rows[0]) + ["created"]
+        sql = f"INSERT OR IGNORE INTO {table} ({', '.join(names)}) VALUES ({', '.join('?' for _ in names)})"
+        with self.db:  # BEGIN ... COMMIT
+            self.db.execute("BEGIN IMMEDIATE")
+            before = self.db.total_changes
+            self.db.executemany(sql, [[*r.values(), stamp] for r in rows])
+            return self.db.total_changes - before
+
+    # ------------------------------------------------------------------ reading
+
+    def done(self, table: str, experiment_id: int, columns: Iterable[str]) -> set[tuple]:
+        cols = ", ".join(columns)
+        rows = self.db.execute(f"SELECT {cols} FROM {table} WHERE experiment_id = ?", (experiment_id,))
+        return {tuple(r) for r in rows}
+
+    def rows(self, sql: str, params: tuple = ()) -> list[sqlite3.Row]:
+        return list(self.db.execute(sql, params))
+
+
+def open_store(path: str | Path, *, must_exist: bool = False) -> Store:
+    """Open (or create) the database at ``path``, with a one-line error if it cannot be."""
+    path = Path(path)
+    if must_exist and not path.exists():
+        raise SwarmpathError(f"{path}: no such results database")
+    if not path.parent.exists():
+        raise SwarmpathError(f"{path}: folder {path.parent} does not exist")
+    if path.exists() and path.is_dir():
+        raise SwarmpathError(f"{path}: is a folder, not a database file")
+    try:
+        with closing(sqlite3.connect(path, timeout=1.0)) as probe:
+            probe.execute("PRAGMA schema_version").fetchone()
+    except sqlite3.DatabaseError as exc:
+        raise SwarmpathError(f"{path}: not a usable SQLite database ({exc})") from None
+    return Store(path)

@@ -1,0 +1,219 @@
+"""Exact length minimisation by interior-point rounds, each certified by the checker.
+
+Hobza (2015, section 4.3) minimised the team's length with Nelder-Mead and a NaN
+penalty. Here each round
+
+1. builds a smooth model of the problem around the last certified path
+   (:class:`~swarmpath.optimisation.model.LengthModel`: length objective, box bounds,
+   closed-form separation along each segment, localization edges kept at both ends of
+   each segment, clearance of MAV segments from convex obstacle pieces; analytic first
+   and second derivatives; a trust region),
+2. solves it by a primal-dual log-barrier Newton method
+   (:func:`~swarmpath.optimisation.barrier.solve_barrier`),
+3. lets the exact checker judge the result: a candidate it rejects is backed off towards
+   the certified path segment by segment (:func:`~swarmpath.optimisation.refine.back_off`)
+   and the trust radius shrinks,
+4. inserts a configuration where a MAV's segment presses on an obstacle corner or on
+   another MAV mid-segment, so that the path can bend there in the next round.
+
+At the end, configurations whose neighbours the checker joins directly are pruned.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from swarmpath import metrics
+from swarmpath.geometry.feasibility import FeasibilityChecker
+from swarmpath.optimisation.barrier import solve_barrier
+from swarmpath.optimisation.features import ConvexPieces, convex_pieces
+from swarmpath.optimisation.model import LengthModel, localization_edges
+from swarmpath.optimisation.refine import back_off, prune, split_for_localization, subdivide
+from swarmpath.optimisation.result import OptimisationResult, Status
+
+#: Barrier weight of the first round (the objective is scaled to about 1) ...
+_MU_FIRST = 1e-3
+#: ... and of later rounds, which start next to their active constraints.
+_MU_LATER = 1e-6
+#: A contact is worth a new configuration when relaxing it by 1 m would save this
+#: much length, m (its dual estimate).
+_MIN_FORCE = 1e-3
+
+
+def minimise_fast(
+    W: np.ndarray,
+    checker: FeasibilityChecker,
+    *,
+    max_rounds: int = 12,
+    trust: float = 4.0,
+    margin: float = 1e-4,
+    tol: float = 1e-4,
+    insert: bool = True,
+    max_configs: int | None = None,
+    contact: float = 1e-2,
+    max_newton: int = 150,
+    step_cap: float = 1.0,
+    time_limit_s: float | None = None,
+) -> OptimisationResult:
+    """Minimise the team's length, start and end fixed, every rule kept exactly.
+
+    Parameters
+    ----------
+    W : (r, n, 2) array
+        feasible joint path, m; not modified.
+    checker : FeasibilityChecker
+        certifies every path kept.
+    max_rounds : int
+        most rounds (each one barrier solve and one certification).
+    trust : float
+        initial trust radius, m: how far a coordinate may move in one round.
+    margin : float
+        safety margin added to every distance limit of the model, m.
+    tol : float
+        stop when a round that inserted nothing shortened the path by less than
+        ``tol`` times its length.
+    insert : bool
+        insert configurations where segments press on obstacles or on other MAVs
+        mid-segment, and prune redundant ones at the end.
+    max_configs : int, optional
+        most configurations the path may grow to; default ``2 r + 8``.
+    contact : float
+        a constraint within this much of its limit counts as pressing, m.
+    max_newton : int
+        Newton steps per round.
+    step_cap : float
+        most a MAV position moves in one Newton step, m.
+    time_limit_s : float, optional
+        stop after the round that crosses this wall-clock budget, s.
+
+    Returns
+    -------
+    OptimisationResult
+        the path is certified by the checker and never longer than the input;
+        ``n_iter`` counts rounds.
+
+    Raises
+    ------
+    ValueError
+        if ``W`` is not a (r, n, 2) path feasible for ``checker``.
+    """
+    t0 = time.perf_counter()
+    W = np.array(W, dtype=float)
+    checks0 = checker.n_motion_checks
+    if W.ndim != 3 or W.shape[1:] != (checker.n, 2):
+        raise ValueError(f"W must have shape (r, {checker.n}, 2), got {W.shape}")
+    if not checker.is_valid_path(W):
+        raise ValueError("W is infeasible: the minimiser needs a certified path to start from")
+    before = metrics.length(W)
+    max_configs = max_configs or 2 * W.shape[0] + 8
+
+    def result(best, status, message, rounds):
+        return OptimisationResult(
+            W=best,
+            success=status is Status.CONVERGED,
+            status=status,
+            message=message,
+            n_iter=rounds,
+            n_motion_checks=checker.n_motion_checks - checks0,
+            time_s=time.perf_counter() - t0,
+            length_before=before,
+            length_after=metrics.length(best),
+        )
+
+    if W.shape[0] <= 2:
+        return result(W, Status.NO_IMPROVEMENT, "no interior configuration to move", 0)
+    pieces = convex_pieces(checker)
+    cert = W
+    status, message, rounds = Status.MAX_ITERATIONS, f"stopped after {max_rounds} rounds", 0
+    for rounds in range(1, max_rounds + 1):
+        # The first round also inserts where the input already presses (shortcuts
+        # tend to graze obstacle corners); later ones insert where the solve pressed.
+        cert, model = _round_model(
+            cert, checker, pieces, trust=trust, margin=margin,
+            contact=contact if insert and rounds == 1 else None, max_configs=max_configs,
+        )
+        if model is None:
+            status, message = Status.CONVERGED, f"no localization graph to keep after {rounds - 1} rounds"
+            break
+        solved = solve_barrier(
+            model, mu0=_MU_FIRST if rounds == 1 else _MU_LATER, max_newton=max_newton, step_cap=step_cap
+        )
+        candidate = model.path(solved.x)
+        kept = back_off(cert, candidate, checker)
+        if kept is not candidate:
+            trust *= 0.5
+        gain = metrics.length(cert) - metrics.length(kept)
+        if gain > 0:
+            cert = kept
+        finer = cert
+        if insert and cert.shape[0] < max_configs:
+            found = model.contacts(solved.x, within=contact, z=solved.z, min_force=_MIN_FORCE)
+            finer = _subdivided(cert, checker, found, max_configs)
+        if gain <= tol * metrics.length(cert) and finer is cert and not solved.guarded:
+            status, message = Status.CONVERGED, f"converged in {rounds} rounds"
+            break
+        cert = finer
+        if time_limit_s is not None and time.perf_counter() - t0 > time_limit_s:
+            status, message = Status.TIME_LIMIT, f"time limit after {rounds} rounds"
+            break
+    if insert:
+        cert = prune(cert, checker)
+    # Every path kept was certified on the way; one last word from the checker costs
+    # one call and makes the promise independent of the bookkeeping above.
+    if metrics.length(cert) >= before or not checker.is_valid_path(cert):
+        return result(W, Status.NO_IMPROVEMENT, "nothing shorter was certified", rounds)
+    return result(cert, status, message, rounds)
+
+
+def _round_model(
+    cert: np.ndarray,
+    checker: FeasibilityChecker,
+    pieces: ConvexPieces,
+    *,
+    trust: float,
+    margin: float,
+    contact: float | None,
+    max_configs: int,
+) -> tuple[np.ndarray, LengthModel | None]:
+    """The path and model of the next round, after the splits (and insertions) it needs.
+
+    Segments whose localization relies on edges that change along them are split first.
+    With ``contact``, configurations are inserted where the path already presses
+    within ``contact`` of a limit mid-segment. Returns ``(cert, None)`` when no
+    localization graph can be kept (rule 4 would be beyond the model).
+    """
+    graph = localization_edges(cert, checker)
+    if graph is None:
+        finer = split_for_localization(cert, checker)
+        graph = localization_edges(finer, checker) if checker.is_valid_path(finer) else None
+        if graph is None:
+            return cert, None
+        cert = finer
+    model = LengthModel(cert, checker, pieces, graph, trust=trust, margin=margin)
+    if contact is None:
+        return cert, model
+    finer = _subdivided(cert, checker, model.contacts(model.x0, within=contact), max_configs)
+    graph = localization_edges(finer, checker) if finer is not cert else None
+    if graph is None:
+        return cert, model
+    return finer, LengthModel(finer, checker, pieces, graph, trust=trust, margin=margin)
+
+
+def _subdivided(cert: np.ndarray, checker: FeasibilityChecker, found, max_configs: int) -> np.ndarray:
+    """``cert`` with configurations inserted at the contacts found, most pressing first.
+
+    Returns ``cert`` itself when there is nothing (or no room) to insert, or when
+    rounding would make the subdivided path fail the checker.
+    """
+    room = max_configs - cert.shape[0]
+    found = sorted(found)[: max(room, 0)]
+    if not found:
+        return cert
+    cuts: dict[int, list[float]] = {}
+    for _, k, s in found:
+        cuts.setdefault(k, []).append(s)
+    finer = subdivide(cert, cuts)
+    # Subdividing keeps the motion, but rounding must not make it fail the checker.
+    return finer if finer.shape[0] > cert.shape[0] and checker.is_valid_path(finer) else cert

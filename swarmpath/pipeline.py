@@ -1,0 +1,130 @@
+"""The whole job: plan, shortcut, minimise (and time), one stage after the other.
+
+Each stage is a pure function of the path before it and its own seed; every stage's
+output is certified by the one feasibility checker before it is passed on, so a bug in
+a stage surfaces here as an error rather than as an infeasible plan.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from swarmpath import metrics
+from swarmpath.errors import SwarmpathError
+from swarmpath.geometry.feasibility import FeasibilityChecker
+from swarmpath.geometry.visibility import ShortestPaths
+from swarmpath.scenario.model import Scenario
+
+
+@dataclass(frozen=True)
+class SmoothingConfig:
+    """Options of the shortcut and minimise stages (Hobza 2015, sections 4.2 and 4.3).
+
+    min_points, the thesis's NumPoints: shortcutting stops at this many configurations;
+    shortcut_iterations, its attempt budget; optimizer, 'fast' or 'nelder-mead'.
+    """
+
+    min_points: int = 3
+    shortcut_iterations: int = 1000
+    optimizer: str = "fast"
+
+    def __post_init__(self):
+        if self.min_points < 2:
+            raise SwarmpathError(f"--min-points must be >= 2 (got {self.min_points})")
+        if self.shortcut_iterations < 0:
+            raise SwarmpathError(f"--shortcut-iterations must be >= 0 (got {self.shortcut_iterations})")
+        if self.optimizer not in ("fast", "nelder-mead"):
+            raise SwarmpathError(f"--optimizer must be fast or nelder-mead (got {self.optimizer!r})")
+
+
+@dataclass(frozen=True)
+class Stage:
+    """One stage's path and figures: name, W (r, n, 2), length m, time_s."""
+
+    name: str
+    W: np.ndarray
+    length: float
+    time_s: float
+    info: dict = field(default_factory=dict)
+
+    @property
+    def configurations(self) -> int:
+        return int(self.W.shape[0])
+
+
+@dataclass(frozen=True)
+class RunResult:
+    """All stages of one run, the lower bound of the final path, and the planner's tree."""
+
+    stages: tuple[Stage, ...]
+    lower_bound: float
+    tree: tuple[np.ndarray, np.ndarray]
+
+    @property
+    def final(self) -> Stage:
+        return self.stages[-1]
+
+    def stage(self, name: str) -> Stage:
+        return next(s for s in self.stages if s.name == name)
+
+
+def plan_stage(scenario: Scenario, checker: FeasibilityChecker, *, seed: int, planner_options: dict | None = None):
+    """The raw RRT path (a :class:`~swarmpath.planning.PlanResult`)."""
+    from swarmpath.planning import PlannerConfig, plan
+
+    config = PlannerConfig.from_scenario(scenario, **(planner_options or {}))
+    result = plan(scenario, checker, rng=np.random.default_rng(seed), config=config)
+    _certify(checker, result.W, "planner")
+    return result
+
+
+def smooth_stages(W: np.ndarray, checker: FeasibilityChecker, *, seed: int, config: SmoothingConfig) -> tuple[Stage, Stage]:
+    """Shortcut then minimise the raw path W; both results certified."""
+    from swarmpath.optimisation import optimise_length
+    from swarmpath.smoothing import shortcut
+
+    short = shortcut(W, checker, rng=np.random.default_rng(seed), min_points=config.min_points,
+                     max_iters=config.shortcut_iterations)
+    _certify(checker, short.W, "shortcut")
+    best = optimise_length(short.W, checker, method=config.optimizer)
+    _certify(checker, best.W, "minimise")
+    return (
+        Stage("shortcut", short.W, metrics.length(short.W), short.time_s,
+              {"accepted": short.n_accepted, "permuted": short.n_permuted, "checks": short.n_motion_checks}),
+        Stage("minimised", best.W, metrics.length(best.W), best.time_s,
+              {"optimizer": config.optimizer, "status": best.status.name, "iterations": best.n_iter,
+               "checks": best.n_motion_checks}),
+    )
+
+
+def run(scenario: Scenario, *, seed: int = 0, planner_options: dict | None = None,
+        smoothing: SmoothingConfig = SmoothingConfig(), checker: FeasibilityChecker | None = None) -> RunResult:
+    """Plan, shortcut and minimise with one seed (the shortcut stage draws from ``seed + 1``)."""
+    checker = checker or FeasibilityChecker(scenario)
+    planned = plan_stage(scenario, checker, seed=seed, planner_options=planner_options)
+    raw = Stage("raw", planned.W, metrics.length(planned.W), planned.time_s,
+                {"iterations": planned.iterations, "nodes": planned.nodes, "checks": planned.checks,
+                 "status": planned.status.name})
+    stages = (raw, *smooth_stages(planned.W, checker, seed=seed + 1, config=smoothing))
+    bound = metrics.lower_bound(scenario, stages[-1].W, paths=ShortestPaths(scenario))
+    return RunResult(stages, bound, (planned.tree_nodes, planned.tree_parent))
+
+
+def _certify(checker: FeasibilityChecker, W: np.ndarray, stage: str) -> None:
+    found = checker.violations(W)
+    if found:
+        raise SwarmpathError(f"internal error: the {stage} stage returned an infeasible path: {found[0]}")
+
+
+def summary_table(result: RunResult) -> str:
+    """Stage, configurations, length, ratio to raw, ratio to lower bound, time."""
+    raw = result.stages[0].length
+    lb = result.lower_bound
+    lines = [f"{'stage':10s} {'configs':>7s} {'length m':>10s} {'/ raw':>7s} {'/ bound':>8s} {'time s':>8s}"]
+    for s in result.stages:
+        ratio_lb = f"{s.length / lb:8.3f}" if np.isfinite(lb) and lb > 0 else f"{'-':>8s}"
+        lines.append(f"{s.name:10s} {s.configurations:7d} {s.length:10.2f} {s.length / raw:7.3f} {ratio_lb} {s.time_s:8.3f}")
+    lines.append(f"{'bound':10s} {'':7s} {lb:10.2f}")
+    return "\n".join(lines)

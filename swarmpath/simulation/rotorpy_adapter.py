@@ -1,0 +1,343 @@
+"""The only module that imports RotorPy (and torch): vehicles, winds and the two engines.
+
+Both engines fly RotorPy's quadrotor model (``Multirotor``: rigid body, first-order motor
+lag, rotor drag and induced inflow, aerodynamic drag) with RotorPy's geometric SE(3)
+controller (Lee, Leok and McClamroch, CDC 2010), commanding motor speeds; nothing of the
+dynamics is re-implemented here. They differ in how the work is laid out:
+
+- ``per-mav``: one ``Multirotor`` and one ``SE3Control`` per MAV, each stepped by its
+  own loop (MAVs do not interact, so each flies its whole mission in turn). RotorPy's
+  default integrator (``solve_ivp`` RK45) costs 8 evaluations of the dynamics per step;
+  a classic fourth-order Runge-Kutta step, handed to ``solve_ivp`` through RotorPy's
+  ``integrator_kwargs`` as a one-step ``OdeSolver``, costs 4 and tracks the tight
+  RK45 solution within 1e-7 m for the crazyflie at 100 Hz.
+- ``batched``: one ``BatchedMultirotor`` and one ``BatchedSE3Control`` for every MAV of
+  every Monte Carlo run at once (torch on the CPU, RotorPy's ``rk4`` integrator, the
+  same classic RK4 step), so both engines solve the same discrete system and agree to
+  round-off.
+
+The controller always gets the nominal vehicle parameters; the vehicle model gets the
+true (disturbed) mass. The control is held over a simulation step (100 Hz, RotorPy's
+default rate); the hummingbird's motors (5 ms time constant) need two RK4 sub-steps per
+control step to be integrated accurately (6e-5 m from tight RK45 instead of 4e-3 m).
+"""
+
+from __future__ import annotations
+
+import copy
+import importlib.util
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.integrate import OdeSolver
+
+from swarmpath.errors import SwarmpathError
+
+VEHICLES = ("crazyflie", "hummingbird")
+#: RK4 sub-steps per control step, by vehicle (see the module docstring).
+SUBSTEPS = {"crazyflie": 1, "hummingbird": 2}
+ENGINES = ("auto", "per-mav", "batched")
+#: RotorPy declares a vehicle out of control beyond these (simulate.py's safety exits).
+MAX_SPEED = 100.0  # m/s
+MAX_POSITION_ERROR = 20.0  # m
+#: With at least this many MAV-flights at once, ``auto`` picks the batched engine.
+#: Measured on 2 cores: a per-MAV step costs ~0.6 ms per MAV, a batched step ~4.5 ms
+#: for 3 to 10 MAVs and ~6 ms for 50 (torch's per-operation overhead dominates), so
+#: the crossover is near 8 (benchmarks/bench_simulation.py).
+BATCH_MIN = 8
+#: torch intra-op threads for the batched engine: its tensors are small (B x 3), so a
+#: second thread costs more in synchronisation than it gains (measured), and leaves
+#: the other core to a second worker.
+BATCH_THREADS = 1
+
+_INSTALL = "pip install 'swarmpath[simulation]' (rotorpy==3.0.0)"
+_INSTALL_BATCHED = "pip install 'swarmpath[simulation-batched]' (torch==2.13.0, torchdiffeq==0.2.5, roma==1.8.0)"
+
+
+def require_rotorpy():
+    """RotorPy's modules used here, or a SwarmpathError telling how to install it."""
+    try:
+        from rotorpy.controllers.quadrotor_control import SE3Control
+        from rotorpy.vehicles.multirotor import Multirotor
+        from rotorpy.wind.default_winds import ConstantWind, SinusoidWind
+    except ImportError as exc:
+        raise SwarmpathError(f"simulation needs RotorPy ({exc.name or exc} is missing): {_INSTALL}") from None
+    return Multirotor, SE3Control, ConstantWind, SinusoidWind
+
+
+def has_batched() -> bool:
+    """Whether the batched engine's extras (torch, torchdiffeq, roma) are installed."""
+    return all(importlib.util.find_spec(m) is not None for m in ("torch", "torchdiffeq", "roma"))
+
+
+def choose_engine(engine: str, flights: int) -> str:
+    """The engine that ``engine`` ('auto', 'per-mav', 'batched') means for this many MAV-flights."""
+    if engine not in ENGINES:
+        raise SwarmpathError(f"engine must be one of {', '.join(ENGINES)} (got {engine!r})")
+    if engine == "batched":
+        if not has_batched():
+            raise SwarmpathError(f"the batched engine needs torch, torchdiffeq and roma: {_INSTALL_BATCHED}")
+        return engine
+    if engine == "auto":
+        return "batched" if flights >= BATCH_MIN and has_batched() else "per-mav"
+    return engine
+
+
+def vehicle_params(vehicle: str) -> dict:
+    """A deep copy of RotorPy's parameter dict for ``vehicle`` ('crazyflie' | 'hummingbird')."""
+    require_rotorpy()
+    if vehicle == "crazyflie":
+        from rotorpy.vehicles.crazyflie_params import quad_params
+    elif vehicle == "hummingbird":
+        from rotorpy.vehicles.hummingbird_params import quad_params
+    else:
+        raise SwarmpathError(f"vehicle must be one of {', '.join(VEHICLES)} (got {vehicle!r})")
+    return copy.deepcopy(quad_params)
+
+
+def wind_series(disturbance, t: np.ndarray, phases: np.ndarray) -> np.ndarray:
+    """The wind (m, k, 3), m/s, at times t (m,) for k MAVs with gust phases (k,) s.
+
+    RotorPy's ConstantWind plus one SinusoidWind per MAV (its own phase). These winds
+    depend on time only, so each is evaluated once over the whole time grid (their
+    ``update`` broadcasts over an array of times) and handed to both engines.
+    """
+    _, _, ConstantWind, SinusoidWind = require_rotorpy()
+    wx, wy = disturbance.wind
+    constant = np.asarray(ConstantWind(wx, wy, 0.0).update(0.0, None), dtype=float)
+    ax, ay = disturbance.gust
+    f = disturbance.gust_frequency
+    out = np.empty((t.shape[0], len(phases), 3))
+    for i, p in enumerate(phases):
+        gust = SinusoidWind(amplitudes=np.array([ax, ay, 0.0]), frequencies=np.array([f, f, f]),
+                            phase=np.array([p, p, p]))
+        out[:, i] = np.asarray(gust.update(t, None), dtype=float).T + constant
+    return out
+
+
+class RK4Step(OdeSolver):
+    """One classic fourth-order Runge-Kutta step over the whole interval ``solve_ivp`` asks for.
+
+    Passed as ``integrator_kwargs={'method': RK4Step}`` to RotorPy's ``Multirotor``, so
+    ``Multirotor.step(state, control, h)`` advances RotorPy's own dynamics by one RK4 step
+    of size h, as ``BatchedMultirotor(integrator='rk4')`` does.
+    """
+
+    def __init__(self, fun, t0, y0, t_bound, vectorized=False, **extraneous):
+        super().__init__(fun, t0, y0, t_bound, vectorized)
+
+    def _step_impl(self):
+        t, y, f = self.t, self.y, self.fun
+        h = self.t_bound - t
+        k1 = f(t, y)
+        k2 = f(t + h / 2, y + h / 2 * k1)
+        k3 = f(t + h / 2, y + h / 2 * k2)
+        k4 = f(t + h, y + h * k3)
+        self.y = y + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        self.t = t + h
+        return True, None
+
+    # No dense output: RotorPy's step asks solve_ivp for the end point only.
+
+
+@dataclass(frozen=True)
+class Mission:
+    """What the engines fly: B = R * n MAV-flights (row b is MAV ``b % n`` of run ``b // n``).
+
+    t (m,) s, shared time grid, dt apart; flat: dict of (m, n, 3) flat outputs x, x_dot,
+    x_ddot, x_dddot, x_ddddot (m, m/s, ...; yaw held at 0); start (B, 3) m, true start
+    positions; mass_factor (B,), true over nominal mass; wind (m, B, 3) m/s; vehicle name.
+    """
+
+    t: np.ndarray
+    flat: dict
+    start: np.ndarray
+    mass_factor: np.ndarray
+    wind: np.ndarray
+    vehicle: str
+
+    @property
+    def n(self) -> int:
+        return int(self.flat["x"].shape[1])
+
+    @property
+    def B(self) -> int:
+        return int(self.start.shape[0])
+
+    @property
+    def dt(self) -> float:
+        return float(self.t[1] - self.t[0])
+
+
+@dataclass(frozen=True)
+class Flown:
+    """Engine output: positions and velocities (m, B, 3) at the mission's times, and the
+    time each MAV-flight lost control (B,), inf where it never did (its state is held
+    at the last sample before that)."""
+
+    positions: np.ndarray
+    velocities: np.ndarray
+    lost_at: np.ndarray
+
+
+FLAT_KEYS = ("x", "x_dot", "x_ddot", "x_dddot", "x_ddddot")
+
+
+def _initial_state(params: dict, x0: np.ndarray) -> dict:
+    hover = np.sqrt(params["mass"] * 9.81 / (params["num_rotors"] * params["k_eta"]))
+    return {
+        "x": np.array(x0, dtype=float),
+        "v": np.zeros(3),
+        "q": np.array([0.0, 0.0, 0.0, 1.0]),
+        "w": np.zeros(3),
+        "wind": np.zeros(3),
+        "rotor_speeds": np.full(params["num_rotors"], hover),
+    }
+
+
+def fly_per_mav(mission: Mission, *, mavs: np.ndarray | None = None) -> Flown:
+    """Fly the MAV-flights ``mavs`` (default all B) one after another; see the module docstring."""
+    Multirotor, SE3Control, _, _ = require_rotorpy()
+    nominal = vehicle_params(mission.vehicle)
+    controller = SE3Control(nominal)  # stateless: one serves every MAV
+    substeps = SUBSTEPS[mission.vehicle]
+    t, n, dt = mission.t, mission.n, mission.dt
+    h = dt / substeps
+    mavs = np.arange(mission.B) if mavs is None else np.asarray(mavs)
+    m = t.shape[0]
+    X = np.empty((m, mavs.size, 3))
+    V = np.empty((m, mavs.size, 3))
+    lost = np.full(mavs.size, np.inf)
+    yaw = {"yaw": 0.0, "yaw_dot": 0.0, "yaw_ddot": 0.0}
+    for col, b in enumerate(mavs):
+        i = int(b) % n
+        params = copy.deepcopy(nominal)
+        params["mass"] = nominal["mass"] * float(mission.mass_factor[b])
+        state = _initial_state(params, mission.start[b])
+        vehicle = Multirotor(params, state, control_abstraction="cmd_motor_speeds", aero=True,
+                             integrator_kwargs={"method": RK4Step})
+        flats = [mission.flat[key][:, i] for key in FLAT_KEYS]
+        wind = mission.wind[:, b]
+        X[0, col], V[0, col] = state["x"], state["v"]
+        for k in range(m - 1):
+            flat = dict(zip(FLAT_KEYS, (a[k] for a in flats)), **yaw)
+            try:
+                control = controller.update(t[k], state, flat)
+                state["wind"] = wind[k]
+                for _ in range(substeps):
+                    state = vehicle.step(state, control, h)
+                ok = _in_control(state["x"], state["v"], flats[0][k + 1])
+            except (ValueError, FloatingPointError, np.linalg.LinAlgError):
+                ok = False
+            if not ok:
+                lost[col] = t[k + 1]
+                X[k + 1:, col], V[k + 1:, col] = X[k, col], 0.0
+                break
+            X[k + 1, col], V[k + 1, col] = state["x"], state["v"]
+    return Flown(X, V, lost)
+
+
+def _in_control(x, v, planned) -> bool:
+    return bool(np.all(np.isfinite(x)) and np.all(np.isfinite(v)) and np.abs(v).max() <= MAX_SPEED
+                and np.abs(x - planned).max() <= MAX_POSITION_ERROR)
+
+
+def fly_per_mav_parallel(mission: Mission, workers: int) -> Flown:
+    """:func:`fly_per_mav` with the MAV-flights split over ``workers`` processes.
+
+    The processes are forked, so they inherit the mission instead of receiving a pickled
+    copy (tens of MB for 50 MAVs); only the flown arrays travel back.
+    """
+    if workers <= 1 or mission.B == 1:
+        return fly_per_mav(mission)
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    chunks = [c for c in np.array_split(np.arange(mission.B), min(workers, mission.B)) if c.size]
+    context = multiprocessing.get_context("fork")
+    _FORKED["mission"] = mission
+    try:
+        with ProcessPoolExecutor(max_workers=len(chunks), mp_context=context) as pool:
+            parts = list(pool.map(_fly_chunk, chunks))
+    finally:
+        _FORKED.clear()
+    return Flown(np.concatenate([p.positions for p in parts], axis=1),
+                 np.concatenate([p.velocities for p in parts], axis=1),
+                 np.concatenate([p.lost_at for p in parts]))
+
+
+#: Hand-over to forked workers only: set just before the fork, cleared right after.
+_FORKED: dict = {}
+
+
+def _fly_chunk(mavs: np.ndarray) -> Flown:
+    return fly_per_mav(_FORKED["mission"], mavs=mavs)
+
+
+def fly_batched(mission: Mission, *, threads: int | None = None) -> Flown:
+    """Fly all B MAV-flights at once with RotorPy's BatchedMultirotor and BatchedSE3Control.
+
+    threads: torch intra-op threads for this call (restored after); default BATCH_THREADS.
+    """
+    require_rotorpy()
+    choose_engine("batched", mission.B)  # a clear error when the extras are missing
+    import torch
+    from rotorpy.controllers.quadrotor_control import BatchedSE3Control
+    from rotorpy.vehicles.multirotor import BatchedMultirotor, BatchedMultirotorParams
+
+    previous = torch.get_num_threads()
+    torch.set_num_threads(threads or BATCH_THREADS)
+    try:
+        return _fly_batched(mission, torch, BatchedMultirotor, BatchedMultirotorParams, BatchedSE3Control)
+    finally:
+        torch.set_num_threads(previous)
+
+
+def _fly_batched(mission, torch, BatchedMultirotor, BatchedMultirotorParams, BatchedSE3Control) -> Flown:
+    device = torch.device("cpu")
+    nominal = vehicle_params(mission.vehicle)
+    B, n, t = mission.B, mission.n, mission.t
+    true = []
+    for b in range(B):
+        p = copy.deepcopy(nominal)
+        p["mass"] = nominal["mass"] * float(mission.mass_factor[b])
+        true.append(p)
+    true_params = BatchedMultirotorParams(true, B, device)
+    nominal_params = BatchedMultirotorParams([nominal] * B, B, device)  # what the controller believes
+    states = [_initial_state(p, x0) for p, x0 in zip(true, mission.start)]
+    state = {k: torch.from_numpy(np.stack([s[k] for s in states])).double() for k in states[0]}
+    vehicle = BatchedMultirotor(true_params, B, state, device, control_abstraction="cmd_motor_speeds",
+                                aero=True, integrator="rk4")
+    controller = BatchedSE3Control(nominal_params, B, device)
+    mav_of = np.tile(np.arange(n), B // n)
+    wind = torch.from_numpy(np.ascontiguousarray(mission.wind))  # (m, B, 3)
+    zeros = torch.zeros(B, dtype=torch.double)
+    substeps = SUBSTEPS[mission.vehicle]
+    h = mission.dt / substeps
+    m = t.shape[0]
+    X = np.empty((m, B, 3))
+    V = np.empty((m, B, 3))
+    X[0], V[0] = state["x"].numpy(), state["v"].numpy()
+    flats = [mission.flat[key] for key in FLAT_KEYS]
+    for k in range(m - 1):
+        flat = {key: torch.from_numpy(a[k][mav_of]) for key, a in zip(FLAT_KEYS, flats)}
+        flat.update(yaw=zeros, yaw_dot=zeros, yaw_ddot=zeros)
+        control = controller.update(t[k], state, flat)
+        state["wind"] = wind[k]
+        for _ in range(substeps):
+            state = vehicle.step(state, control, h)
+        X[k + 1], V[k + 1] = state["x"].numpy(), state["v"].numpy()
+    return _hold_lost(X, V, t, flats[0][:, mav_of])
+
+
+def _hold_lost(X: np.ndarray, V: np.ndarray, t: np.ndarray, planned: np.ndarray) -> Flown:
+    """Find the first sample out of control per MAV-flight and hold the state before it."""
+    with np.errstate(invalid="ignore"):
+        bad = ~np.isfinite(X).all(-1) | ~np.isfinite(V).all(-1) | (np.abs(V).max(-1) > MAX_SPEED) \
+            | (np.abs(X - planned).max(-1) > MAX_POSITION_ERROR)
+    lost = np.full(X.shape[1], np.inf)
+    for b in np.flatnonzero(bad.any(axis=0)):
+        k = int(np.argmax(bad[:, b]))
+        lost[b] = t[k]
+        X[k:, b], V[k:, b] = X[k - 1, b], 0.0
+    return Flown(X, V, lost)

@@ -1,0 +1,255 @@
+"""Random shortcuts that exploit the MAVs' interchangeability (Hobza 2015, section 4.2).
+
+The raw path of a sampling planner is feasible but full of detours. Shortcutting picks
+two configurations ``i < j`` at random and replaces everything between them by the one
+synchronized segment ``W[i] -> W[j]`` when the exact checker passes it. Because the MAVs
+are interchangeable in the mission, a segment that fails only on MAV-to-MAV rules
+(separation, localization) may still be taken with another assignment of MAVs to the
+positions of ``W[j]``: MAV ``a`` flies to where MAV ``b`` would have been and then follows
+``b``'s remaining path, so the columns of ``W[j:]`` are permuted (FORMATS.md: a column is
+always the same physical MAV).
+
+The thesis tries all ``n!`` assignments; that is kept for small teams. Larger teams start
+from the assignment of least total distance (``scipy.optimize.linear_sum_assignment``)
+and repair it by swapping the targets of MAVs that break separation.
+
+Every rule is decided by :class:`~swarmpath.geometry.feasibility.FeasibilityChecker`;
+permuting the columns of a feasible path keeps it feasible (every rule treats the MAVs
+alike), so only the new segment needs a check.
+"""
+
+from __future__ import annotations
+
+import itertools
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+
+from swarmpath import metrics
+from swarmpath.geometry.feasibility import FeasibilityChecker
+from swarmpath.geometry.primitives import pair_indices
+
+#: A cost that ``linear_sum_assignment`` accepts for a forbidden MAV-to-target pair, m.
+_FORBIDDEN = 1e9
+
+
+@dataclass(frozen=True)
+class ShortcutResult:
+    """Outcome of :func:`shortcut`.
+
+    W, (r, n, 2) the shortened joint path, m
+    n_iter, shortcut attempts made
+    n_accepted, shortcuts taken
+    n_permuted, shortcuts taken with MAVs exchanging roles
+    n_motion_checks, joint segments the checker judged during the call
+    time_s, wall-clock time, s
+    """
+
+    W: np.ndarray
+    n_iter: int
+    n_accepted: int
+    n_permuted: int
+    n_motion_checks: int
+    time_s: float
+
+
+def shortcut(
+    W: np.ndarray,
+    checker: FeasibilityChecker,
+    *,
+    rng: np.random.Generator,
+    min_points: int = 3,
+    max_iters: int = 1000,
+    exhaustive_up_to: int = 4,
+    max_repairs: int = 8,
+) -> ShortcutResult:
+    """Shorten a feasible joint path by random interchangeable shortcuts.
+
+    Hobza (2015), section 4.2: repeatedly pick configurations ``i < j`` and try the
+    straight synchronized segment ``W[i] -> W[j]``; where it fails only because of
+    separation or localization, try other assignments of MAVs to the positions of
+    ``W[j]`` (all ``n!`` for ``n <= exhaustive_up_to``, else a least-distance assignment
+    repaired by pair swaps). A shortcut is taken only when the checker passes it and
+    the team's total length does not grow.
+
+    Parameters
+    ----------
+    W : (r, n, 2) array
+        feasible joint path, m; not modified.
+    checker : FeasibilityChecker
+        decides every motion; its counters grow.
+    rng : numpy.random.Generator
+        the only source of randomness: the same seed gives the same result.
+    min_points : int
+        stop once the path has this many configurations (the thesis's NumPoints); a
+        shortcut never takes the path below it.
+    max_iters : int
+        most shortcut attempts. The loop also stops when every pair ``(i, j)`` has
+        been tried since the last change.
+    exhaustive_up_to : int
+        teams up to this size try every assignment.
+    max_repairs : int
+        rounds of pair swaps for larger teams.
+
+    Returns
+    -------
+    ShortcutResult
+        ``W`` is a new array, never longer (``metrics.length``) than the input.
+
+    Raises
+    ------
+    ValueError
+        if ``W`` is not a (r, n, 2) path or ``min_points < 2``.
+
+    Examples
+    --------
+    >>> from swarmpath.scenario.io import scenario_from_mapping
+    >>> scn = scenario_from_mapping({"world": {"bounds": [0, 0, 10, 10], "goal_areas": [[[8, 8], [9, 8], [9, 9]]]},
+    ...     "team": {"start": [[1, 1], [2, 1]]}, "constraints": {"min_separation": 0.5, "max_range": 4}})
+    >>> W = np.array([[[1, 1], [2, 1]], [[1, 3], [2, 3]], [[4, 3], [5, 3]], [[4, 1], [5, 1]]], dtype=float)
+    >>> out = shortcut(W, FeasibilityChecker(scn), rng=np.random.default_rng(0), min_points=2)
+    >>> out.W.shape, round(metrics.length(out.W), 6)
+    ((2, 2, 2), 6.0)
+    """
+    t0 = time.perf_counter()
+    W = np.array(W, dtype=float)
+    if W.ndim != 3 or W.shape[1:] != (checker.n, 2):
+        raise ValueError(f"W must have shape (r, {checker.n}, 2), got {W.shape}")
+    if min_points < 2:
+        raise ValueError(f"min_points must be >= 2, got {min_points}")
+    checks0 = checker.n_motion_checks
+    n_iter = n_accepted = n_permuted = 0
+    tried = np.zeros((W.shape[0], W.shape[0]), dtype=bool)
+    current_length = metrics.length(W)
+    while n_iter < max_iters and W.shape[0] > min_points:
+        pair = _pick_pair(W.shape[0], min_points, tried, rng)
+        if pair is None:
+            break
+        i, j = pair
+        tried[i, j] = True
+        n_iter += 1
+        perm = _shortcut_assignment(W, i, j, checker, exhaustive_up_to=exhaustive_up_to, max_repairs=max_repairs)
+        if perm is None:
+            continue
+        candidate = np.concatenate([W[: i + 1], W[j:][:, perm]])
+        candidate_length = metrics.length(candidate)
+        # Rounding in the sum may make a collinear shortcut a hair longer: refuse it.
+        if candidate_length > current_length:
+            continue
+        W, current_length = candidate, candidate_length
+        n_accepted += 1
+        n_permuted += int(np.any(perm != np.arange(checker.n)))
+        tried = np.zeros((W.shape[0], W.shape[0]), dtype=bool)
+    return ShortcutResult(
+        W=W,
+        n_iter=n_iter,
+        n_accepted=n_accepted,
+        n_permuted=n_permuted,
+        n_motion_checks=checker.n_motion_checks - checks0,
+        time_s=time.perf_counter() - t0,
+    )
+
+
+def _pick_pair(r: int, min_points: int, tried: np.ndarray, rng: np.random.Generator) -> tuple[int, int] | None:
+    """A random untried pair ``i < j`` that removes configurations but keeps min_points."""
+    I, J = np.triu_indices(r, k=2)
+    keep = (J - I - 1 <= r - min_points) & ~tried[I, J]
+    if not keep.any():
+        return None
+    k = int(rng.integers(np.count_nonzero(keep)))
+    return int(I[keep][k]), int(J[keep][k])
+
+
+def _shortcut_assignment(
+    W: np.ndarray, i: int, j: int, checker: FeasibilityChecker, *, exhaustive_up_to: int, max_repairs: int
+) -> np.ndarray | None:
+    """The assignment ``perm`` (MAV a flies to ``W[j, perm[a]]``) of a valid shortcut, or None.
+
+    The identity is tried first; other assignments only when it fails on MAV-to-MAV
+    rules alone (each MAV's own segment obeys bounds and obstacles), as in the thesis.
+    Among valid assignments the shortest shortcut is chosen, and only one that does
+    not lengthen the path.
+    """
+    n = checker.n
+    identity = np.arange(n)
+    a, b = W[i], W[j]
+    if checker.is_valid_motion(a, b):
+        return identity
+    if not checker.mav_motions_valid(a, b).all():
+        return None
+    # Longest the shortcut may be: the team's length between i and j.
+    budget = metrics.length(W[i : j + 1])
+    dist = np.linalg.norm(a[:, None, :] - b[None, :, :], axis=-1)  # dist[a, target]
+    # Rules 1 and 2 for every MAV-to-target segment at once.
+    own_ok = checker.mav_motions_valid(np.repeat(a, n, axis=0), np.tile(b, (n, 1))).reshape(n, n)
+    if n <= exhaustive_up_to:
+        perms = np.array(list(itertools.permutations(range(n)))[1:], dtype=int).reshape(-1, n)
+        return _best_valid(perms, a, b, dist, own_ok, budget, checker)
+    return _repaired_assignment(a, b, dist, own_ok, budget, checker, max_repairs=max_repairs)
+
+
+def _best_valid(perms, a, b, dist, own_ok, budget, checker) -> np.ndarray | None:
+    """The shortest of the candidate assignments (rows of ``perms``) that the checker passes."""
+    if perms.shape[0] == 0:
+        return None
+    rows = np.arange(perms.shape[1])
+    cost = dist[rows, perms].sum(axis=1)
+    keep = own_ok[rows, perms].all(axis=1) & (cost <= budget)
+    perms, cost = perms[keep], cost[keep]
+    if perms.shape[0] == 0:
+        return None
+    perms = perms[np.argsort(cost, kind="stable")]
+    ok = checker.is_valid_motions(np.broadcast_to(a, (perms.shape[0],) + a.shape), b[perms])
+    return perms[int(np.argmax(ok))] if ok.any() else None
+
+
+def _repaired_assignment(a, b, dist, own_ok, budget, checker, *, max_repairs: int) -> np.ndarray | None:
+    """Least-distance assignment, then greedy swaps of targets between MAVs that collide.
+
+    Each round proposes, for every pair that breaks separation along the segment, the
+    swap of the two MAVs' targets and the swaps of each with its nearest other MAVs,
+    keeps the proposal with the fewest separation failures (then the shortest), and
+    stops when the checker passes it or no proposal helps.
+    """
+    n = a.shape[0]
+    rows, cols = linear_sum_assignment(np.where(own_ok, dist, _FORBIDDEN))
+    perm = cols[np.argsort(rows)]
+    if not own_ok[np.arange(n), perm].all():
+        return None
+    I, J = pair_indices(n)
+    near = np.argsort(np.linalg.norm(a[:, None] - a[None], axis=-1), axis=1)[:, 1:4]
+
+    def failures(P: np.ndarray) -> np.ndarray:
+        Q1 = b[P]  # (K, n, 2)
+        ok = checker.pair_motions_valid(a[I][None], Q1[:, I], a[J][None], Q1[:, J])
+        return (~ok).sum(axis=1)
+
+    best = None
+    for _ in range(max_repairs + 1):
+        cost = dist[np.arange(n), perm].sum()
+        if cost <= budget and checker.is_valid_motion(a, b[perm]):
+            best = perm
+            break
+        bad = np.flatnonzero(~checker.pair_motions_valid(a[I], b[perm][I], a[J], b[perm][J]))
+        if bad.size == 0:
+            break  # localization alone fails: swaps of colliding MAVs do not address it
+        swaps = {(int(I[p]), int(J[p])) for p in bad}
+        for m in np.unique(np.concatenate([I[bad], J[bad]])):
+            swaps.update((min(int(m), int(o)), max(int(m), int(o))) for o in near[m])
+        swaps = sorted(swaps)
+        proposals = np.repeat(perm[None], len(swaps), axis=0)
+        for k, (x, y) in enumerate(swaps):
+            proposals[k, [x, y]] = perm[[y, x]]
+        valid_own = own_ok[np.arange(n), proposals].all(axis=1)
+        proposals = proposals[valid_own]
+        if proposals.shape[0] == 0:
+            break
+        fails = failures(proposals)
+        costs = dist[np.arange(n), proposals].sum(axis=1)
+        k = int(np.lexsort((costs, fails))[0])
+        if fails[k] >= bad.size:
+            break
+        perm = proposals[k]
+    return best

@@ -1,0 +1,63 @@
+"""The smooth models behind 'fast': convex pieces, signed distances, exact derivatives."""
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import shapely
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "smoothing"))
+
+from detour_paths import ROUTES, bundled, detour_path  # noqa: E402
+from swarmpath.optimisation.features import convex_pieces, segment_polygon_distance  # noqa: E402
+from swarmpath.optimisation.model import LengthModel, localization_edges  # noqa: E402
+
+
+@pytest.mark.parametrize("name", ["rooms", "forest", "fields-50"])
+def test_pieces_are_convex_and_cover_the_union(name):
+    _, checker = bundled(name)
+    pc = convex_pieces(checker)
+    polys = [shapely.Polygon(v[ok]) for v, ok in zip(pc.vertices, pc.valid)]
+    for p in polys:
+        assert p.is_valid and p.area == pytest.approx(p.convex_hull.area)
+    assert shapely.union_all(polys).symmetric_difference(checker.union).area < 1e-9
+    assert sum(p.area for p in polys) == pytest.approx(checker.union.area)
+
+
+@pytest.mark.parametrize("name", ["rooms", "corridor"])
+def test_signed_distance_matches_shapely(name):
+    scenario, checker = bundled(name)
+    pc = convex_pieces(checker)
+    rng = np.random.default_rng(0)
+    xmin, ymin, xmax, ymax = scenario.world.bounds
+    a = rng.uniform([xmin, ymin], [xmax, ymax], size=(3000, 2))
+    b = a + rng.normal(scale=3.0, size=a.shape)
+    M = len(a)
+    sd = np.min([
+        segment_polygon_distance(a, b, *(np.broadcast_to(x[k], (M,) + x[k].shape) for x in (pc.vertices, pc.ends, pc.normals, pc.valid)))
+        for k in range(len(pc))
+    ], axis=0)
+    lines = shapely.linestrings(np.stack([a, b], axis=1))
+    hit = shapely.intersects(lines, checker.union)
+    np.testing.assert_allclose(sd[~hit], shapely.distance(lines[~hit], checker.union), atol=1e-12)
+    assert (sd[hit] <= 1e-12).all()
+
+
+def test_derivatives_match_finite_differences():
+    scenario, checker = bundled("corridor")
+    W = detour_path(checker, ROUTES["corridor"], rng=np.random.default_rng(1), step=3.0)
+    model = LengthModel(W, checker, convex_pieces(checker), localization_edges(W, checker), trust=2.0, margin=1e-4)
+    assert model.n_constraints > 0
+    x = model.x0 + np.random.default_rng(2).normal(scale=1e-3, size=model.x0.shape)
+    d = model.derivatives(x)
+    h = 1e-7
+    J = np.zeros((d.g.size, x.size))
+    J[np.repeat(np.arange(d.g.size), 8)[d.cols.ravel() >= 0], d.cols.ravel()[d.cols.ravel() >= 0]] = d.vals.ravel()[d.cols.ravel() >= 0]
+    for j in np.random.default_rng(3).choice(x.size, size=12, replace=False):
+        e = np.zeros_like(x)
+        e[j] = h
+        fp, gp, _ = model.trial(x + e)
+        fm, gm, _ = model.trial(x - e)
+        assert (fp - fm) / (2 * h) == pytest.approx(d.grad[j], abs=1e-6)
+        np.testing.assert_allclose((gp - gm) / (2 * h), J[:, j], atol=1e-5)

@@ -14,13 +14,14 @@ $(STAMP): pyproject.toml
 install: $(STAMP)
 
 demo: $(STAMP)
-	$(VENV)/bin/swarmpath verify corridor swarmpath/examples/corridor-plan.json
+	$(VENV)/bin/swarmpath run corridor --out out/corridor --profile blend
+	$(VENV)/bin/swarmpath verify corridor out/corridor/plan.json
 
 test: $(STAMP)
 	$(PY) -m pytest -q
 
 bench: $(STAMP)
-	$(PY) benchmarks/run_all.py
+	for b in benchmarks/bench_*.py; do $(PY) $$b || exit 1; done
 
 clean:
 	rm -rf $(VENV) out .pytest_cache .hypothesis

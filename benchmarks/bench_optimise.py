@@ -7,11 +7,13 @@ Run from the project root::
 For each case an input path is made (:func:`input_path`), shortened by interchangeable
 shortcutting to the case's number of configurations, and then both minimisers run on
 that same shortcut path, each with its own fresh checker. Every result is verified by
-another fresh checker. Printed as a Markdown table: wall-clock time, final length and
-length / lower bound of each method, and the time ratio.
+another fresh checker. Printed as a Markdown table: the input's source, wall-clock time,
+final length and length / lower bound of each method, and the time ratio.
 
-Until the planner exists, input paths come from a simple feasible detour generator
-(:func:`detour_path`); switching to planner output means replacing :func:`input_path`.
+Input paths are the planner's raw output (:func:`swarmpath.pipeline.plan_stage`). Where
+shortcutting the planner's path cannot get down to the case's number of configurations,
+the case falls back to a simple feasible detour generator (:func:`detour_path`); the
+``input`` column says which source each case used.
 
 Times are wall-clock, the best of ``--repeat`` runs (runs longer than 10 s are not
 repeated): the machine may be shared, and the minimum is the least disturbed.
@@ -33,6 +35,7 @@ from swarmpath import metrics
 from swarmpath.geometry.feasibility import FeasibilityChecker
 from swarmpath.geometry.visibility import free_space
 from swarmpath.optimisation import optimise_length
+from swarmpath.pipeline import plan_stage
 from swarmpath.scenario.io import load_scenario
 from swarmpath.scenario.model import Scenario
 from swarmpath.smoothing import shortcut
@@ -59,9 +62,21 @@ CASES = [
 # ---------------------------------------------------------------------------- inputs
 
 
-def input_path(scenario: Scenario, checker: FeasibilityChecker, *, rng: np.random.Generator) -> np.ndarray:
-    """The raw feasible path a planner would hand to smoothing: the one input source."""
-    return detour_path(scenario, checker, rng=rng)
+def input_path(
+    scenario: Scenario, checker: FeasibilityChecker, *, seed: int, configurations: int
+) -> tuple[str, np.ndarray, np.ndarray]:
+    """``(source, raw, shortcut)``: a raw feasible path and its shortcut to ``configurations``.
+
+    The planner's path (``source`` 'planner') when shortcutting it reaches the case's
+    number of configurations, else the detour generator's ('detour').
+    """
+    raw = plan_stage(scenario, checker, seed=seed).W
+    W = shortcut(raw, checker, rng=np.random.default_rng(seed), min_points=configurations).W
+    if W.shape[0] == configurations:
+        return "planner", raw, W
+    rng = np.random.default_rng(seed)
+    raw = detour_path(scenario, checker, rng=rng)
+    return "detour", raw, shortcut(raw, checker, rng=rng, min_points=configurations).W
 
 
 def detour_path(
@@ -151,11 +166,9 @@ def run_case(case: Case, *, seed: int, nm_max_mavs: int, repeat: int) -> dict:
     scenario = load_scenario(SCENARIOS / f"{case.scenario}.yaml")
     with_nm = scenario.n <= nm_max_mavs
     checker = FeasibilityChecker(scenario)
-    rng = np.random.default_rng(seed)
-    raw = input_path(scenario, checker, rng=rng)
-    W = shortcut(raw, checker, rng=rng, min_points=case.configurations).W
+    source, raw, W = input_path(scenario, checker, seed=seed, configurations=case.configurations)
     bound = metrics.lower_bound(scenario, W)
-    row = {"case": case.label, "scenario": case.scenario, "n": scenario.n, "r": W.shape[0],
+    row = {"case": case.label, "scenario": case.scenario, "input": source, "n": scenario.n, "r": W.shape[0],
            "raw": metrics.length(raw) / bound, "shortcut": metrics.length(W) / bound}
     for method in ("nelder-mead", "fast"):
         if method == "nelder-mead" and not with_nm:
@@ -176,7 +189,7 @@ def run_case(case: Case, *, seed: int, nm_max_mavs: int, repeat: int) -> dict:
 
 
 def table(rows: list[dict]) -> str:
-    head = ("| case | scenario | r | raw / LB | shortcut / LB | NM time (s) | NM length (m) | NM / LB "
+    head = ("| case | scenario | input | r | raw / LB | shortcut / LB | NM time (s) | NM length (m) | NM / LB "
             "| fast time (s) | fast length (m) | fast / LB | fast r | NM time / fast time |")
     out = [head, "|" + "---|" * (head.count("|") - 1)]
     for row in rows:
@@ -184,7 +197,7 @@ def table(rows: list[dict]) -> str:
         nm_cells = [f"{nm['time']:.3f}", f"{nm['length']:.3f}", f"{nm['ratio']:.4f}"] if nm else ["skipped"] * 3
         speed = f"{nm['time'] / fa['time']:.1f}" if nm else "-"
         out.append("| " + " | ".join([
-            row["case"], row["scenario"], str(row["r"]), f"{row['raw']:.3f}", f"{row['shortcut']:.4f}", *nm_cells,
+            row["case"], row["scenario"], row["input"], str(row["r"]), f"{row['raw']:.3f}", f"{row['shortcut']:.4f}", *nm_cells,
             f"{fa['time']:.3f}", f"{fa['length']:.3f}", f"{fa['ratio']:.4f}", str(fa["r"]), speed,
         ]) + " |")
     return "\n".join(out)

@@ -332,6 +332,14 @@ def format_report(report: dict) -> str:
     return "\n".join(lines)
 
 
+def _batch_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--db", required=True, help="SQLite results database (created if missing)")
+    p.add_argument("--seed", type=int, default=0, help="base seed")
+    p.add_argument("--workers", type=int, help="local worker processes (default: CPU count; 0 runs inline)")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="run on an existing Dask cluster, e.g. tcp://host:8786")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
 def _planner_options(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("planner (override the scenario's planner: section)")
     g.add_argument("--step", type=float, help="step length d of every MAV, m (default 1.0)")
@@ -404,11 +412,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("scenarios", nargs="+", metavar="SCENARIO", help="scenario files or bundled names")
     p.add_argument("--trajectories", type=int, default=20, help="planner seeds per map (20)")
     p.add_argument("--repeats", type=int, default=10, help="shortcut + minimise repeats per trajectory (10)")
-    p.add_argument("--db", required=True, help="SQLite results database (created if missing)")
-    p.add_argument("--seed", type=int, default=0, help="base seed")
-    p.add_argument("--workers", type=int, help="local worker processes (default: CPU count; 0 runs inline)")
-    p.add_argument("--scheduler", metavar="ADDRESS", help="run on an existing Dask cluster, e.g. tcp://host:8786")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    _batch_options(p)
     _smoothing_options(p)
     _planner_options(p)
     p.set_defaults(func=_experiment)
@@ -423,11 +427,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="disturbance severity in [0, 1]: at 1 wind up to 6 m/s, gusts up to 2 m/s, 0.2 m start "
                         "errors, +-20 %% mass error")
     p.add_argument("--chunk", type=int, default=25, help="flights simulated together per task (25)")
-    p.add_argument("--db", required=True, help="SQLite results database (created if missing)")
-    p.add_argument("--seed", type=int, default=0, help="base seed")
-    p.add_argument("--workers", type=int, help="local worker processes (default: CPU count; 0 runs inline)")
-    p.add_argument("--scheduler", metavar="ADDRESS", help="run on an existing Dask cluster")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    _batch_options(p)
     _planner_options(p)
     p.set_defaults(func=_reliability)
 

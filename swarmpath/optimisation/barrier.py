@@ -82,12 +82,14 @@ def solve_barrier(
     z, zl, zu = mu / g, mu / (x - lo), mu / (hi - x)
     band = None
     lam = 1e-2  # Levenberg-Marquardt weight, in units of kappa (below)
-    d = None
+    d = H = None
     steps = 0
     while steps < max_newton:
         if d is None:
             d = model.derivatives(x)
             band = band or _Band(d, nv)
+            H = None
+        if H is None:
             H, grad = band.system(d, x, lo, hi, mu, z, zl, zu)
             # The damping's scale: the mean curvature, with the huge ones of constraints
             # hugging their limits capped so that they do not stiffen every direction.
@@ -100,12 +102,14 @@ def solve_barrier(
         alpha = first = min(_max_step(x, dx, lo, hi, step_cap), _to_boundary(d, dx))
         if not -alpha * lin - 0.5 * alpha**2 * quad > mu:
             # Centred to within mu (the objective is about 1): the next weight.
-            if mu <= mu_final:
+            # (mu0 times powers of mu_factor lands a rounding error above mu_final.)
+            if mu <= mu_final * (1.0 + 1e-9):
                 return BarrierResult(x, steps, mu, True, False, z)
             mu *= mu_factor
             phi = _phi(d.f, d.g, x, lo, hi, mu)
             z, zl, zu = np.minimum(z, 1e3 * mu / d.g), zl * mu_factor, zu * mu_factor
-            d = None
+            # Same point: the derivatives stand, only the system changes with mu.
+            H = None
             continue
         accepted = False
         refused = 0

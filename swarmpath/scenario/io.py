@@ -145,16 +145,21 @@ def _join(section: str, key: str) -> str:
     return f"{section}.{key}" if section else key
 
 
-def read_mapping(path: str | os.PathLike, label: str | None = None) -> Mapping[str, Any]:
-    """Parse a YAML or JSON file into a mapping; SwarmpathError on any failure."""
+def read_text(path: str | os.PathLike, label: str | None = None) -> str:
+    """A text file's content; SwarmpathError naming ``label`` (default: the path) on failure."""
     label = label or str(path)
     try:
-        text = Path(path).read_text(encoding="utf-8")
+        return Path(path).read_text(encoding="utf-8")
     except FileNotFoundError:
         raise SwarmpathError(f"{label}: no such file") from None
     except (OSError, UnicodeDecodeError) as exc:
         raise SwarmpathError(f"{label}: cannot read ({exc.__class__.__name__}: {exc})") from None
-    return parse_mapping(text, label, json_text=str(path).endswith(".json"))
+
+
+def read_mapping(path: str | os.PathLike, label: str | None = None) -> Mapping[str, Any]:
+    """Parse a YAML or JSON file into a mapping; SwarmpathError on any failure."""
+    label = label or str(path)
+    return parse_mapping(read_text(path, label), label, json_text=str(path).endswith(".json"))
 
 
 def parse_mapping(text: str, label: str, *, json_text: bool = False) -> Mapping[str, Any]:
@@ -325,12 +330,7 @@ def load_plan(path: str | os.PathLike, scenario: Scenario) -> Plan:
         strictly increasing, samples more than 0.05 s apart.
     """
     label = str(path)
-    try:
-        text = Path(path).read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise SwarmpathError(f"{label}: no such file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise SwarmpathError(f"{label}: cannot read ({exc.__class__.__name__}: {exc})") from None
+    text = read_text(path, label)
     try:
         data = json.loads(text)
     except json.JSONDecodeError as exc:

@@ -167,6 +167,16 @@ class _Band:
             flat.append(((u + a - b) * nv + b).ravel())
             keep.append(k)
         self.keep = np.concatenate(keep)
+        # Only the kept products are formed: the flat positions of the kept entries of
+        # each group's (rows, w, w) blocks, and for the Jacobian products the two
+        # factors' positions in the (m, w) values and the row of each.
+        self.kept = [np.flatnonzero(k) for k in keep]
+        w = d.cols.shape[1]
+        k1 = self.kept[1]
+        self.jac_row = k1 // (w * w)
+        self.jac_a = self.jac_row * w + (k1 // w) % w
+        self.jac_b = self.jac_row * w + k1 % w
+        self.curv_row = self.kept[2] // (d.curv_cols.shape[1] ** 2) if d.curv_cols.size else np.zeros(0, dtype=int)
         # Every diagonal entry is a slot (the box terms touch them all).
         used = np.concatenate([np.concatenate(flat)[self.keep], u * nv + np.arange(nv)])
         self.slots, inverse = np.unique(used, return_inverse=True)
@@ -194,11 +204,12 @@ class _Band:
         inv_g = 1.0 / d.g
         jt = np.bincount(self.jt_cols, (d.vals * (mu * inv_g)[:, None]).ravel(), minlength=nv + 1)[:nv]
         grad = d.grad - jt - mu / s_lo + mu / s_hi
+        jv = d.vals.ravel()
         vals = np.concatenate([
-            d.hess_mats.ravel(),
-            (d.vals[:, :, None] * d.vals[:, None, :] * (z * inv_g)[:, None, None]).ravel(),
-            (-d.curv_mats * z[d.curv_rows][:, None, None]).ravel(),
-        ])[self.keep]
+            d.hess_mats.ravel()[self.kept[0]],
+            jv[self.jac_a] * jv[self.jac_b] * (z * inv_g)[self.jac_row],
+            -d.curv_mats.ravel()[self.kept[2]] * z[d.curv_rows][self.curv_row],
+        ])
         H = np.bincount(self.slot_of, vals, minlength=len(self.slots))
         H[self.diag_slot] += zl / s_lo + zu / s_hi
         return H, grad

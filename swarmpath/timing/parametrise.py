@@ -160,6 +160,7 @@ def parametrise(
     profile: str = "smooth",
     max_speed: float | None = None,
     max_acceleration: float | None = None,
+    sample_dt: float = 0.05,
 ) -> TimingResult:
     """Time a certified joint path (r, n, 2) under per-MAV speed and acceleration limits.
 
@@ -170,6 +171,8 @@ def parametrise(
     profile : 'constant' | 'stop' | 'smooth' | 'blend'
     max_speed, max_acceleration : limits in m/s and m/s^2 (default: the checker's
         scenario's ``motion``)
+    sample_dt : the spacing, s, of the samples the plan will carry; ``blend`` checks
+        its corner windows on a grid that contains them
 
     Raises
     ------
@@ -193,7 +196,7 @@ def parametrise(
             raise ValueError("blend needs the feasibility checker to certify its corners")
         from swarmpath.timing.blend import blend
 
-        out = blend(W, checker, v=v, a=a)
+        out = blend(W, checker, v=v, a=a, sample_dt=sample_dt)
         stop_duration = _rest_to_rest(W, v, a, Profile.STOP)[1][-1]
         if out.path.duration > stop_duration:  # never slower than stopping everywhere
             pieces, times = _rest_to_rest(W, v, a, Profile.STOP)

@@ -19,8 +19,8 @@ def schedule(plan: Plan, checker, *, profile: str = "smooth", dt: float = MAX_SA
     """
     if not 0 < dt <= MAX_SAMPLE_DT:
         raise SwarmpathError(f"--dt must be in (0, {MAX_SAMPLE_DT}] s (got {dt:g})")
-    durations = {p: parametrise(plan.waypoints, checker, profile=p).duration for p in PROFILES if p != profile}
-    result = parametrise(plan.waypoints, checker, profile=profile)
+    durations = {p: parametrise(plan.waypoints, checker, profile=p, sample_dt=dt).duration for p in PROFILES if p != profile}
+    result = parametrise(plan.waypoints, checker, profile=profile, sample_dt=dt)
     durations[profile] = result.duration
     t, P = result.path.sample(dt)
     bad = checker.sample_violations(P)

@@ -54,9 +54,9 @@ class TimedPath:
         return out
 
     def sample(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
-        """Times at most ``dt`` apart from 0 to the duration (inclusive) and positions there."""
-        m = max(int(np.ceil(self.duration / dt - 1e-9)), 1)
-        t = np.linspace(0.0, self.duration, m + 1)
+        """The multiples of ``dt`` before the duration, then the duration; positions there."""
+        t = np.arange(int(np.ceil(self.duration / dt - 1e-9))) * dt
+        t = np.append(t, self.duration)
         return t, self.evaluate(t)
 
     def for_mav(self, i: int, altitude: float) -> "MAVTrajectory":

@@ -95,7 +95,8 @@ def test_blend_shrinks_or_stops_where_a_corner_cut_would_collide():
     stop = parametrise(W, checker, profile="stop")
     t, P = blend.path.sample(0.001)
     assert checker.is_valid_samples(P)
-    assert blend.n_blends_shrunk + blend.n_stops >= 1
+    # the corner is not cut: it is flown through its waypoint, slowed, or stopped at
+    assert blend.n_through + blend.n_blends_shrunk + blend.n_stops >= 1
     assert blend.duration <= stop.duration
 
 

@@ -37,6 +37,7 @@ def test_run_writes_a_certified_plan_figure_and_summary(tmp_path):
     assert report["feasible"] and report["length"] / report["lower_bound"] < 1.2
     # same seed, same plan
     again = swarmpath("run", "forest", "--out", tmp_path / "again", "--seed", "3", "--profile", "blend", "--no-figure")
+    assert again.returncode == 0, again.stderr
     assert json.loads((tmp_path / "again" / "plan.json").read_text())["waypoints"] == json.loads(
         (tmp_path / "plan.json").read_text())["waypoints"]
     assert not (tmp_path / "again" / "plan.png").exists()

@@ -262,8 +262,6 @@ class FeasibilityChecker:
         """(s, interval, adjacency) of the first instant where rule 4 fails, or None."""
         events = np.concatenate([lo, hi])
         events = np.unique(np.concatenate([[0.0, 1.0], events[(events > 0.0) & (events < 1.0)]]))
-        if events.size == 1:  # a configuration: both ends coincide
-            events = np.array([0.0, 1.0])
         mids = 0.5 * (events[:-1] + events[1:])
         left, right = events[:-1], events[1:]
         if self.line_of_sight and self._sight_block is not None:

@@ -1,6 +1,5 @@
 """Timing: limits hold, synchronization, blends certified and never slower than stops."""
 
-import json
 
 import numpy as np
 import pytest

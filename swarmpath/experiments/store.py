@@ -13,7 +13,6 @@ from __future__ import annotations
 import json
 import socket
 import sqlite3
-from contextlib import closing
 from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any, Iterable
@@ -117,11 +116,14 @@ class Store:
     def __init__(self, path: Path):
         self.path = Path(path)
         try:
+            # The timeout is the busy timeout: other batches writing make us wait, not fail.
             self.db = sqlite3.connect(self.path, timeout=60.0, isolation_level=None)  # autocommit
-            self.db.execute("PRAGMA journal_mode=WAL")
             self.db.execute("PRAGMA busy_timeout=60000")
+            self.db.execute("PRAGMA journal_mode=WAL")
             self.db.executescript(SCHEMA)
-        except sqlite3.Error as exc:
+        except sqlite3.DatabaseError as exc:
+            if "not a database" in str(exc):
+                raise SwarmpathError(f"{self.path}: not a usable SQLite database ({exc})") from None
             raise SwarmpathError(f"{self.path}: cannot open the results database ({exc})") from None
         self.db.row_factory = sqlite3.Row
 
@@ -186,9 +188,4 @@ def open_store(path: str | Path, *, must_exist: bool = False) -> Store:
         raise SwarmpathError(f"{path}: folder {path.parent} does not exist")
     if path.exists() and path.is_dir():
         raise SwarmpathError(f"{path}: is a folder, not a database file")
-    try:
-        with closing(sqlite3.connect(path, timeout=1.0)) as probe:
-            probe.execute("PRAGMA schema_version").fetchone()
-    except sqlite3.DatabaseError as exc:
-        raise SwarmpathError(f"{path}: not a usable SQLite database ({exc})") from None
     return Store(path)

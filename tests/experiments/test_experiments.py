@@ -106,7 +106,8 @@ def test_two_batches_on_one_database(tmp_path):
     db = tmp_path / "shared.sqlite"
     procs = [subprocess.Popen(experiment_command(db, 2, 3), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE) for _ in range(2)]
     for p in procs:
-        assert p.wait(timeout=300) == 0
+        _, err = p.communicate(timeout=300)
+        assert p.returncode == 0, err.decode()
     with sqlite3.connect(db) as con:
         assert con.execute("PRAGMA integrity_check").fetchone()[0] == "ok"
         assert con.execute("SELECT COUNT(*) FROM runs").fetchone()[0] == 6

@@ -137,6 +137,7 @@ def swarmpath(*args):
     (["forest", "--db", "{tmp}/missing/r.sqlite"], "does not exist"),
     (["forest", "--db", "{tmp}"], "is a folder"),
     (["forest", "--db", "{tmp}/junk.sqlite"], "not a usable SQLite database"),
+    (["forest", "--db", "/proc/results.sqlite"], "cannot open the results database"),  # unwritable, even for root
 ])
 def test_bad_arguments_one_line_errors(tmp_path, args, text):
     (tmp_path / "junk.sqlite").write_text("not a database at all" * 100)

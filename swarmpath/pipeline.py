@@ -113,9 +113,9 @@ def run(scenario: Scenario, *, seed: int = 0, planner_options: dict | None = Non
 
 
 def _certify(checker: FeasibilityChecker, W: np.ndarray, stage: str) -> None:
-    found = checker.violations(W)
-    if found:
-        raise SwarmpathError(f"internal error: the {stage} stage returned an infeasible path: {found[0]}")
+    # The fast yes/no first; the records only to explain a failure.
+    if not checker.is_valid_path(W):
+        raise SwarmpathError(f"internal error: the {stage} stage returned an infeasible path: {checker.violations(W)[0]}")
 
 
 def summary_table(result: RunResult) -> str:

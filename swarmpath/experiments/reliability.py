@@ -12,6 +12,7 @@ from __future__ import annotations
 import hashlib
 import json
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
@@ -107,7 +108,7 @@ def run_reliability(batches: list[Reliability], store: Store, executor: Executor
                 pending[f] = ("flights", b, eid, t, (profile, part))
 
     for b in batches:
-        eid = store.experiment(key=b.key, kind="reliability", scenario=_stem(b.label), scenario_text=b.scenario_text,
+        eid = store.experiment(key=b.key, kind="reliability", scenario=Path(b.label).stem, scenario_text=b.scenario_text,
                                config=b.config)
         done = store.done("flights", eid, ("trajectory", "profile", "repeat"))
         planned = {r["trajectory"]: r for r in store.rows(
@@ -148,12 +149,6 @@ def run_reliability(batches: list[Reliability], store: Store, executor: Executor
     finally:
         bar.close()
     return counts
-
-
-def _stem(label: str) -> str:
-    from pathlib import Path
-
-    return Path(label).stem
 
 
 def wilson(successes: int, n: int, z: float = 1.959963984540054) -> tuple[float, float]:

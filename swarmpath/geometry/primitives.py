@@ -88,6 +88,12 @@ def within_interval(D0: np.ndarray, V: np.ndarray, radius: float) -> tuple[np.nd
     return lo, hi
 
 
+def pair_distances(P: np.ndarray) -> np.ndarray:
+    """Distance of every pair of :func:`pair_indices` in each configuration: (..., n, 2) -> (..., P), m."""
+    I, J = pair_indices(P.shape[-2])
+    return np.linalg.norm(P[..., I, :] - P[..., J, :], axis=-1)
+
+
 def adjacency(member: np.ndarray, n: int) -> np.ndarray:
     """Symmetric (..., n, n) adjacency from per-pair edge flags (..., P)."""
     I, J = pair_indices(n)

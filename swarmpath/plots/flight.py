@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from swarmpath.geometry.primitives import pair_indices
+from swarmpath.geometry.primitives import pair_distances, pair_indices
 from swarmpath.plots.common import pyplot, save
 from swarmpath.plots.paths import _rect, draw_map, mav_colors
 
@@ -66,8 +66,8 @@ def distances_figure(flight, scenario, file, *, report=None) -> Path:
     step = _every(flight.t.shape[0])
     t = flight.t[step]
     I, J = pair_indices(flight.n)
-    flown = np.linalg.norm(flight.positions[step][:, I, :2] - flight.positions[step][:, J, :2], axis=-1)
-    plan = np.linalg.norm(flight.planned[step][:, I, :2] - flight.planned[step][:, J, :2], axis=-1)
+    flown = pair_distances(flight.positions[step][..., :2])
+    plan = pair_distances(flight.planned[step][..., :2])
     c = scenario.constraints
     fig, (ax, ax_d) = plt.subplots(2, 1, figsize=(10, 6.6), sharex=True, height_ratios=[3.2, 1.4])
     handles = []

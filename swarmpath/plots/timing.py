@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from swarmpath.geometry.primitives import pair_indices
+from swarmpath.geometry.primitives import pair_distances, pair_indices
 from swarmpath.plots.common import pyplot, save
 
 
@@ -46,7 +46,7 @@ def distances_figure(t, positions, scenario, file: Path, *, title: str) -> Path:
     """Distance of every pair over time with min_separation and max_range drawn."""
     plt = pyplot()
     I, J = pair_indices(positions.shape[1])
-    d = np.linalg.norm(positions[:, I] - positions[:, J], axis=-1)
+    d = pair_distances(positions)
     fig, ax = plt.subplots(figsize=(9, 4.5))
     few = len(I) <= 10
     for p in range(len(I)):
@@ -56,9 +56,7 @@ def distances_figure(t, positions, scenario, file: Path, *, title: str) -> Path:
     ax.axhline(c.min_separation, color="crimson", ls="--", lw=1.5, label="min_separation")
     ax.axhline(c.max_range, color="darkorange", ls="--", lw=1.5, label="max_range")
     if not few:  # with many pairs, the nearest neighbour of each MAV tells more
-        full = np.linalg.norm(positions[:, :, None] - positions[:, None], axis=-1)
-        full[:, np.arange(full.shape[1]), np.arange(full.shape[1])] = np.inf
-        ax.plot(t, full.min(axis=(1, 2)), color="black", lw=1.5, label="closest pair")
+        ax.plot(t, d.min(axis=1), color="black", lw=1.5, label="closest pair")
     ax.set_ylim(0, max(c.max_range * 1.6, 1.0))
     ax.set_xlabel("time [s]")
     ax.set_ylabel("distance [m]")

@@ -197,9 +197,8 @@ def parametrise(
         from swarmpath.timing.blend import blend
 
         out = blend(W, checker, v=v, a=a, sample_dt=sample_dt)
-        stop_duration = _rest_to_rest(W, v, a, Profile.STOP)[1][-1]
-        if out.path.duration > stop_duration:  # never slower than stopping everywhere
-            pieces, times = _rest_to_rest(W, v, a, Profile.STOP)
+        pieces, times = _rest_to_rest(W, v, a, Profile.STOP)
+        if out.path.duration > times[-1]:  # never slower than stopping everywhere
             path = pieces_to_path(pieces)
             return TimingResult(path, times, path.duration, profile, time.perf_counter() - started, n_stops=W.shape[0] - 2)
         return TimingResult(out.path, out.times, out.path.duration, profile, time.perf_counter() - started,

@@ -217,3 +217,17 @@ def _subdivided(cert: np.ndarray, checker: FeasibilityChecker, found, max_config
     finer = subdivide(cert, cuts)
     # Subdividing keeps the motion, but rounding must not make it fail the checker.
     return finer if finer.shape[0] > cert.shape[0] and checker.is_valid_path(finer) else cert
+
+
+def warm_up() -> None:
+    """Compile the kernels of :mod:`.kernels` (or load them from Numba's cache) on a tiny
+    problem, so that a first real call does not pay the compilation (seconds)."""
+    from swarmpath.scenario.io import scenario_from_mapping
+
+    scenario = scenario_from_mapping({
+        "world": {"bounds": [0, 0, 10, 10], "obstacles": [[[4, 4], [6, 4], [6, 6], [4, 6]]], "goal_areas": [[[8, 8], [9, 8], [9, 9]]]},
+        "team": {"start": [[1, 1], [2, 1]]},
+        "constraints": {"min_separation": 0.5, "max_range": 4},
+    })
+    W = np.array([[[1, 1], [2, 1]], [[2, 3], [3, 3]], [[7, 2], [8, 2]], [[8, 8], [9, 8]]], dtype=float)
+    minimise_fast(W, FeasibilityChecker(scenario))

@@ -17,6 +17,7 @@ import numpy as np
 import shapely
 
 from swarmpath.geometry.feasibility import FeasibilityChecker
+from swarmpath.optimisation import kernels
 
 
 @dataclass(frozen=True)
@@ -136,21 +137,7 @@ def segment_polygon_distance(a: np.ndarray, b: np.ndarray, V, E, N, valid) -> np
     >>> segment_polygon_distance(np.array([[0.5, -1.0]]), np.array([[0.5, 2.0]]), sq, ends, N, ok)
     array([-0.5])
     """
-    ab = b - a
-    ll = np.einsum("mk,mk->m", ab, ab)
-    best = separating_gap(a, b, V, E, N, valid)
-    apart = best > 0
-    if not apart.any():
-        return best
-    # Apart: the Euclidean distance, over segment ends against edges and vertices
-    # against the segment.
-    da = np.linalg.norm(a[:, None] - _closest(a[:, None], V, E), axis=-1)
-    db = np.linalg.norm(b[:, None] - _closest(b[:, None], V, E), axis=-1)
-    t = np.einsum("mjk,mk->mj", V - a[:, None], ab) / np.where(ll > 0, ll, 1.0)[:, None]
-    t = np.where(ll[:, None] > 0, np.clip(t, 0.0, 1.0), 0.0)
-    dv = np.linalg.norm(a[:, None] + t[..., None] * ab[:, None] - V, axis=-1)
-    dist = np.where(valid, np.minimum(np.minimum(da, db), dv), np.inf).min(axis=1)
-    return np.where(apart, dist, best)
+    return kernels.rows_distance(*_rows(a, b, V, E, N, valid), True)
 
 
 def separating_gap(a: np.ndarray, b: np.ndarray, V, E, N, valid) -> np.ndarray:
@@ -160,22 +147,9 @@ def separating_gap(a: np.ndarray, b: np.ndarray, V, E, N, valid) -> np.ndarray:
     exactly when the two are apart, and then at most their distance; otherwise minus
     the depth of penetration (same arguments as :func:`segment_polygon_distance`).
     """
-    ab = b - a
-    na, nb = np.einsum("mjk,mk->mj", N, a), np.einsum("mjk,mk->mj", N, b)
-    best = np.where(valid, np.minimum(na, nb) - np.einsum("mjk,mjk->mj", N, V), -np.inf).max(axis=1)
-    length = np.sqrt(np.einsum("mk,mk->m", ab, ab))
-    ns = np.stack([ab[:, 1], -ab[:, 0]], axis=1) / np.where(length > 0, length, 1.0)[:, None]
-    proj = np.einsum("mjk,mk->mj", V, ns)
-    on = np.einsum("mk,mk->m", a, ns)
-    gap_p = on - np.where(valid, proj, -np.inf).max(axis=1)
-    gap_m = np.where(valid, proj, np.inf).min(axis=1) - on
-    return np.where(length > 0, np.maximum(best, np.maximum(gap_p, gap_m)), best)
+    return kernels.rows_distance(*_rows(a, b, V, E, N, valid), False)
 
 
-def _closest(P: np.ndarray, A: np.ndarray, B: np.ndarray) -> np.ndarray:
-    """Closest points to P on the segments A -> B (broadcast over leading axes)."""
-    AB = B - A
-    ll = np.einsum("...k,...k->...", AB, AB)
-    t = np.einsum("...k,...k->...", P - A, AB) / np.where(ll > 0, ll, 1.0)
-    t = np.where(ll > 0, np.clip(t, 0.0, 1.0), 0.0)
-    return A + t[..., None] * AB
+def _rows(a, b, V, E, N, valid):
+    f = lambda v: np.ascontiguousarray(v, dtype=float)  # noqa: E731
+    return f(a), f(b), f(V), f(E), f(N), np.ascontiguousarray(valid, dtype=bool)

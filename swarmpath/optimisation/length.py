@@ -1,8 +1,8 @@
 """Length minimisation of a joint path, start and end fixed (Hobza 2015, section 4.3).
 
 One entry point, :func:`optimise_length`, with interchangeable methods (as
-``scipy.optimize.minimize``): ``'fast'`` (default), a trust-region sequence of SLSQP
-solves over smooth models with analytic gradients, certified by the exact checker
+``scipy.optimize.minimize``): ``'fast'`` (default), a trust-region sequence of
+interior-point solves over smooth models with analytic derivatives, certified by the exact checker
 (:mod:`swarmpath.optimisation.fast`), and ``'nelder-mead'``, the thesis's fminsearch with
 an infinite penalty on any violation (:mod:`swarmpath.optimisation.nelder_mead`). A
 callable ``method(W, checker, **options) -> OptimisationResult`` may be passed instead.

@@ -46,7 +46,8 @@ import numpy as np
 from swarmpath.geometry.feasibility import FeasibilityChecker
 from swarmpath.geometry.primitives import min_sq_distance, pair_indices
 from swarmpath.geometry.tolerances import SLACK
-from swarmpath.optimisation.features import ConvexPieces, segment_polygon_distance, separating_gap
+from swarmpath.optimisation import kernels
+from swarmpath.optimisation.features import ConvexPieces, segment_polygon_distance
 
 #: Screening slack on top of the trust-radius reach, m.
 _SCREEN = 1e-3
@@ -54,30 +55,21 @@ _SCREEN = 1e-3
 _INSIDE = 1e-8
 #: Pair-segments up to which every pair within the trust radius's reach is modelled.
 _MANY_PAIRS = 4000
-_EAST = np.array([1.0, 0.0])
-_ZERO = np.array([0.0, 0.0])
 
 
 @dataclass(frozen=True)
 class Derivatives:
-    """Everything a Newton step needs at one point.
+    """Objective and constraints at one point, with first derivatives.
 
-    f, grad: objective and gradient; hess_cols (T, 4), hess_mats (T, 4, 4): the
-    objective Hessian in per-segment blocks; g (m,), cols (m, 8), vals (m, 8): the
-    constraints and their Jacobian rows; curv_rows (C,), curv_cols (C, 4),
-    curv_mats (C, 4, 4): Hessians of the concave constraints (range), by row.
+    f, grad: objective and gradient; g (m,), cols (m, 8), vals (m, 8): the constraints
+    and their Jacobian rows.
     """
 
     f: float
     grad: np.ndarray
-    hess_cols: np.ndarray
-    hess_mats: np.ndarray
     g: np.ndarray
     cols: np.ndarray
     vals: np.ndarray
-    curv_rows: np.ndarray
-    curv_cols: np.ndarray
-    curv_mats: np.ndarray
 
 
 class LengthModel:
@@ -140,8 +132,7 @@ class LengthModel:
         self._index()
         # Relax what the certified path does not meet (see the module docstring); the
         # evaluation adds the shift, so it starts at zero.
-        self.shift = np.zeros(self.n_constraints)
-        self.shift = np.maximum(0.0, _INSIDE - self._evaluate(self.W.reshape(-1, 2), jacobian=False)[0])
+        self.shift[:] = np.maximum(0.0, _INSIDE - self._evaluate(self.W.reshape(-1, 2)))
 
     # ------------------------------------------------------------------ set-up
 
@@ -250,12 +241,31 @@ class LengthModel:
         self._jac_cols = self._cols(pts)
         seg = np.arange((self.r - 1) * n)
         self._hess_cols = self._cols(np.stack([seg, seg + n], axis=1))
-        self._curv_rows = len(self.sep[0]) + np.arange(len(self._rng_pts))
-        self._curv_cols = self._cols(self._rng_pts)
+        self.band = max(_width(self._hess_cols), _width(self._jac_cols))
+        # The arrays the compiled kernels take, C-contiguous and of one dtype each (a
+        # new layout or dtype would compile them again).
+        ints = lambda a: np.ascontiguousarray(a, dtype=np.int64)  # noqa: E731
+        reals = lambda a: np.ascontiguousarray(a, dtype=float).reshape(-1, 2)  # noqa: E731
+        self.shift = np.zeros(self.n_constraints)
+        self._cons = (
+            ints(self._sep_pts).reshape(-1, 4), ints(self._rng_pts).reshape(-1, 2), ints(self._vtx_pts).reshape(-1, 2),
+            reals(self._vtx_at), reals(self._vtx_out), ints(self._edg_pts).reshape(-1),
+            reals(self._edg_ends[0]), reals(self._edg_ends[1]), reals(self._edg_out),
+            np.array([self.sep_limit, self.range_limit, self.clear_limit]), self.shift,
+        )
         k, i, p = self.guard
-        self._guard_pts = (k * n + i, (k + 1) * n + i, p)
-        k, I, J = self.sep_guard
-        self._sep_guard_pts = (k * n + I, k * n + J, (k + 1) * n + I, (k + 1) * n + J)
+        k2, I, J = self.sep_guard
+        self._guard = (
+            ints(k * n + i), ints((k + 1) * n + i), ints(p), np.ascontiguousarray(self.guard_limit, dtype=float),
+            np.ascontiguousarray(pc.vertices, dtype=float),
+            np.ascontiguousarray(pc.ends, dtype=float),
+            np.ascontiguousarray(pc.normals, dtype=float),
+            np.ascontiguousarray(pc.valid, dtype=bool),
+            ints(np.stack([k2 * n + I, k2 * n + J, (k2 + 1) * n + I, (k2 + 1) * n + J], axis=1)).reshape(-1, 4),
+            float(self.sep_guard_limit) ** 2,
+        )
+        self._jac_cols = ints(self._jac_cols)
+        self._hess_cols = ints(self._hess_cols)
 
     def _cols(self, pts: np.ndarray) -> np.ndarray:
         """Variable columns (2 per point) of point indices ``k n + i``; -1 where fixed."""
@@ -266,98 +276,28 @@ class LengthModel:
 
     def trial(self, x: np.ndarray) -> tuple[float, np.ndarray, bool]:
         """Objective, constraint values and the guard at x (for line searches)."""
-        X = self.path(x)
-        D = np.diff(X, axis=0)
-        f = float(np.sqrt(np.einsum("kij,kij->ki", D, D) + self.eps**2).sum()) * self.scale
-        P = X.reshape(-1, 2)
-        return f, self._evaluate(P, jacobian=False)[0], self._guard_ok(P)
-
-    def _guard_ok(self, P: np.ndarray) -> bool:
-        a, b, p = self._guard_pts
-        if len(a):
-            pc = self.pieces
-            A, B = P[a], P[b]
-            # The separating-axis gap is at most the distance: where it clears the
-            # limit, no distance is needed.
-            near = separating_gap(A, B, pc.vertices[p], pc.ends[p], pc.normals[p], pc.valid[p]) <= self.guard_limit
-            if near.any() and not (self._segment_piece(A[near], B[near], p[near]) > self.guard_limit[near]).all():
-                return False
-        i0, j0, i1, j1 = self._sep_guard_pts
-        if len(i0):
-            D0 = P[i0] - P[j0]
-            d2, _ = min_sq_distance(D0, (P[i1] - P[j1]) - D0)
-            return bool((d2 > self.sep_guard_limit**2).all())
-        return True
+        P = self.path(x).reshape(-1, 2)
+        f = kernels.objective(P, self.r, self.n, self.eps, self.scale, np.zeros(0), np.zeros((0, 2, 2)), False)
+        return f, self._evaluate(P), kernels.guard_ok(P, self._guard)
 
     def derivatives(self, x: np.ndarray) -> Derivatives:
-        """Objective, constraints and their derivatives at x."""
-        X = self.path(x)
-        D = np.diff(X, axis=0)  # (r-1, n, 2)
-        ell = np.sqrt(np.einsum("kij,kij->ki", D, D) + self.eps**2)
-        U = D / ell[..., None]
-        # d^2 sqrt(|d|^2 + eps^2) = (I - u u^T) / ell, on the difference of the two ends.
-        B = ((np.eye(2) - U[..., :, None] * U[..., None, :]) / ell[..., None, None]).reshape(-1, 2, 2) * self.scale
-        P = X.reshape(-1, 2)
-        g, coef = self._evaluate(P, jacobian=True)
-        # g = limit - |e| for a range edge e = q_i - q_j: Hessian -(I - u u^T) / |e| on
-        # (q_i, q_j) with signs.
-        e = P[self._rng_pts[:, 0]] - P[self._rng_pts[:, 1]]
-        en = np.linalg.norm(e, axis=1)
-        u = e / np.where(en > 1e-12, en, 1.0)[:, None]
-        C = -(np.eye(2) - u[:, :, None] * u[:, None, :]) / np.maximum(en, 1e-9)[:, None, None]
-        return Derivatives(
-            f=float(ell.sum()) * self.scale,
-            grad=(U[:-1] - U[1:]).ravel() * self.scale,
-            hess_cols=self._hess_cols,
-            hess_mats=_pair_block(B),
-            g=g,
-            cols=self._jac_cols,
-            vals=coef.reshape(-1, 8),
-            curv_rows=self._curv_rows,
-            curv_cols=self._curv_cols,
-            curv_mats=_pair_block(C),
-        )
+        """Objective, constraints and their first derivatives at x."""
+        P = self.path(x).reshape(-1, 2)
+        grad, blocks = np.zeros(self.nv), np.zeros((self._hess_cols.shape[0], 2, 2))
+        f = kernels.objective(P, self.r, self.n, self.eps, self.scale, grad, blocks, True)
+        m = self.n_constraints
+        g, coef, curv = np.empty(m), np.empty((m, 4, 2)), np.empty((m, 4, 2))
+        kernels.constraints(P, self._cons, g, coef, curv, True)
+        return Derivatives(f=f, grad=grad, g=g, cols=self._jac_cols, vals=coef.reshape(-1, 8))
 
-    def _evaluate(self, P: np.ndarray, *, jacobian: bool) -> tuple[np.ndarray, np.ndarray | None]:
-        """Constraint values (shifted) and, if asked, the (m, 4, 2) partial derivatives.
+    def _evaluate(self, P: np.ndarray) -> np.ndarray:
+        """Constraint values (shifted) of the flattened path ``P`` (r n, 2).
 
-        ``P`` is the path flattened to (r n, 2). Rows: separation, range, vertices, edges.
+        Rows: separation, range, vertices, edges (:func:`~.kernels.constraints`).
         """
-        # Separation: distance from the origin to the segment of the pair's offsets.
-        sp = self._sep_pts
-        D0 = P[sp[:, 0]] - P[sp[:, 1]]
-        V = (P[sp[:, 2]] - P[sp[:, 3]]) - D0
-        vv = np.einsum("ij,ij->i", V, V)
-        moving = vv > 1e-18
-        # A pair in rigid motion has its minimum everywhere: the middle is a valid
-        # subgradient that speaks for both ends.
-        s = np.where(moving, np.clip(-np.einsum("ij,ij->i", D0, V) / np.where(moving, vv, 1.0), 0.0, 1.0), 0.5)
-        u_s, d_s = _unit(D0 + s[:, None] * V, _EAST)
-        # Range: edge lengths.
-        u_r, d_r = _unit(P[self._rng_pts[:, 0]] - P[self._rng_pts[:, 1]], _ZERO)
-        # Obstacle vertices against MAV segments.
-        vp = self._vtx_pts
-        c_v, t_v = _closest_on_segments(self._vtx_at, P[vp[:, 0]], P[vp[:, 1]])
-        u_v, d_v = _unit(c_v - self._vtx_at, self._vtx_out)
-        # Configuration positions against obstacle edges.
-        q = P[self._edg_pts]
-        c_e, _ = _closest_on_segments(q, *self._edg_ends)
-        u_e, d_e = _unit(q - c_e, self._edg_out)
-        g = np.concatenate([
-            d_s - self.sep_limit, self.range_limit - d_r, d_v - self.clear_limit, d_e - self.clear_limit
-        ]) + self.shift
-        if not jacobian:
-            return g, None
-        coef = np.zeros((g.shape[0], 4, 2))
-        m0 = len(d_s)
-        a, b = (1 - s)[:, None] * u_s, s[:, None] * u_s
-        coef[:m0] = np.stack([a, -a, b, -b], axis=1)
-        m1 = m0 + len(d_r)
-        coef[m0:m1, 0], coef[m0:m1, 1] = -u_r, u_r
-        m2 = m1 + len(d_v)
-        coef[m1:m2, 0], coef[m1:m2, 1] = (1 - t_v)[:, None] * u_v, t_v[:, None] * u_v
-        coef[m2:, 0] = u_e
-        return g, coef
+        g = np.empty(self.n_constraints)
+        kernels.constraints(np.ascontiguousarray(P, dtype=float), self._cons, g, np.empty((0, 4, 2)), np.empty((0, 4, 2)), False)
+        return g
 
     # ------------------------------------------------------------------ contacts
 
@@ -371,7 +311,7 @@ class LengthModel:
         """
         X = self.path(x)
         P = X.reshape(-1, 2)
-        g = self._evaluate(P, jacobian=False)[0] - self.shift
+        g = self._evaluate(P) - self.shift
         force = np.full(g.shape, np.inf) if z is None else z / self.scale
         out = []
         sp = self._sep_pts
@@ -456,12 +396,13 @@ def _spanning_trees(weight: np.ndarray, I: np.ndarray, J: np.ndarray, n: int) ->
     return list(edges)
 
 
-def _pair_block(B: np.ndarray) -> np.ndarray:
-    """The (T, 4, 4) blocks ``[[B, -B], [-B, B]]`` of (T, 2, 2) blocks B."""
-    out = np.empty((B.shape[0], 4, 4))
-    out[:, :2, :2] = out[:, 2:, 2:] = B
-    out[:, :2, 2:] = out[:, 2:, :2] = -B
-    return out
+def _width(cols: np.ndarray) -> int:
+    """Half-bandwidth of the rows' couplings: the widest span of columns in a row."""
+    c = np.where(cols < 0, np.iinfo(np.int64).min, cols)
+    hi = c.max(axis=1) if cols.size else np.zeros(0)
+    lo = np.where(cols < 0, np.iinfo(np.int64).max, cols).min(axis=1) if cols.size else np.zeros(0)
+    ok = hi >= 0
+    return int((hi[ok] - lo[ok]).max()) if ok.any() else 0
 
 
 def _closest_on_segments(P: np.ndarray, A: np.ndarray, B: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -473,11 +414,3 @@ def _closest_on_segments(P: np.ndarray, A: np.ndarray, B: np.ndarray) -> tuple[n
     return A + t[..., None] * AB, t
 
 
-def _unit(d: np.ndarray, fallback: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Unit vectors along the rows of d (fallback where d is zero) and the norms."""
-    dn = np.sqrt(np.einsum("...k,...k->...", d, d))
-    tiny = dn < 1e-12
-    if not tiny.any():
-        return d / dn[..., None], dn
-    u = d / np.where(tiny, 1.0, dn)[..., None]
-    return np.where(tiny[..., None], fallback, u), dn

@@ -1,0 +1,498 @@
+"""Compiled inner loops of the 'fast' minimiser (Numba).
+
+A round's interior-point solve takes a hundred or so Newton steps over a few hundred
+small constraint rows; in NumPy each step is some two hundred array calls on short
+arrays and their overhead is all the time. Here a step is a few loops over the rows.
+
+Everything the solve touches lives here, once: the constraint features and their
+Jacobians (:func:`constraints`), the objective (:func:`objective`), the guard
+(:func:`guard_ok`, with the signed segment-polygon distance of
+:mod:`~swarmpath.optimisation.features`), the banded Newton system and its Cholesky
+factorisation, and the barrier loop itself (:func:`solve`). The models of
+:mod:`~swarmpath.optimisation.model` are built in NumPy and call these for every
+evaluation, so there is one implementation of each formula.
+
+Conventions: ``P`` is a path flattened to (r n, 2) points; point ``p`` of an interior
+configuration is variable pair ``2 (p - n), 2 (p - n) + 1``; ``cols`` hold those variable
+indices per row, -1 for a fixed point or padding. Symmetric band matrices are stored
+as LAPACK's upper form: ``ab[u + i - j, j] = H[i, j]`` for ``i <= j``.
+
+Compiled functions are cached on disk (``cache=True``): the first use on a machine
+compiles them (seconds), later processes load them.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+_jit = numba.njit(cache=True, nogil=True)
+
+
+# ---------------------------------------------------------------------------- geometry
+
+
+@_jit
+def _closest(px, py, ax, ay, bx, by):
+    """Closest point to p on the segment a -> b, and its parameter t in [0, 1]."""
+    abx, aby = bx - ax, by - ay
+    t = ((px - ax) * abx + (py - ay) * aby) / max(abx * abx + aby * aby, 1e-300)
+    t = min(max(t, 0.0), 1.0)
+    return ax + t * abx, ay + t * aby, t
+
+
+@_jit
+def _unit(dx, dy, fx, fy):
+    """Unit vector along d (f where d is zero) and the norm of d."""
+    dn = math.sqrt(dx * dx + dy * dy)
+    if dn < 1e-12:
+        return fx, fy, dn
+    return dx / dn, dy / dn, dn
+
+
+@_jit
+def gap_1(ax, ay, bx, by, V, N, valid):
+    """Largest separating-axis gap between a segment and one convex polygon.
+
+    Axes: the polygon's edge normals and the segment's normal both ways. Positive
+    exactly when the two are apart, and then at most their distance; otherwise minus
+    the depth of penetration.
+    """
+    best = -np.inf
+    for j in range(V.shape[0]):
+        if valid[j]:
+            na = N[j, 0] * ax + N[j, 1] * ay
+            nb = N[j, 0] * bx + N[j, 1] * by
+            best = max(best, min(na, nb) - (N[j, 0] * V[j, 0] + N[j, 1] * V[j, 1]))
+    abx, aby = bx - ax, by - ay
+    length = math.sqrt(abx * abx + aby * aby)
+    if length > 0:
+        nx, ny = aby / length, -abx / length
+        on = ax * nx + ay * ny
+        hi, lo = -np.inf, np.inf
+        for j in range(V.shape[0]):
+            if valid[j]:
+                proj = V[j, 0] * nx + V[j, 1] * ny
+                hi, lo = max(hi, proj), min(lo, proj)
+        best = max(best, max(on - hi, lo - on))
+    return best
+
+
+@_jit
+def distance_1(ax, ay, bx, by, V, E, N, valid):
+    """Signed distance between a segment and one convex polygon.
+
+    Positive: the Euclidean distance (the closest pair is a segment end and an edge,
+    or a vertex and the segment). Otherwise minus the depth of penetration
+    (:func:`gap_1`).
+    """
+    best = gap_1(ax, ay, bx, by, V, N, valid)
+    if best <= 0:
+        return best
+    dist = np.inf
+    for j in range(V.shape[0]):
+        if valid[j]:
+            cx, cy, _ = _closest(ax, ay, V[j, 0], V[j, 1], E[j, 0], E[j, 1])
+            dist = min(dist, math.hypot(ax - cx, ay - cy))
+            cx, cy, _ = _closest(bx, by, V[j, 0], V[j, 1], E[j, 0], E[j, 1])
+            dist = min(dist, math.hypot(bx - cx, by - cy))
+            cx, cy, _ = _closest(V[j, 0], V[j, 1], ax, ay, bx, by)
+            dist = min(dist, math.hypot(V[j, 0] - cx, V[j, 1] - cy))
+    return dist
+
+
+@_jit
+def rows_distance(a, b, V, E, N, valid, signed):
+    """:func:`distance_1` (``signed``) or :func:`gap_1` of row m's segment and polygon."""
+    out = np.empty(a.shape[0])
+    for m in range(a.shape[0]):
+        if signed:
+            out[m] = distance_1(a[m, 0], a[m, 1], b[m, 0], b[m, 1], V[m], E[m], N[m], valid[m])
+        else:
+            out[m] = gap_1(a[m, 0], a[m, 1], b[m, 0], b[m, 1], V[m], N[m], valid[m])
+    return out
+
+
+# ---------------------------------------------------------------------------- model
+
+
+@_jit
+def constraints(P, cons, g, coef, curv, jac):
+    """Constraint values ``g`` (shifted) and, with ``jac``, partials and curvature.
+
+    ``cons`` = (sep (m0, 4) points i0 j0 i1 j1; rng (m1, 2); vtx (m2, 2) segment ends;
+    vtx_at, vtx_out (m2, 2) the obstacle vertex and its outward bisector; edg (m3,)
+    points; edg_a, edg_b, edg_out (m3, 2) the obstacle edge and its normal; limits
+    (separation, range, clearance); shift (m,)). Rows come in that order. ``coef``
+    (m, 4, 2): partial derivatives by the row's points; ``curv`` (m, 4, 2): the concave
+    part of the row's Hessian as one rank-one factor, ``-hess g >= curv curv^T`` on
+    the concave side (range edges; zero elsewhere).
+    """
+    sep, rng, vtx, vtx_at, vtx_out, edg, edg_a, edg_b, edg_out, limits, shift = cons
+    if jac:
+        coef[:] = 0.0
+        curv[:] = 0.0
+    m = 0
+    # Separation: distance from the origin to the segment of the pair's offsets.
+    for q in range(sep.shape[0]):
+        i0, j0, i1, j1 = sep[q, 0], sep[q, 1], sep[q, 2], sep[q, 3]
+        d0x, d0y = P[i0, 0] - P[j0, 0], P[i0, 1] - P[j0, 1]
+        vx, vy = P[i1, 0] - P[j1, 0] - d0x, P[i1, 1] - P[j1, 1] - d0y
+        vv = vx * vx + vy * vy
+        # A pair in rigid motion has its minimum everywhere: the middle is a valid
+        # subgradient that speaks for both ends.
+        s = min(max(-(d0x * vx + d0y * vy) / vv, 0.0), 1.0) if vv > 1e-18 else 0.5
+        ux, uy, d = _unit(d0x + s * vx, d0y + s * vy, 1.0, 0.0)
+        g[m] = d - limits[0] + shift[m]
+        if jac:
+            coef[m, 0, 0], coef[m, 0, 1] = (1 - s) * ux, (1 - s) * uy
+            coef[m, 1, 0], coef[m, 1, 1] = -(1 - s) * ux, -(1 - s) * uy
+            coef[m, 2, 0], coef[m, 2, 1] = s * ux, s * uy
+            coef[m, 3, 0], coef[m, 3, 1] = -s * ux, -s * uy
+        m += 1
+    # Range: edge lengths; limit - |e| bends down across e: -hess = w w^T / |e|.
+    for q in range(rng.shape[0]):
+        a, b = rng[q, 0], rng[q, 1]
+        ux, uy, d = _unit(P[a, 0] - P[b, 0], P[a, 1] - P[b, 1], 0.0, 0.0)
+        g[m] = limits[1] - d + shift[m]
+        if jac:
+            coef[m, 0, 0], coef[m, 0, 1] = -ux, -uy
+            coef[m, 1, 0], coef[m, 1, 1] = ux, uy
+            root = 1.0 / math.sqrt(max(d, 1e-9))
+            curv[m, 0, 0], curv[m, 0, 1] = -uy * root, ux * root
+            curv[m, 1, 0], curv[m, 1, 1] = uy * root, -ux * root
+        m += 1
+    # Obstacle vertices against MAV segments.
+    for q in range(vtx.shape[0]):
+        a, b = vtx[q, 0], vtx[q, 1]
+        cx, cy, t = _closest(vtx_at[q, 0], vtx_at[q, 1], P[a, 0], P[a, 1], P[b, 0], P[b, 1])
+        ux, uy, d = _unit(cx - vtx_at[q, 0], cy - vtx_at[q, 1], vtx_out[q, 0], vtx_out[q, 1])
+        g[m] = d - limits[2] + shift[m]
+        if jac:
+            coef[m, 0, 0], coef[m, 0, 1] = (1 - t) * ux, (1 - t) * uy
+            coef[m, 1, 0], coef[m, 1, 1] = t * ux, t * uy
+        m += 1
+    # Configuration positions against obstacle edges (convex: nothing to add).
+    for q in range(edg.shape[0]):
+        p = edg[q]
+        cx, cy, _ = _closest(P[p, 0], P[p, 1], edg_a[q, 0], edg_a[q, 1], edg_b[q, 0], edg_b[q, 1])
+        ux, uy, d = _unit(P[p, 0] - cx, P[p, 1] - cy, edg_out[q, 0], edg_out[q, 1])
+        g[m] = d - limits[2] + shift[m]
+        if jac:
+            coef[m, 0, 0], coef[m, 0, 1] = ux, uy
+        m += 1
+
+
+@_jit
+def objective(P, r, n, eps, scale, grad, blocks, derive):
+    """The scaled team length ``scale sum sqrt(|d|^2 + eps^2)`` over the segments.
+
+    With ``derive``: ``grad`` (interior variables) and ``blocks`` ((r - 1) n, 2, 2), each
+    segment's Hessian ``scale (I - u u^T) / ell`` on the difference of its ends.
+    """
+    f = 0.0
+    if derive:
+        grad[:] = 0.0
+    for k in range(r - 1):
+        for i in range(n):
+            p0, p1 = k * n + i, (k + 1) * n + i
+            dx, dy = P[p1, 0] - P[p0, 0], P[p1, 1] - P[p0, 1]
+            ell = math.sqrt(dx * dx + dy * dy + eps * eps)
+            f += ell
+            if derive:
+                ux, uy = dx / ell, dy / ell
+                if k > 0:  # p0 is a variable: the segment pulls it forward
+                    grad[2 * (p0 - n)] -= scale * ux
+                    grad[2 * (p0 - n) + 1] -= scale * uy
+                if k < r - 2:
+                    grad[2 * (p1 - n)] += scale * ux
+                    grad[2 * (p1 - n) + 1] += scale * uy
+                s = k * n + i
+                blocks[s, 0, 0] = scale * (1.0 - ux * ux) / ell
+                blocks[s, 1, 1] = scale * (1.0 - uy * uy) / ell
+                blocks[s, 0, 1] = blocks[s, 1, 0] = -scale * ux * uy / ell
+    return f * scale
+
+
+@_jit
+def guard_ok(P, guard):
+    """Whether every guarded (segment, piece) keeps its limit and every unmodelled pair
+    its separation (``guard`` = (a, b, piece, limit, V, E, N, valid, sep (G, 4), sep
+    squared limit)). The separating-axis gap is at most the distance: where it clears
+    the limit, no distance is needed."""
+    a, b, piece, limit, V, E, N, valid, sep, sep_limit2 = guard
+    for q in range(a.shape[0]):
+        p, ia, ib = piece[q], a[q], b[q]
+        if gap_1(P[ia, 0], P[ia, 1], P[ib, 0], P[ib, 1], V[p], N[p], valid[p]) <= limit[q]:
+            if not distance_1(P[ia, 0], P[ia, 1], P[ib, 0], P[ib, 1], V[p], E[p], N[p], valid[p]) > limit[q]:
+                return False
+    for q in range(sep.shape[0]):
+        i0, j0, i1, j1 = sep[q, 0], sep[q, 1], sep[q, 2], sep[q, 3]
+        d0x, d0y = P[i0, 0] - P[j0, 0], P[i0, 1] - P[j0, 1]
+        vx, vy = P[i1, 0] - P[j1, 0] - d0x, P[i1, 1] - P[j1, 1] - d0y
+        vv = vx * vx + vy * vy
+        s = min(max(-(d0x * vx + d0y * vy) / vv, 0.0), 1.0) if vv > 0 else 0.0
+        ex, ey = d0x + s * vx, d0y + s * vy
+        if not ex * ex + ey * ey > sep_limit2:
+            return False
+    return True
+
+
+# ---------------------------------------------------------------------------- Newton system
+
+
+@_jit
+def _add_outer(ab, u, cols, vec, w):
+    """``H += w vec vec^T`` on the variables ``cols`` (upper band storage)."""
+    for a in range(cols.shape[0]):
+        ca = cols[a]
+        if ca < 0 or vec[a] == 0.0:
+            continue
+        for b in range(cols.shape[0]):
+            cb = cols[b]
+            if cb >= ca:
+                ab[u + ca - cb, cb] += w * vec[a] * vec[b]
+
+
+@_jit
+def _cholesky_band(ab, u):
+    """In-place upper Cholesky factor of a band matrix; False if not positive definite."""
+    nv = ab.shape[1]
+    for j in range(nv):
+        s = ab[u, j]
+        for k in range(max(0, j - u), j):
+            s -= ab[u + k - j, j] ** 2
+        if not s > 0.0:
+            return False
+        ajj = math.sqrt(s)
+        ab[u, j] = ajj
+        for i in range(j + 1, min(nv, j + u + 1)):
+            s = ab[u + j - i, i]
+            for k in range(max(0, i - u), j):
+                s -= ab[u + k - j, j] * ab[u + k - i, i]
+            ab[u + j - i, i] = s / ajj
+    return True
+
+
+@_jit
+def _solve_band(ab, u, rhs):
+    """Solve ``U^T U x = rhs`` with the factor of :func:`_cholesky_band`."""
+    nv = ab.shape[1]
+    y = rhs.copy()
+    for i in range(nv):
+        s = y[i]
+        for k in range(max(0, i - u), i):
+            s -= ab[u + k - i, i] * y[k]
+        y[i] = s / ab[u, i]
+    for i in range(nv - 1, -1, -1):
+        s = y[i]
+        for k in range(i + 1, min(nv, i + u + 1)):
+            s -= ab[u + i - k, k] * y[k]
+        y[i] = s / ab[u, i]
+    return y
+
+
+@_jit
+def _damped_solve(H, u, rhs, damping):
+    """Solve ``(H + damping I) dx = rhs`` for the positive semi-definite band H, raising
+    the damping a hundredfold while the factorisation fails."""
+    diag_max = max(H[u].max(), 1e-12) if H.shape[1] else 1e-12
+    tau = max(damping, 1e-12 * diag_max)
+    for _ in range(8):
+        ab = H.copy()
+        ab[u] += tau
+        if _cholesky_band(ab, u):
+            return _solve_band(ab, u, rhs)
+        tau *= 100.0
+    return rhs / diag_max
+
+
+@_jit
+def _jacobian_times(cols, coef, dx):
+    out = np.zeros(cols.shape[0])
+    for q in range(cols.shape[0]):
+        s = 0.0
+        for a in range(cols.shape[1]):
+            if cols[q, a] >= 0:
+                s += coef[q, a] * dx[cols[q, a]]
+        out[q] = s
+    return out
+
+
+@_jit
+def _phi(f, g, x, lo, hi, mu):
+    s = 0.0
+    for v in g:
+        s += math.log(v)
+    for j in range(x.shape[0]):
+        s += math.log(x[j] - lo[j]) + math.log(hi[j] - x[j])
+    return f - mu * s
+
+
+@_jit
+def _dual_step(z, dz):
+    """``z + a dz`` with the largest a in (0, 1] keeping 1 % of every z."""
+    a = 1.0
+    for j in range(z.shape[0]):
+        if dz[j] < 0:
+            a = min(a, -0.99 * z[j] / dz[j])
+    return z + a * dz
+
+
+# ---------------------------------------------------------------------------- the solve
+
+
+@_jit
+def _evaluate(P, y, n, r, eps, scale, cons, guard, g, coef, curv, grad_f, blocks, derive):
+    """Objective at the interior points y; constraints into g; with ``derive`` their
+    derivatives (and True), else the guard's verdict."""
+    P[n:(r - 1) * n] = y.reshape(-1, 2)
+    f = objective(P, r, n, eps, scale, grad_f, blocks, derive)
+    constraints(P, cons, g, coef, curv, derive)
+    return f, True if derive else guard_ok(P, guard)
+
+
+@_jit
+def _assemble(H, grad, u, x, lo, hi, mu, z, zl, zu, g, coef, curv, cols, grad_f, blocks, hess_cols):
+    """The primal-dual Hessian ``J^T diag(z / g) J + z curv curv^T`` + the objective's +
+    the box terms, in band storage, and the barrier gradient."""
+    H[:] = 0.0
+    for s in range(hess_cols.shape[0]):
+        # [[B, -B], [-B, B]] on the segment's ends.
+        B = blocks[s]
+        for a in range(4):
+            ca = hess_cols[s, a]
+            if ca < 0:
+                continue
+            for b in range(4):
+                cb = hess_cols[s, b]
+                if cb >= ca:
+                    sign = 1.0 if (a < 2) == (b < 2) else -1.0
+                    H[u + ca - cb, cb] += sign * B[a % 2, b % 2]
+    grad[:] = grad_f
+    m = cols.shape[0]
+    for q in range(m):
+        cq = coef[q].reshape(8)
+        _add_outer(H, u, cols[q], cq, z[q] / g[q])
+        _add_outer(H, u, cols[q], curv[q].reshape(8), z[q])
+        for a in range(8):
+            if cols[q, a] >= 0:
+                grad[cols[q, a]] -= mu / g[q] * cq[a]
+    for j in range(x.shape[0]):
+        s_lo, s_hi = x[j] - lo[j], hi[j] - x[j]
+        H[u, j] += zl[j] / s_lo + zu[j] / s_hi
+        grad[j] += mu / s_hi - mu / s_lo
+    # The damping's scale: the mean curvature, with the huge ones of constraints hugging
+    # their limits capped so that they do not stiffen every direction.
+    if x.shape[0] == 0:
+        return 1.0
+    diag = H[u].copy()
+    return np.mean(np.minimum(diag, 100.0 * np.median(diag)))
+
+
+@_jit
+def _step_limit(x, dx, lo, hi, step_cap, g, change):
+    """Largest step in (0, 1] staying 1 % inside the box, within the displacement cap,
+    and keeping every linearised constraint at 10 % of its value."""
+    alpha = 1.0
+    for j in range(x.shape[0]):
+        if dx[j] < 0:
+            alpha = min(alpha, 0.99 * (lo[j] - x[j]) / dx[j])
+        elif dx[j] > 0:
+            alpha = min(alpha, 0.99 * (hi[j] - x[j]) / dx[j])
+    move = 0.0
+    for j in range(x.shape[0] // 2):
+        move = max(move, math.hypot(dx[2 * j], dx[2 * j + 1]))
+    if move * alpha > step_cap:
+        alpha = step_cap / move
+    for q in range(g.shape[0]):
+        if change[q] < 0:
+            alpha = min(alpha, 0.9 * g[q] / -change[q])
+    return alpha
+
+
+@_jit
+def solve(P, x0, lo, hi, n, r, eps, scale, cons, guard, cols, hess_cols, u, mu0, mu_final, mu_factor, max_newton, step_cap):
+    """The barrier loop of :func:`swarmpath.optimisation.barrier.solve_barrier`.
+
+    Returns ``(x, n_newton, mu, converged, guarded, z)``. ``P`` (r n, 2) holds the fixed
+    ends and is used as the work buffer of the interior points.
+    """
+    nv, m = x0.shape[0], cols.shape[0]
+    g, gt = np.empty(m), np.empty(m)
+    coef, curv = np.zeros((m, 4, 2)), np.zeros((m, 4, 2))
+    grad_f, blocks = np.zeros(nv), np.zeros((hess_cols.shape[0], 2, 2))
+    H, grad = np.zeros((u + 1, nv)), np.zeros(nv)
+    x = x0.copy()
+    mu = mu0
+    f, _ = _evaluate(P, x, n, r, eps, scale, cons, guard, gt, coef, curv, grad_f, blocks, False)
+    phi = _phi(f, gt, x, lo, hi, mu)
+    z = mu / gt
+    zl, zu = mu / (x - lo), mu / (hi - x)
+    lam = 1e-2  # Levenberg-Marquardt weight, in units of kappa
+    have_d = have_H = False
+    f_d = kappa = 0.0
+    steps = 0
+    while steps < max_newton:
+        if not have_d:
+            f_d, _ = _evaluate(P, x, n, r, eps, scale, cons, guard, g, coef, curv, grad_f, blocks, True)
+            have_d, have_H = True, False
+        if not have_H:
+            kappa = _assemble(H, grad, u, x, lo, hi, mu, z, zl, zu, g, coef, curv, cols, grad_f, blocks, hess_cols)
+            have_H = True
+        dx = _damped_solve(H, u, -grad, lam * kappa)
+        steps += 1
+        lin = grad @ dx
+        quad = -lin - lam * kappa * (dx @ dx)  # dx^T H dx, from (H + lam I) dx = -grad
+        change = _jacobian_times(cols, coef.reshape(m, 8), dx)
+        alpha = first = _step_limit(x, dx, lo, hi, step_cap, g, change)
+        if not -alpha * lin - 0.5 * alpha**2 * quad > mu:
+            # Centred to within mu (the objective is about 1): the next weight.
+            # (mu0 times powers of mu_factor lands a rounding error above mu_final.)
+            if mu <= mu_final * (1.0 + 1e-9):
+                return x, steps, mu, True, False, z
+            mu *= mu_factor
+            phi = _phi(f_d, g, x, lo, hi, mu)
+            z = np.minimum(z, 1e3 * mu / g)
+            zl, zu = zl * mu_factor, zu * mu_factor
+            # Same point: the derivatives stand, only the system changes with mu.
+            have_H = False
+            continue
+        accepted = False
+        refused = 0
+        trial = x
+        phit = pred = 0.0
+        for _ in range(8):
+            trial = x + alpha * dx
+            ft, ok = _evaluate(P, trial, n, r, eps, scale, cons, guard, gt, coef, curv, grad_f, blocks, False)
+            if m and gt.min() <= 0:
+                alpha *= 0.5
+                continue
+            if not ok:
+                refused += 1
+                alpha *= 0.5
+                continue
+            phit = _phi(ft, gt, trial, lo, hi, mu)
+            pred = -alpha * lin - 0.5 * alpha**2 * quad
+            accepted = phi - phit >= 0.1 * pred
+            break
+        if refused >= 2:
+            return (trial if accepted else x), steps, mu, False, True, z
+        if not accepted:
+            lam *= 4.0
+            continue
+        if first < 0.5:
+            # A constraint cut the step short: the Newton direction runs into it, a
+            # more damped one turns along it.
+            lam *= 2.0
+        elif alpha == first and phi - phit > 0.75 * pred:
+            lam = max(lam / 4.0, 1e-6)
+        # Dual steps towards mu / slack along the linearised change of the slacks.
+        step = alpha * dx
+        z = _dual_step(z, mu / g - z - z / g * (alpha * change))
+        zl = _dual_step(zl, mu / (x - lo) - zl - zl / (x - lo) * step)
+        zu = _dual_step(zu, mu / (hi - x) - zu + zu / (hi - x) * step)
+        x, phi, have_d = trial, phit, False
+    return x, steps, mu, False, False, z

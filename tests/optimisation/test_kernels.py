@@ -1,0 +1,87 @@
+"""The compiled kernels of 'fast' against independent references (NumPy, GEOS)."""
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import shapely
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "smoothing"))
+
+from detour_paths import ROUTES, bundled, detour_path  # noqa: E402
+from swarmpath.geometry.primitives import min_sq_distance  # noqa: E402
+from swarmpath.optimisation import kernels  # noqa: E402
+from swarmpath.optimisation.features import convex_pieces  # noqa: E402
+from swarmpath.optimisation.model import LengthModel, localization_edges  # noqa: E402
+
+
+def _dense(ab: np.ndarray, u: int) -> np.ndarray:
+    nv = ab.shape[1]
+    H = np.zeros((nv, nv))
+    for j in range(nv):
+        for i in range(max(0, j - u), j + 1):
+            H[i, j] = H[j, i] = ab[u + i - j, j]
+    return H
+
+
+@settings(max_examples=60, deadline=None)
+@given(nv=st.integers(1, 40), u=st.integers(0, 12), seed=st.integers(0, 2**31 - 1), damping=st.sampled_from([0.0, 1e-6, 1.0]))
+def test_band_solve_matches_dense_solve(nv, u, seed, damping):
+    rng = np.random.default_rng(seed)
+    u = min(u, nv - 1)
+    # A positive semi-definite band matrix: a sum of outer products of short vectors.
+    H = np.zeros((nv, nv))
+    for _ in range(2 * nv):
+        j = rng.integers(0, nv)
+        v = np.zeros(nv)
+        v[j:j + u + 1] = rng.normal(size=len(v[j:j + u + 1]))
+        H += np.outer(v, v)
+    H += 1e-3 * np.eye(nv)
+    ab = np.zeros((u + 1, nv))
+    for j in range(nv):
+        for i in range(max(0, j - u), j + 1):
+            ab[u + i - j, j] = H[i, j]
+    np.testing.assert_array_equal(_dense(ab, u), H)
+    rhs = rng.normal(size=nv)
+    x = kernels._damped_solve(ab, u, rhs, damping)
+    np.testing.assert_allclose((H + max(damping, 1e-12 * H.diagonal().max()) * np.eye(nv)) @ x, rhs, atol=1e-8 * max(1.0, np.abs(rhs).max()) * np.linalg.cond(H))
+
+
+def test_band_solve_survives_a_singular_matrix():
+    ab = np.zeros((2, 4))  # H = 0: the damping is raised until it factorises
+    x = kernels._damped_solve(ab, 1, np.ones(4), 0.0)
+    assert np.isfinite(x).all()
+
+
+@pytest.mark.parametrize("name", ["corridor", "rooms"])
+def test_constraint_values_match_independent_distances(name):
+    scenario, checker = bundled(name)
+    W = detour_path(checker, ROUTES[name], rng=np.random.default_rng(4), step=3.0)
+    model = LengthModel(W, checker, convex_pieces(checker), localization_edges(W, checker), trust=2.0, margin=1e-4)
+    x = model.x0 + np.random.default_rng(5).normal(scale=0.05, size=model.x0.shape)
+    P = model.path(x).reshape(-1, 2)
+    g = model._evaluate(P) - model.shift
+    sep, rng_, vtx, vtx_at, _, edg, edg_a, edg_b, _, limits, _ = model._cons
+    m0, m1, m2 = len(sep), len(sep) + len(rng_), len(sep) + len(rng_) + len(vtx)
+    D0 = P[sep[:, 0]] - P[sep[:, 1]]
+    d2, _ = min_sq_distance(D0, P[sep[:, 2]] - P[sep[:, 3]] - D0)
+    np.testing.assert_allclose(g[:m0], np.sqrt(d2) - limits[0], atol=1e-12)
+    np.testing.assert_allclose(g[m0:m1], limits[1] - np.linalg.norm(P[rng_[:, 0]] - P[rng_[:, 1]], axis=1), atol=1e-12)
+    segs = shapely.linestrings(np.stack([P[vtx[:, 0]], P[vtx[:, 1]]], axis=1))
+    np.testing.assert_allclose(g[m1:m2], shapely.distance(segs, shapely.points(vtx_at)) - limits[2], atol=1e-9)
+    edges = shapely.linestrings(np.stack([edg_a, edg_b], axis=1))
+    np.testing.assert_allclose(g[m2:], shapely.distance(edges, shapely.points(P[edg])) - limits[2], atol=1e-9)
+    assert m0 and m1 > m0 and m2 > m1 and len(g) > m2
+
+
+def test_guard_refuses_a_segment_swept_across_an_obstacle():
+    scenario, checker = bundled("corridor")
+    W = detour_path(checker, ROUTES["corridor"], rng=np.random.default_rng(1), step=3.0)
+    model = LengthModel(W, checker, convex_pieces(checker), localization_edges(W, checker), trust=50.0, margin=1e-4)
+    assert model.trial(model.x0)[2]
+    # Every interior configuration jumps to the goal's side: some segment crosses a wall.
+    far = np.broadcast_to(W[-1], W[1:-1].shape).ravel()
+    assert not model.trial(far)[2]

@@ -151,7 +151,11 @@ def minimise_fast(
         if insert and cert.shape[0] < max_configs:
             found = model.contacts(solved.x, within=contact, z=solved.z, min_force=_MIN_FORCE)
             finer = _subdivided(cert, checker, found, max_configs)
-        if gain <= tol * metrics.length(cert) and finer is cert and not solved.guarded:
+        # A round settles the problem when its model's optimum passed the checker as it
+        # was, inside the trust box: the next round's model would pose the same problem
+        # (but for its choice of localization edges) and find the same optimum.
+        settled = solved.converged and kept is candidate and not model.at_trust_edge(solved.x)
+        if (settled or gain <= tol * metrics.length(cert)) and finer is cert and not solved.guarded:
             status, message = Status.CONVERGED, f"converged in {rounds} rounds"
             break
         cert = finer

@@ -115,6 +115,18 @@ def rows_distance(a, b, V, E, N, valid, signed):
     return out
 
 
+@_jit
+def _pair_closest(P, pts):
+    """Closest offset of a pair along a segment (points ``pts`` = i0, j0, i1, j1: the
+    pair at both ends), and the progress s where it occurs. A pair in rigid motion has
+    its minimum everywhere: the middle is a valid subgradient that speaks for both ends."""
+    d0x, d0y = P[pts[0], 0] - P[pts[1], 0], P[pts[0], 1] - P[pts[1], 1]
+    vx, vy = P[pts[2], 0] - P[pts[3], 0] - d0x, P[pts[2], 1] - P[pts[3], 1] - d0y
+    vv = vx * vx + vy * vy
+    s = min(max(-(d0x * vx + d0y * vy) / vv, 0.0), 1.0) if vv > 1e-18 else 0.5
+    return d0x + s * vx, d0y + s * vy, s
+
+
 # ---------------------------------------------------------------------------- model
 
 
@@ -137,14 +149,8 @@ def constraints(P, cons, g, coef, curv, jac):
     m = 0
     # Separation: distance from the origin to the segment of the pair's offsets.
     for q in range(sep.shape[0]):
-        i0, j0, i1, j1 = sep[q, 0], sep[q, 1], sep[q, 2], sep[q, 3]
-        d0x, d0y = P[i0, 0] - P[j0, 0], P[i0, 1] - P[j0, 1]
-        vx, vy = P[i1, 0] - P[j1, 0] - d0x, P[i1, 1] - P[j1, 1] - d0y
-        vv = vx * vx + vy * vy
-        # A pair in rigid motion has its minimum everywhere: the middle is a valid
-        # subgradient that speaks for both ends.
-        s = min(max(-(d0x * vx + d0y * vy) / vv, 0.0), 1.0) if vv > 1e-18 else 0.5
-        ux, uy, d = _unit(d0x + s * vx, d0y + s * vy, 1.0, 0.0)
+        ex, ey, s = _pair_closest(P, sep[q])
+        ux, uy, d = _unit(ex, ey, 1.0, 0.0)
         g[m] = d - limits[0] + shift[m]
         if jac:
             coef[m, 0, 0], coef[m, 0, 1] = (1 - s) * ux, (1 - s) * uy
@@ -229,12 +235,7 @@ def guard_ok(P, guard):
             if not distance_1(P[ia, 0], P[ia, 1], P[ib, 0], P[ib, 1], V[p], E[p], N[p], valid[p]) > limit[q]:
                 return False
     for q in range(sep.shape[0]):
-        i0, j0, i1, j1 = sep[q, 0], sep[q, 1], sep[q, 2], sep[q, 3]
-        d0x, d0y = P[i0, 0] - P[j0, 0], P[i0, 1] - P[j0, 1]
-        vx, vy = P[i1, 0] - P[j1, 0] - d0x, P[i1, 1] - P[j1, 1] - d0y
-        vv = vx * vx + vy * vy
-        s = min(max(-(d0x * vx + d0y * vy) / vv, 0.0), 1.0) if vv > 0 else 0.0
-        ex, ey = d0x + s * vx, d0y + s * vy
+        ex, ey, _ = _pair_closest(P, sep[q])
         if not ex * ex + ey * ey > sep_limit2:
             return False
     return True

@@ -123,6 +123,7 @@ class LengthModel:
         self.lower = np.maximum(np.minimum(lo, self.x0 - _INSIDE), self.x0 - trust)
         self.upper = np.minimum(np.maximum(hi, self.x0 + _INSIDE), self.x0 + trust)
         self.pieces = pieces
+        self.trust = trust
         reach = np.sqrt(2.0) * trust + _SCREEN
         if sep_reach is None:
             sep_reach = 2.0 * reach if (r - 1) * n * (n - 1) // 2 <= _MANY_PAIRS else 1.0
@@ -209,6 +210,10 @@ class LengthModel:
     @property
     def n_constraints(self) -> int:
         return sum(len(fam[0]) for fam in (self.sep, self.rng, self.vtx, self.edg))
+
+    def at_trust_edge(self, x: np.ndarray) -> bool:
+        """Whether x presses on the trust box (within 0.1 % of the radius)."""
+        return bool(np.any(np.abs(x - self.x0) >= 0.999 * self.trust))
 
     def path(self, x: np.ndarray) -> np.ndarray:
         """The joint path (r, n, 2) of variables x."""

@@ -15,8 +15,11 @@ shortcutting the planner's path cannot get down to the case's number of configur
 the case falls back to a simple feasible detour generator (:func:`detour_path`); the
 ``input`` column says which source each case used.
 
-Times are wall-clock, the best of ``--repeat`` runs (runs longer than 10 s are not
-repeated): the machine may be shared, and the minimum is the least disturbed.
+Times are wall-clock per run, the best of ``--repeat`` repeats (runs longer than 10 s
+are not repeated): the machine may be shared, and the minimum is the least disturbed.
+Repeats interleave the methods, and a repeat of a method that takes less than 0.2 s
+runs it several times in a row and counts the mean (as ``timeit``). The first repeat
+includes loading the compiled kernels from Numba's cache (about 0.2 s once).
 """
 
 from __future__ import annotations
@@ -41,6 +44,10 @@ from swarmpath.scenario.model import Scenario
 from swarmpath.smoothing import shortcut
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "swarmpath" / "scenarios"
+#: A repeat of a method lasts at least this long (short methods run several times), s.
+_BATCH_S = 0.2
+#: Methods slower than this per run are not repeated, s.
+_LONG_S = 10.0
 
 
 @dataclass(frozen=True)
@@ -170,20 +177,28 @@ def run_case(case: Case, *, seed: int, nm_max_mavs: int, repeat: int) -> dict:
     bound = metrics.lower_bound(scenario, W)
     row = {"case": case.label, "scenario": case.scenario, "input": source, "n": scenario.n, "r": W.shape[0],
            "raw": metrics.length(raw) / bound, "shortcut": metrics.length(W) / bound}
-    for method in ("nelder-mead", "fast"):
-        if method == "nelder-mead" and not with_nm:
-            row[method] = None
-            continue
-        elapsed = np.inf
-        for _ in range(repeat):
+    methods = ["nelder-mead", "fast"] if with_nm else ["fast"]
+    if not with_nm:
+        row["nelder-mead"] = None
+    # Interleaved: each repeat times every method once, so that a busy spell of the
+    # machine touches both. A repeat of a short method runs it `number` times in a row
+    # (at least _BATCH_S in all, as timeit's autorange) and counts the mean of those.
+    results, best, number = {}, {m: np.inf for m in methods}, {}
+    for rep in range(repeat):
+        for method in methods:
+            if rep and best[method] > _LONG_S:
+                continue
+            runs = number.get(method, 1)
             t0 = time.perf_counter()
-            res = optimise_length(W, FeasibilityChecker(scenario), method=method)
-            elapsed = min(elapsed, time.perf_counter() - t0)
-            if elapsed > 10.0:
-                break
+            for _ in range(runs):
+                res = optimise_length(W, FeasibilityChecker(scenario), method=method)
+            elapsed = (time.perf_counter() - t0) / runs
+            number.setdefault(method, max(1, int(np.ceil(_BATCH_S / max(elapsed, 1e-9)))))
+            results[method], best[method] = res, min(best[method], elapsed)
+    for method, res in results.items():
         if not FeasibilityChecker(scenario).is_valid_path(res.W) or res.length_after > metrics.length(W):
             raise RuntimeError(f"{case.label}: {method} returned an infeasible or longer path")
-        row[method] = {"time": elapsed, "length": res.length_after, "ratio": res.length_after / bound,
+        row[method] = {"time": best[method], "length": res.length_after, "ratio": res.length_after / bound,
                        "r": res.W.shape[0], "status": res.status.name}
     return row
 
@@ -194,11 +209,11 @@ def table(rows: list[dict]) -> str:
     out = [head, "|" + "---|" * (head.count("|") - 1)]
     for row in rows:
         nm, fa = row["nelder-mead"], row["fast"]
-        nm_cells = [f"{nm['time']:.3f}", f"{nm['length']:.3f}", f"{nm['ratio']:.4f}"] if nm else ["skipped"] * 3
+        nm_cells = [f"{nm['time']:.4f}", f"{nm['length']:.3f}", f"{nm['ratio']:.4f}"] if nm else ["skipped"] * 3
         speed = f"{nm['time'] / fa['time']:.1f}" if nm else "-"
         out.append("| " + " | ".join([
             row["case"], row["scenario"], row["input"], str(row["r"]), f"{row['raw']:.3f}", f"{row['shortcut']:.4f}", *nm_cells,
-            f"{fa['time']:.3f}", f"{fa['length']:.3f}", f"{fa['ratio']:.4f}", str(fa["r"]), speed,
+            f"{fa['time']:.4f}", f"{fa['length']:.3f}", f"{fa['ratio']:.4f}", str(fa["r"]), speed,
         ]) + " |")
     return "\n".join(out)
 

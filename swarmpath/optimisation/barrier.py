@@ -5,8 +5,10 @@ path of the log barrier ``f - mu (sum log g + sum log(x - lower) + sum log(upper
 for decreasing ``mu`` (Fiacco and McCormick; Boyd and Vandenberghe 2004, section 11.3),
 with primal-dual scaling (Nocedal and Wright 2006, section 19.3): the barrier's Hessian
 uses dual estimates ``z`` in place of ``mu / g``. The Hessian is the objective's exact one,
-``J^T diag(z / g) J``, the exact curvature of the concave constraints (range) and the
-box terms; the other constraints' own curvature is left out. Steps are damped
+``J^T diag(z / g) J``, the box terms and the concave part of every constraint's own
+curvature (range edges; separation and obstacle corners along a segment, where the
+constraint bends away from its linearisation); the convex part is left out, which keeps
+the Hessian positive semi-definite. Steps are damped
 (Levenberg-Marquardt: the length is flat where a configuration slides along straight
 stretches of every MAV's path), kept 10 % inside every linearised constraint, capped so
 that no MAV position moves more than ``step_cap``, and refused where the model's guard

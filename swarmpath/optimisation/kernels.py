@@ -118,13 +118,50 @@ def rows_distance(a, b, V, E, N, valid, signed):
 @_jit
 def _pair_closest(P, pts):
     """Closest offset of a pair along a segment (points ``pts`` = i0, j0, i1, j1: the
-    pair at both ends), and the progress s where it occurs. A pair in rigid motion has
-    its minimum everywhere: the middle is a valid subgradient that speaks for both ends."""
+    pair at both ends), the progress s where it occurs and the offset's change V along
+    the segment. A pair in rigid motion has its minimum everywhere: the middle is a
+    valid subgradient that speaks for both ends."""
     d0x, d0y = P[pts[0], 0] - P[pts[1], 0], P[pts[0], 1] - P[pts[1], 1]
     vx, vy = P[pts[2], 0] - P[pts[3], 0] - d0x, P[pts[2], 1] - P[pts[3], 1] - d0y
     vv = vx * vx + vy * vy
     s = min(max(-(d0x * vx + d0y * vy) / vv, 0.0), 1.0) if vv > 1e-18 else 0.5
-    return d0x + s * vx, d0y + s * vy, s
+    return d0x + s * vx, d0y + s * vy, s, vx, vy
+
+
+@_jit
+def _bend(ux, uy, dist, vx, vy, s, out):
+    """Concave curvature of a distance to a moving segment, as a rank-one factor.
+
+    ``h(D0, D1, s) = |D0 + s (D1 - D0)|`` minimised over s in [0, 1] has, at an interior
+    minimiser (foot along u, ``V = D1 - D0``), the Hessian ``a a^T - b b^T`` on (D0, D1)
+    (the Schur complement of the partial minimisation): ``a = [(1 - s) w; s w] / sqrt|D|``
+    (w perpendicular to u) and ``b = h_xs / sqrt(h_ss)``, ``h_xs = [-u; u] + [(1 - s);
+    s] Q V``, ``Q = w w^T / |D|``, ``h_ss = V^T Q V``. It has one negative eigenvalue
+    lam, eigenvector v in the span of a and b; ``out`` (4,) gets ``sqrt(-lam) v``, zero
+    at a clipped or undefined minimiser.
+    """
+    out[:] = 0.0
+    wx, wy = -uy, ux
+    sigma = wx * vx + wy * vy
+    if not (0.0 < s < 1.0 and abs(sigma) > 1e-9):
+        return
+    root = math.sqrt(dist)
+    a = np.array([(1 - s) * wx, (1 - s) * wy, s * wx, s * wy]) / root
+    qx, qy = sigma / dist * wx, sigma / dist * wy
+    b = np.array([-ux + (1 - s) * qx, -uy + (1 - s) * qy, ux + s * qx, uy + s * qy]) * (root / abs(sigma))
+    aa, bb, ab = a @ a, b @ b, a @ b
+    # Eigenvalues of diag(1, -1) [[aa, ab], [ab, bb]]; the Gram determinant by
+    # Lagrange's identity, free of the cancellation of aa bb - ab^2.
+    gram = 0.0
+    for i in range(4):
+        for j in range(i + 1, 4):
+            gram += (a[i] * b[j] - a[j] * b[i]) ** 2
+    root_disc = math.sqrt(max((aa + bb) ** 2 - 4.0 * ab * ab, 0.0))
+    lam = -gram / max(0.5 * (aa - bb + root_disc), 1e-300) if aa >= bb else 0.5 * (aa - bb - root_disc)
+    v = -ab * a + (aa - lam) * b
+    vn = math.sqrt(v @ v)
+    if vn > 0 and lam < 0:
+        out[:] = v * (math.sqrt(-lam) / vn)
 
 
 # ---------------------------------------------------------------------------- model
@@ -139,17 +176,20 @@ def constraints(P, cons, g, coef, curv, jac):
     points; edg_a, edg_b, edg_out (m3, 2) the obstacle edge and its normal; limits
     (separation, range, clearance); shift (m,)). Rows come in that order. ``coef``
     (m, 4, 2): partial derivatives by the row's points; ``curv`` (m, 4, 2): the concave
-    part of the row's Hessian as one rank-one factor, ``-hess g >= curv curv^T`` on
-    the concave side (range edges; zero elsewhere).
+    part of the row's Hessian as one rank-one factor (``-hess g <= curv curv^T``, equal
+    on the concave side): range edges, and separation and obstacle corners where the
+    closest point is inside the segment (:func:`_bend`); distances of points to fixed
+    edges are convex.
     """
     sep, rng, vtx, vtx_at, vtx_out, edg, edg_a, edg_b, edg_out, limits, shift = cons
+    bent = np.zeros(4)
     if jac:
         coef[:] = 0.0
         curv[:] = 0.0
     m = 0
     # Separation: distance from the origin to the segment of the pair's offsets.
     for q in range(sep.shape[0]):
-        ex, ey, s = _pair_closest(P, sep[q])
+        ex, ey, s, vx, vy = _pair_closest(P, sep[q])
         ux, uy, d = _unit(ex, ey, 1.0, 0.0)
         g[m] = d - limits[0] + shift[m]
         if jac:
@@ -157,6 +197,9 @@ def constraints(P, cons, g, coef, curv, jac):
             coef[m, 1, 0], coef[m, 1, 1] = -(1 - s) * ux, -(1 - s) * uy
             coef[m, 2, 0], coef[m, 2, 1] = s * ux, s * uy
             coef[m, 3, 0], coef[m, 3, 1] = -s * ux, -s * uy
+            _bend(ux, uy, d, vx, vy, s, bent)
+            curv[m, 0, 0], curv[m, 0, 1], curv[m, 2, 0], curv[m, 2, 1] = bent[0], bent[1], bent[2], bent[3]
+            curv[m, 1, 0], curv[m, 1, 1], curv[m, 3, 0], curv[m, 3, 1] = -bent[0], -bent[1], -bent[2], -bent[3]
         m += 1
     # Range: edge lengths; limit - |e| bends down across e: -hess = w w^T / |e|.
     for q in range(rng.shape[0]):
@@ -179,6 +222,8 @@ def constraints(P, cons, g, coef, curv, jac):
         if jac:
             coef[m, 0, 0], coef[m, 0, 1] = (1 - t) * ux, (1 - t) * uy
             coef[m, 1, 0], coef[m, 1, 1] = t * ux, t * uy
+            _bend(ux, uy, d, P[b, 0] - P[a, 0], P[b, 1] - P[a, 1], t, bent)
+            curv[m, 0, 0], curv[m, 0, 1], curv[m, 1, 0], curv[m, 1, 1] = bent[0], bent[1], bent[2], bent[3]
         m += 1
     # Configuration positions against obstacle edges (convex: nothing to add).
     for q in range(edg.shape[0]):
@@ -235,7 +280,7 @@ def guard_ok(P, guard):
             if not distance_1(P[ia, 0], P[ia, 1], P[ib, 0], P[ib, 1], V[p], E[p], N[p], valid[p]) > limit[q]:
                 return False
     for q in range(sep.shape[0]):
-        ex, ey, _ = _pair_closest(P, sep[q])
+        ex, ey, _, _, _ = _pair_closest(P, sep[q])
         if not ex * ex + ey * ey > sep_limit2:
             return False
     return True

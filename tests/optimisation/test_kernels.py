@@ -85,3 +85,32 @@ def test_guard_refuses_a_segment_swept_across_an_obstacle():
     # Every interior configuration jumps to the goal's side: some segment crosses a wall.
     far = np.broadcast_to(W[-1], W[1:-1].shape).ravel()
     assert not model.trial(far)[2]
+
+
+def _segment_distance(x):
+    """Distance from the origin to the segment x[:2] -> x[2:], and the closest progress."""
+    D0, D1 = x[:2][None], x[2:][None]
+    d2, s = min_sq_distance(D0, D1 - D0)
+    return float(np.sqrt(d2[0])), float(s[0])
+
+
+@settings(max_examples=80, deadline=None)
+@given(x=st.lists(st.floats(-5, 5), min_size=4, max_size=4))
+def test_bend_is_the_concave_part_of_the_distance_hessian(x):
+    x = np.array(x)
+    d, s = _segment_distance(x)
+    V = x[2:] - x[:2]
+    if not (0.05 < s < 0.95) or d < 0.05 or np.linalg.norm(V) < 0.05:
+        return
+    u = (x[:2] + s * V) / d
+    out = np.zeros(4)
+    kernels._bend(u[0], u[1], d, V[0], V[1], s, out)
+    h = 1e-4 * max(1.0, d)
+    E = np.eye(4) * h
+    H = np.array([[(_segment_distance(x + E[i] + E[j])[0] - _segment_distance(x + E[i] - E[j])[0]
+                    - _segment_distance(x - E[i] + E[j])[0] + _segment_distance(x - E[i] - E[j])[0]) / (4 * h * h)
+                   for j in range(4)] for i in range(4)])
+    lam, vec = np.linalg.eigh(H)
+    assert lam[1] > -1e-5 * max(1.0, np.abs(lam).max())  # one negative eigenvalue at most
+    concave = np.outer(vec[:, 0], vec[:, 0]) * -min(lam[0], 0.0)
+    np.testing.assert_allclose(np.outer(out, out), concave, atol=2e-4 * max(1.0, np.abs(H).max()))

@@ -152,4 +152,4 @@ def separating_gap(a: np.ndarray, b: np.ndarray, V, E, N, valid) -> np.ndarray:
 
 def _rows(a, b, V, E, N, valid):
     f = lambda v: np.ascontiguousarray(v, dtype=float)  # noqa: E731
-    return f(a), f(b), f(V), f(E), f(N), np.ascontiguousarray(valid, dtype=bool)
+    return f(a), f(b), np.arange(len(a)), f(V), f(E), f(N), np.ascontiguousarray(valid, dtype=bool)

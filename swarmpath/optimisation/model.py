@@ -47,7 +47,7 @@ from swarmpath.geometry.feasibility import FeasibilityChecker
 from swarmpath.geometry.primitives import min_sq_distance, pair_indices
 from swarmpath.geometry.tolerances import SLACK
 from swarmpath.optimisation import kernels
-from swarmpath.optimisation.features import ConvexPieces, segment_polygon_distance
+from swarmpath.optimisation.features import ConvexPieces
 
 #: Screening slack on top of the trust-radius reach, m.
 _SCREEN = 1e-3
@@ -154,7 +154,7 @@ class LengthModel:
     def _set_range_edges(self, graph: list[np.ndarray], limit: float) -> None:
         # An edge kept along segment k is constrained at configurations k and k + 1.
         rows = [np.column_stack([np.full(len(e), k + d), e]) for k, e in enumerate(graph) for d in (0, 1) if len(e)]
-        kij = np.unique(np.concatenate(rows), axis=0) if rows else np.zeros((0, 3), dtype=int)
+        kij = _unique_rows(np.concatenate(rows)) if rows else np.zeros((0, 3), dtype=int)
         kij = kij[(kij[:, 0] > 0) & (kij[:, 0] < self.r - 1)]
         self.rng = (kij[:, 0], kij[:, 1], kij[:, 2])
         self.range_limit = limit
@@ -191,7 +191,7 @@ class LengthModel:
         self.vtx = (kk[near], ii[near], pp[near] * K + jj[near])
         # Interior configurations' positions against piece edges.
         ends = np.concatenate([np.stack([k, i, piece], 1), np.stack([k + 1, i, piece], 1)])
-        ends = np.unique(ends[(ends[:, 0] > 0) & (ends[:, 0] < self.r - 1)], axis=0)
+        ends = _unique_rows(ends[(ends[:, 0] > 0) & (ends[:, 0] < self.r - 1)])
         kk, ii, pp = (np.repeat(ends[:, c], K) for c in range(3))
         jj = np.tile(np.arange(K), len(ends))
         ok = pc.valid[pp, jj]
@@ -203,7 +203,7 @@ class LengthModel:
 
     def _segment_piece(self, A, B, piece):
         pc = self.pieces
-        return segment_polygon_distance(A, B, pc.vertices[piece], pc.ends[piece], pc.normals[piece], pc.valid[piece])
+        return kernels.rows_distance(A, B, piece.astype(np.int64), pc.vertices, pc.ends, pc.normals, pc.valid, True)
 
     # ------------------------------------------------------------------ evaluation
 
@@ -399,6 +399,16 @@ def _spanning_trees(weight: np.ndarray, I: np.ndarray, J: np.ndarray, n: int) ->
         best = np.where(closer, A[rows, v], best)
         parent = np.where(closer, v[:, None], parent)
     return list(edges)
+
+
+def _unique_rows(a: np.ndarray) -> np.ndarray:
+    """The distinct rows of a non-negative integer array, sorted (``np.unique(axis=0)``,
+    by one integer key per row: several times faster on short arrays)."""
+    if not len(a):
+        return a
+    base = int(a.max()) + 1
+    key = np.unique(a @ base ** np.arange(a.shape[1] - 1, -1, -1))
+    return np.stack([key // base**c % base for c in range(a.shape[1] - 1, -1, -1)], axis=1)
 
 
 def _width(cols: np.ndarray) -> int:

@@ -127,6 +127,7 @@ def minimise_fast(
     pieces = convex_pieces(checker)
     cert = W
     status, message, rounds = Status.MAX_ITERATIONS, f"stopped after {max_rounds} rounds", 0
+    idle = 0  # rounds in a row that gained at most tol
     for rounds in range(1, max_rounds + 1):
         # The first round also inserts where the input already presses (shortcuts
         # tend to graze obstacle corners); later ones insert where the solve pressed.
@@ -155,8 +156,14 @@ def minimise_fast(
         # was, inside the trust box: the next round's model would pose the same problem
         # (but for its choice of localization edges) and find the same optimum.
         settled = solved.converged and kept is candidate and not model.at_trust_edge(solved.x)
-        if (settled or gain <= tol * metrics.length(cert)) and finer is cert and not solved.guarded:
+        idle = idle + 1 if gain <= tol * metrics.length(cert) else 0
+        if (settled or idle) and finer is cert and not solved.guarded:
             status, message = Status.CONVERGED, f"converged in {rounds} rounds"
+            break
+        # Two rounds in a row that gained nothing, configurations inserted or not: the
+        # checker keeps refusing what the model offers here, and more vertices do not help.
+        if idle >= 2:
+            status, message = Status.CONVERGED, f"no gain in rounds {rounds - 1} and {rounds}"
             break
         cert = finer
         if time_limit_s is not None and time.perf_counter() - t0 > time_limit_s:

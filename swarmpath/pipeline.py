@@ -83,8 +83,11 @@ def plan_stage(scenario: Scenario, checker: FeasibilityChecker, *, seed: int, pl
 def smooth_stages(W: np.ndarray, checker: FeasibilityChecker, *, seed: int, config: SmoothingConfig) -> tuple[Stage, Stage]:
     """Shortcut then minimise the raw path W; both results certified."""
     from swarmpath.optimisation import optimise_length
+    from swarmpath.optimisation.fast import warm_up
     from swarmpath.smoothing import shortcut
 
+    if config.optimizer == "fast":
+        warm_up()  # once per process: the stage's time is the method's, not the kernels' loading
     short = shortcut(W, checker, rng=np.random.default_rng(seed), min_points=config.min_points,
                      max_iters=config.shortcut_iterations)
     _certify(checker, short.W, "shortcut")

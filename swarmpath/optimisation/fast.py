@@ -21,6 +21,7 @@ At the end, configurations whose neighbours the checker joins directly are prune
 
 from __future__ import annotations
 
+import functools
 import time
 
 import numpy as np
@@ -230,9 +231,10 @@ def _subdivided(cert: np.ndarray, checker: FeasibilityChecker, found, max_config
     return finer if finer.shape[0] > cert.shape[0] and checker.is_valid_path(finer) else cert
 
 
+@functools.cache
 def warm_up() -> None:
-    """Compile the kernels of :mod:`.kernels` (or load them from Numba's cache) on a tiny
-    problem, so that a first real call does not pay the compilation (seconds)."""
+    """Compile the kernels of :mod:`.kernels` (or load them from Numba's cache, about
+    0.2 s) on a tiny problem, once per process, so that a first real call pays neither."""
     from swarmpath.scenario.io import scenario_from_mapping
 
     scenario = scenario_from_mapping({

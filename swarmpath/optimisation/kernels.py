@@ -148,22 +148,26 @@ def _bend(ux, uy, dist, vx, vy, s, out):
     if not (0.0 < s < 1.0 and abs(sigma) > 1e-9):
         return
     root = math.sqrt(dist)
-    a = np.array([(1 - s) * wx, (1 - s) * wy, s * wx, s * wy]) / root
+    a0, a1, a2, a3 = (1 - s) * wx / root, (1 - s) * wy / root, s * wx / root, s * wy / root
     qx, qy = sigma / dist * wx, sigma / dist * wy
-    b = np.array([-ux + (1 - s) * qx, -uy + (1 - s) * qy, ux + s * qx, uy + s * qy]) * (root / abs(sigma))
-    aa, bb, ab = a @ a, b @ b, a @ b
+    k = root / abs(sigma)
+    b0, b1 = (-ux + (1 - s) * qx) * k, (-uy + (1 - s) * qy) * k
+    b2, b3 = (ux + s * qx) * k, (uy + s * qy) * k
+    aa = a0 * a0 + a1 * a1 + a2 * a2 + a3 * a3
+    bb = b0 * b0 + b1 * b1 + b2 * b2 + b3 * b3
+    ab = a0 * b0 + a1 * b1 + a2 * b2 + a3 * b3
     # Eigenvalues of diag(1, -1) [[aa, ab], [ab, bb]]; the Gram determinant by
     # Lagrange's identity, free of the cancellation of aa bb - ab^2.
-    gram = 0.0
-    for i in range(4):
-        for j in range(i + 1, 4):
-            gram += (a[i] * b[j] - a[j] * b[i]) ** 2
+    gram = ((a0 * b1 - a1 * b0) ** 2 + (a0 * b2 - a2 * b0) ** 2 + (a0 * b3 - a3 * b0) ** 2
+            + (a1 * b2 - a2 * b1) ** 2 + (a1 * b3 - a3 * b1) ** 2 + (a2 * b3 - a3 * b2) ** 2)
     root_disc = math.sqrt(max((aa + bb) ** 2 - 4.0 * ab * ab, 0.0))
     lam = -gram / max(0.5 * (aa - bb + root_disc), 1e-300) if aa >= bb else 0.5 * (aa - bb - root_disc)
-    v = -ab * a + (aa - lam) * b
-    vn = math.sqrt(v @ v)
+    c = aa - lam
+    v0, v1, v2, v3 = -ab * a0 + c * b0, -ab * a1 + c * b1, -ab * a2 + c * b2, -ab * a3 + c * b3
+    vn = math.sqrt(v0 * v0 + v1 * v1 + v2 * v2 + v3 * v3)
     if vn > 0 and lam < 0:
-        out[:] = v * (math.sqrt(-lam) / vn)
+        f = math.sqrt(-lam) / vn
+        out[0], out[1], out[2], out[3] = v0 * f, v1 * f, v2 * f, v3 * f
 
 
 # ---------------------------------------------------------------------------- model
@@ -292,19 +296,6 @@ def guard_ok(P, guard):
 
 
 @_jit
-def _add_outer(ab, u, cols, vec, w):
-    """``H += w vec vec^T`` on the variables ``cols`` (upper band storage)."""
-    for a in range(cols.shape[0]):
-        ca = cols[a]
-        if ca < 0 or vec[a] == 0.0:
-            continue
-        for b in range(cols.shape[0]):
-            cb = cols[b]
-            if cb >= ca:
-                ab[u + ca - cb, cb] += w * vec[a] * vec[b]
-
-
-@_jit
 def _cholesky_band(ab, u):
     """In-place upper Cholesky factor of a band matrix; False if not positive definite."""
     nv = ab.shape[1]
@@ -405,7 +396,8 @@ def _evaluate(P, y, n, r, eps, scale, cons, guard, g, coef, curv, grad_f, blocks
 @_jit
 def _assemble(H, grad, u, x, lo, hi, mu, z, zl, zu, g, coef, curv, cols, grad_f, blocks, hess_cols):
     """The primal-dual Hessian ``J^T diag(z / g) J + z curv curv^T`` + the objective's +
-    the box terms, in band storage, and the barrier gradient."""
+    the box terms, in band storage, and the barrier gradient (``coef``, ``curv`` as
+    (m, 8) rows on ``cols``)."""
     H[:] = 0.0
     for s in range(hess_cols.shape[0]):
         # [[B, -B], [-B, B]] on the segment's ends.
@@ -420,14 +412,24 @@ def _assemble(H, grad, u, x, lo, hi, mu, z, zl, zu, g, coef, curv, cols, grad_f,
                     sign = 1.0 if (a < 2) == (b < 2) else -1.0
                     H[u + ca - cb, cb] += sign * B[a % 2, b % 2]
     grad[:] = grad_f
-    m = cols.shape[0]
-    for q in range(m):
-        cq = coef[q].reshape(8)
-        _add_outer(H, u, cols[q], cq, z[q] / g[q])
-        _add_outer(H, u, cols[q], curv[q].reshape(8), z[q])
+    idx = np.empty(8, dtype=np.int64)
+    for q in range(cols.shape[0]):
+        # The row's variables (fixed points and padding have none).
+        k = 0
         for a in range(8):
             if cols[q, a] >= 0:
-                grad[cols[q, a]] -= mu / g[q] * cq[a]
+                idx[k] = a
+                k += 1
+        w1, w2 = z[q] / g[q], z[q]
+        for i in range(k):
+            a = idx[i]
+            ca = cols[q, a]
+            grad[ca] -= mu / g[q] * coef[q, a]
+            for j in range(k):
+                b = idx[j]
+                cb = cols[q, b]
+                if cb >= ca:
+                    H[u + ca - cb, cb] += w1 * coef[q, a] * coef[q, b] + w2 * curv[q, a] * curv[q, b]
     for j in range(x.shape[0]):
         s_lo, s_hi = x[j] - lo[j], hi[j] - x[j]
         H[u, j] += zl[j] / s_lo + zu[j] / s_hi
@@ -471,6 +473,7 @@ def solve(P, x0, lo, hi, n, r, eps, scale, cons, guard, cols, hess_cols, u, mu0,
     nv, m = x0.shape[0], cols.shape[0]
     g, gt = np.empty(m), np.empty(m)
     coef, curv = np.zeros((m, 4, 2)), np.zeros((m, 4, 2))
+    coef8, curv8 = coef.reshape(m, 8), curv.reshape(m, 8)  # views: rows on cols
     grad_f, blocks = np.zeros(nv), np.zeros((hess_cols.shape[0], 2, 2))
     H, grad = np.zeros((u + 1, nv)), np.zeros(nv)
     x = x0.copy()
@@ -488,13 +491,13 @@ def solve(P, x0, lo, hi, n, r, eps, scale, cons, guard, cols, hess_cols, u, mu0,
             f_d, _ = _evaluate(P, x, n, r, eps, scale, cons, guard, g, coef, curv, grad_f, blocks, True)
             have_d, have_H = True, False
         if not have_H:
-            kappa = _assemble(H, grad, u, x, lo, hi, mu, z, zl, zu, g, coef, curv, cols, grad_f, blocks, hess_cols)
+            kappa = _assemble(H, grad, u, x, lo, hi, mu, z, zl, zu, g, coef8, curv8, cols, grad_f, blocks, hess_cols)
             have_H = True
         dx = _damped_solve(H, u, -grad, lam * kappa)
         steps += 1
         lin = grad @ dx
         quad = -lin - lam * kappa * (dx @ dx)  # dx^T H dx, from (H + lam I) dx = -grad
-        change = _jacobian_times(cols, coef.reshape(m, 8), dx)
+        change = _jacobian_times(cols, coef8, dx)
         alpha = first = _step_limit(x, dx, lo, hi, step_cap, g, change)
         if not -alpha * lin - 0.5 * alpha**2 * quad > mu:
             # Centred to within mu (the objective is about 1): the next weight.

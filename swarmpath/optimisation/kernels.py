@@ -15,7 +15,8 @@ evaluation, so there is one implementation of each formula.
 Conventions: ``P`` is a path flattened to (r n, 2) points; point ``p`` of an interior
 configuration is variable pair ``2 (p - n), 2 (p - n) + 1``; ``cols`` hold those variable
 indices per row, -1 for a fixed point or padding. Symmetric band matrices are stored
-as LAPACK's upper form: ``ab[u + i - j, j] = H[i, j]`` for ``i <= j``.
+column by column: ``ab[j, u + i - j] = H[i, j]`` for ``i <= j`` (LAPACK's upper form,
+transposed, so that the factorisation's inner loops run along memory).
 
 Compiled functions are cached on disk (``cache=True``): the first use on a machine
 compiles them (seconds), later processes load them.
@@ -298,38 +299,38 @@ def guard_ok(P, guard):
 @_jit
 def _cholesky_band(ab, u):
     """In-place upper Cholesky factor of a band matrix; False if not positive definite."""
-    nv = ab.shape[1]
+    nv = ab.shape[0]
     for j in range(nv):
-        s = ab[u, j]
+        s = ab[j, u]
         for k in range(max(0, j - u), j):
-            s -= ab[u + k - j, j] ** 2
+            s -= ab[j, u + k - j] ** 2
         if not s > 0.0:
             return False
         ajj = math.sqrt(s)
-        ab[u, j] = ajj
+        ab[j, u] = ajj
         for i in range(j + 1, min(nv, j + u + 1)):
-            s = ab[u + j - i, i]
+            s = ab[i, u + j - i]
             for k in range(max(0, i - u), j):
-                s -= ab[u + k - j, j] * ab[u + k - i, i]
-            ab[u + j - i, i] = s / ajj
+                s -= ab[j, u + k - j] * ab[i, u + k - i]
+            ab[i, u + j - i] = s / ajj
     return True
 
 
 @_jit
 def _solve_band(ab, u, rhs):
     """Solve ``U^T U x = rhs`` with the factor of :func:`_cholesky_band`."""
-    nv = ab.shape[1]
+    nv = ab.shape[0]
     y = rhs.copy()
     for i in range(nv):
         s = y[i]
         for k in range(max(0, i - u), i):
-            s -= ab[u + k - i, i] * y[k]
-        y[i] = s / ab[u, i]
+            s -= ab[i, u + k - i] * y[k]
+        y[i] = s / ab[i, u]
     for i in range(nv - 1, -1, -1):
         s = y[i]
         for k in range(i + 1, min(nv, i + u + 1)):
-            s -= ab[u + i - k, k] * y[k]
-        y[i] = s / ab[u, i]
+            s -= ab[k, u + i - k] * y[k]
+        y[i] = s / ab[i, u]
     return y
 
 
@@ -337,11 +338,11 @@ def _solve_band(ab, u, rhs):
 def _damped_solve(H, u, rhs, damping):
     """Solve ``(H + damping I) dx = rhs`` for the positive semi-definite band H, raising
     the damping a hundredfold while the factorisation fails."""
-    diag_max = max(H[u].max(), 1e-12) if H.shape[1] else 1e-12
+    diag_max = max(H[:, u].max(), 1e-12) if H.shape[0] else 1e-12
     tau = max(damping, 1e-12 * diag_max)
     for _ in range(8):
         ab = H.copy()
-        ab[u] += tau
+        ab[:, u] += tau
         if _cholesky_band(ab, u):
             return _solve_band(ab, u, rhs)
         tau *= 100.0
@@ -410,7 +411,7 @@ def _assemble(H, grad, u, x, lo, hi, mu, z, zl, zu, g, coef, curv, cols, grad_f,
                 cb = hess_cols[s, b]
                 if cb >= ca:
                     sign = 1.0 if (a < 2) == (b < 2) else -1.0
-                    H[u + ca - cb, cb] += sign * B[a % 2, b % 2]
+                    H[cb, u + ca - cb] += sign * B[a % 2, b % 2]
     grad[:] = grad_f
     idx = np.empty(8, dtype=np.int64)
     for q in range(cols.shape[0]):
@@ -429,16 +430,16 @@ def _assemble(H, grad, u, x, lo, hi, mu, z, zl, zu, g, coef, curv, cols, grad_f,
                 b = idx[j]
                 cb = cols[q, b]
                 if cb >= ca:
-                    H[u + ca - cb, cb] += w1 * coef[q, a] * coef[q, b] + w2 * curv[q, a] * curv[q, b]
+                    H[cb, u + ca - cb] += w1 * coef[q, a] * coef[q, b] + w2 * curv[q, a] * curv[q, b]
     for j in range(x.shape[0]):
         s_lo, s_hi = x[j] - lo[j], hi[j] - x[j]
-        H[u, j] += zl[j] / s_lo + zu[j] / s_hi
+        H[j, u] += zl[j] / s_lo + zu[j] / s_hi
         grad[j] += mu / s_hi - mu / s_lo
     # The damping's scale: the mean curvature, with the huge ones of constraints hugging
     # their limits capped so that they do not stiffen every direction.
     if x.shape[0] == 0:
         return 1.0
-    diag = H[u].copy()
+    diag = H[:, u].copy()
     return np.mean(np.minimum(diag, 100.0 * np.median(diag)))
 
 
@@ -475,7 +476,7 @@ def solve(P, x0, lo, hi, n, r, eps, scale, cons, guard, cols, hess_cols, u, mu0,
     coef, curv = np.zeros((m, 4, 2)), np.zeros((m, 4, 2))
     coef8, curv8 = coef.reshape(m, 8), curv.reshape(m, 8)  # views: rows on cols
     grad_f, blocks = np.zeros(nv), np.zeros((hess_cols.shape[0], 2, 2))
-    H, grad = np.zeros((u + 1, nv)), np.zeros(nv)
+    H, grad = np.zeros((nv, u + 1)), np.zeros(nv)
     x = x0.copy()
     mu = mu0
     f, _ = _evaluate(P, x, n, r, eps, scale, cons, guard, gt, coef, curv, grad_f, blocks, False)

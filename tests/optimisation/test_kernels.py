@@ -19,11 +19,11 @@ from swarmpath.optimisation.model import LengthModel, localization_edges  # noqa
 
 
 def _dense(ab: np.ndarray, u: int) -> np.ndarray:
-    nv = ab.shape[1]
+    nv = ab.shape[0]
     H = np.zeros((nv, nv))
     for j in range(nv):
         for i in range(max(0, j - u), j + 1):
-            H[i, j] = H[j, i] = ab[u + i - j, j]
+            H[i, j] = H[j, i] = ab[j, u + i - j]
     return H
 
 
@@ -40,10 +40,10 @@ def test_band_solve_matches_dense_solve(nv, u, seed, damping):
         v[j:j + u + 1] = rng.normal(size=len(v[j:j + u + 1]))
         H += np.outer(v, v)
     H += 1e-3 * np.eye(nv)
-    ab = np.zeros((u + 1, nv))
+    ab = np.zeros((nv, u + 1))
     for j in range(nv):
         for i in range(max(0, j - u), j + 1):
-            ab[u + i - j, j] = H[i, j]
+            ab[j, u + i - j] = H[i, j]
     np.testing.assert_array_equal(_dense(ab, u), H)
     rhs = rng.normal(size=nv)
     x = kernels._damped_solve(ab, u, rhs, damping)
@@ -51,7 +51,7 @@ def test_band_solve_matches_dense_solve(nv, u, seed, damping):
 
 
 def test_band_solve_survives_a_singular_matrix():
-    ab = np.zeros((2, 4))  # H = 0: the damping is raised until it factorises
+    ab = np.zeros((4, 2))  # H = 0: the damping is raised until it factorises
     x = kernels._damped_solve(ab, 1, np.ones(4), 0.0)
     assert np.isfinite(x).all()
 

@@ -137,19 +137,5 @@ def segment_polygon_distance(a: np.ndarray, b: np.ndarray, V, E, N, valid) -> np
     >>> segment_polygon_distance(np.array([[0.5, -1.0]]), np.array([[0.5, 2.0]]), sq, ends, N, ok)
     array([-0.5])
     """
-    return kernels.rows_distance(*_rows(a, b, V, E, N, valid), True)
-
-
-def separating_gap(a: np.ndarray, b: np.ndarray, V, E, N, valid) -> np.ndarray:
-    """The largest separating-axis gap between segments ``a -> b`` and convex polygons.
-
-    Axes: the polygon's edge normals and the segment's normal both ways. Positive
-    exactly when the two are apart, and then at most their distance; otherwise minus
-    the depth of penetration (same arguments as :func:`segment_polygon_distance`).
-    """
-    return kernels.rows_distance(*_rows(a, b, V, E, N, valid), False)
-
-
-def _rows(a, b, V, E, N, valid):
     f = lambda v: np.ascontiguousarray(v, dtype=float)  # noqa: E731
-    return f(a), f(b), np.arange(len(a)), f(V), f(E), f(N), np.ascontiguousarray(valid, dtype=bool)
+    return kernels.rows_distance(f(a), f(b), np.arange(len(a)), f(V), f(E), f(N), np.ascontiguousarray(valid, dtype=bool))

@@ -105,16 +105,13 @@ def distance_1(ax, ay, bx, by, V, E, N, valid):
 
 
 @_jit
-def rows_distance(a, b, piece, V, E, N, valid, signed):
-    """:func:`distance_1` (``signed``) or :func:`gap_1` of each row's segment a -> b and
-    its polygon ``piece`` of (V, E, N, valid)."""
+def rows_distance(a, b, piece, V, E, N, valid):
+    """:func:`distance_1` of each row's segment a -> b and its polygon ``piece`` of
+    (V, E, N, valid)."""
     out = np.empty(a.shape[0])
     for m in range(a.shape[0]):
         p = piece[m]
-        if signed:
-            out[m] = distance_1(a[m, 0], a[m, 1], b[m, 0], b[m, 1], V[p], E[p], N[p], valid[p])
-        else:
-            out[m] = gap_1(a[m, 0], a[m, 1], b[m, 0], b[m, 1], V[p], N[p], valid[p])
+        out[m] = distance_1(a[m, 0], a[m, 1], b[m, 0], b[m, 1], V[p], E[p], N[p], valid[p])
     return out
 
 

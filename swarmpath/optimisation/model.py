@@ -203,7 +203,7 @@ class LengthModel:
 
     def _segment_piece(self, A, B, piece):
         pc = self.pieces
-        return kernels.rows_distance(A, B, piece.astype(np.int64), pc.vertices, pc.ends, pc.normals, pc.valid, True)
+        return kernels.rows_distance(A, B, piece.astype(np.int64), pc.vertices, pc.ends, pc.normals, pc.valid)
 
     # ------------------------------------------------------------------ evaluation
 

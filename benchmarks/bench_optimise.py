@@ -18,8 +18,8 @@ the case falls back to a simple feasible detour generator (:func:`detour_path`);
 Times are wall-clock per run, the best of ``--repeat`` repeats (runs longer than 10 s
 are not repeated): the machine may be shared, and the minimum is the least disturbed.
 Repeats interleave the methods, and a repeat of a method that takes less than 0.2 s
-runs it several times in a row and counts the mean (as ``timeit``). The first repeat
-includes loading the compiled kernels from Numba's cache (about 0.2 s once).
+runs it several times in a row and counts the mean (as ``timeit``). The compiled
+kernels are loaded before any timing.
 """
 
 from __future__ import annotations
@@ -38,6 +38,7 @@ from swarmpath import metrics
 from swarmpath.geometry.feasibility import FeasibilityChecker
 from swarmpath.geometry.visibility import free_space
 from swarmpath.optimisation import optimise_length
+from swarmpath.optimisation.fast import warm_up
 from swarmpath.pipeline import plan_stage
 from swarmpath.scenario.io import load_scenario
 from swarmpath.scenario.model import Scenario
@@ -224,6 +225,7 @@ def main() -> None:
     parser.add_argument("--nm-max-mavs", type=int, default=50, help="skip Nelder-Mead for larger teams")
     parser.add_argument("--repeat", type=int, default=3, help="runs per method and case; the best time counts")
     args = parser.parse_args()
+    warm_up()  # Numba's cache loads once (about 0.2 s), outside every timed run
     rows = [run_case(case, seed=args.seed, nm_max_mavs=args.nm_max_mavs, repeat=args.repeat) for case in CASES]
     print(table(rows))
 

@@ -73,6 +73,9 @@ class _Scenario:
     union_boundary: object  # boundary of the union, for the depth of points inside it
     eroded_union: object  # union shrunk by TOL (points of depth >= TOL); None if empty
     tree: object  # STRtree of the obstacle polygons
+    # for mav_radius = 0 the outside of the bounds joins the union (FORMATS.md rule 2: no slit)
+    solid_union: object = None
+    solid_boundary: object = None
 
     @property
     def n(self) -> int:
@@ -113,6 +116,14 @@ def parse_scenario(scn: dict) -> _Scenario:
         else:
             shapely.prepare(eroded)
         tree = shapely.STRtree(obstacles)
+    solid = solid_boundary = None
+    if union is not None:
+        xmin, ymin, xmax, ymax = bounds
+        outside = shapely.box(xmin - 1, ymin - 1, xmax + 1, ymax + 1).difference(shapely.box(*bounds))
+        solid = shapely.union(union, outside)
+        solid_boundary = solid.boundary
+        shapely.prepare(solid)
+        shapely.prepare(solid_boundary)
     return _Scenario(
         bounds=bounds,
         obstacles=obstacles,
@@ -129,6 +140,8 @@ def parse_scenario(scn: dict) -> _Scenario:
         union_boundary=boundary,
         eroded_union=eroded,
         tree=tree,
+        solid_union=solid,
+        solid_boundary=solid_boundary,
     )
 
 
@@ -193,11 +206,11 @@ def _flags(sc: _Scenario, P: np.ndarray) -> dict:
         flat = P.reshape(-1, 2)
         bad = np.zeros(len(flat), dtype=bool)
         if r == 0.0:
-            # inside the (open) union at depth > TOL
-            inside = shapely.contains_xy(sc.obstacle_union, flat[:, 0], flat[:, 1])
+            # inside the (open) union, the outside of the bounds included, at depth > TOL
+            inside = shapely.contains_xy(sc.solid_union, flat[:, 0], flat[:, 1])
             idx = np.nonzero(inside)[0]
             if len(idx):
-                depth = shapely.distance(sc.union_boundary, shapely.points(flat[idx]))
+                depth = shapely.distance(sc.solid_boundary, shapely.points(flat[idx]))
                 bad[idx] = depth > TOL
         else:
             # centre closer than r - TOL to the union (distance 0 inside it)

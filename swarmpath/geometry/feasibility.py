@@ -15,8 +15,11 @@ Rules and how each is decided, at every instant of a synchronized segment:
 4. localization: each pair's within-range set of s is an interval (closed form); the
    graph is constant between consecutive interval ends, so it is tested once inside each
    elementary interval (its ends only add edges, and every rule is monotone in edges).
-   Line of sight, where enabled, is the one sampled test: at s steps such that no MAV
-   moves more than ``LOS_STEP`` (0.05 m), plus one point inside every elementary interval.
+   Line of sight is exact too: a pair's sight segment can start or stop meeting an
+   obstacle's interior only at an instant where an obstacle vertex lies on it (a root
+   of a quadratic in s) or where one of its ends crosses an obstacle's boundary, so
+   those instants join the events. A blocked sight is an open condition in s, so the
+   events themselves have at least the edges of the intervals beside them.
 """
 
 from __future__ import annotations
@@ -34,7 +37,7 @@ from swarmpath.geometry.primitives import (
     pair_offsets,
     within_interval,
 )
-from swarmpath.geometry.tolerances import LOS_STEP, SLACK
+from swarmpath.geometry.tolerances import SLACK
 from swarmpath.scenario.model import Scenario
 
 RULES = ("bounds", "obstacles", "separation", "localization")
@@ -98,23 +101,31 @@ class FeasibilityChecker:
         self.upper = np.array([xmax - r, ymax - r])
         self.union = shapely.union_all([shapely.Polygon(p) for p in scenario.world.obstacles]) if scenario.world.obstacles else None
         # Free space is closed: with a radius the segment keeps its distance; without one
-        # it may touch a boundary but not enter the interior (deeper than the slack).
+        # it may touch a boundary but not enter the interior (deeper than the slack), and
+        # the outside of the bounds joins the union, so that an obstacle touching the
+        # bounds leaves no zero-width slit along them (FORMATS.md rule 2).
         self.clearance = r - SLACK
         self._blocking = None
+        self._solid = None
         if self.union is not None:
             if self.clearance > 0:
                 self._blocking = self.union
             else:
-                eroded = self.union.buffer(self.clearance, join_style="mitre")
+                frame = shapely.box(xmin - 1.0, ymin - 1.0, xmax + 1.0, ymax + 1.0).difference(shapely.box(xmin, ymin, xmax, ymax))
+                self._solid = shapely.union(self.union, frame)
+                eroded = self._solid.buffer(self.clearance, join_style="mitre")
                 self._blocking = None if eroded.is_empty else eroded
             if self._blocking is not None:
                 shapely.prepare(self._blocking)
         self._sight_block = None
+        self._sight_vertices = np.zeros((0, 2))
         if self.line_of_sight and self.union is not None:
             sight = self.union.buffer(-SLACK, join_style="mitre")
             if not sight.is_empty:
                 shapely.prepare(sight)
                 self._sight_block = sight
+                self._sight_boundary = sight.boundary
+                self._sight_vertices = np.unique(shapely.get_coordinates(sight), axis=0)
         self.n_motion_checks = 0
         self.n_config_checks = 0
 
@@ -181,6 +192,34 @@ class FeasibilityChecker:
         Q1 = _as_configs(Q1, self.n)
         return self._localization_ok(Q0, Q1)
 
+    def regions_clear(self, geoms: np.ndarray) -> np.ndarray:
+        """Rule 2 for regions a MAV centre sweeps (points, lines, polygons): (K,) bool.
+
+        A region is clear when every point of it keeps rule 2 (distance >= mav_radius
+        from the obstacles; for mav_radius = 0 outside the interior of the union of the
+        obstacles and of the outside of the bounds). Conservative tests of curved motion
+        ask this of hulls that contain the motion.
+        """
+        geoms = np.asarray(geoms, dtype=object).reshape(-1)
+        if self._blocking is None or geoms.size == 0:
+            return np.ones(geoms.size, dtype=bool)
+        if self.clearance > 0:
+            return shapely.distance(geoms, self._blocking) >= self.clearance
+        bad = shapely.intersects(geoms, self._blocking)
+        hit = np.flatnonzero(bad)
+        if hit.size:
+            bad[hit] = shapely.relate_pattern(geoms[hit], self._blocking, "T********")
+        return ~bad
+
+    def sight_clear(self, geoms: np.ndarray) -> np.ndarray:
+        """Line of sight through regions: (K,) bool, True where no point of the region
+        lies in an obstacle's interior (deeper than the slack). A sight segment inside a
+        clear region is clear; without ``line_of_sight`` every region is clear."""
+        geoms = np.asarray(geoms, dtype=object).reshape(-1)
+        if not self.line_of_sight or self._sight_block is None or geoms.size == 0:
+            return np.ones(geoms.size, dtype=bool)
+        return ~shapely.intersects(geoms, self._sight_block)
+
     # ------------------------------------------------------------------ detailed
 
     def violations(self, W: np.ndarray) -> list[Violation]:
@@ -229,16 +268,7 @@ class FeasibilityChecker:
     def _obstacles_bad(self, A: np.ndarray, B: np.ndarray) -> np.ndarray:
         if self._blocking is None:
             return np.zeros(A.shape[0], dtype=bool)
-        lines = shapely.linestrings(np.stack([A, B], axis=1))
-        if self.clearance > 0:
-            return shapely.distance(lines, self._blocking) < self.clearance
-        # Touching the eroded union (depth exactly the slack) is allowed: the interiors
-        # must meet. The prepared `intersects` is cheaper and filters first.
-        bad = shapely.intersects(lines, self._blocking)
-        hit = np.flatnonzero(bad)
-        if hit.size:
-            bad[hit] = shapely.relate_pattern(lines[hit], self._blocking, "T********")
-        return bad
+        return ~self.regions_clear(shapely.linestrings(np.stack([A, B], axis=1)))
 
     def _separation_ok(self, Q0: np.ndarray, Q1: np.ndarray) -> np.ndarray:
         d2, _ = min_sq_distance(*pair_offsets(Q0, Q1))
@@ -249,11 +279,11 @@ class FeasibilityChecker:
 
     def _localization_ok(self, Q0: np.ndarray, Q1: np.ndarray) -> np.ndarray:
         lo, hi = self._range_intervals(Q0, Q1)
-        if self.line_of_sight and self._sight_block is not None:
-            return np.array([self._first_graph_failure(Q0[k], Q1[k], lo[k], hi[k]) is None for k in range(Q0.shape[0])])
         always = (lo <= 0.0) & (hi >= 1.0)
+        if self._sight_block is not None:
+            always &= self._sight_never_blocked(Q0, Q1, lo <= hi)
         ok = graph_ok(adjacency(always, self.n), self.mode, self.min_neighbors)
-        # The pairs in range throughout do not suffice: look between the events.
+        # The pairs in range (and in sight) throughout do not suffice: look between the events.
         for k in np.flatnonzero(~ok):
             ok[k] = self._first_graph_failure(Q0[k], Q1[k], lo[k], hi[k]) is None
         return ok
@@ -261,20 +291,13 @@ class FeasibilityChecker:
     def _first_graph_failure(self, q0, q1, lo, hi):
         """(s, interval, adjacency) of the first instant where rule 4 fails, or None."""
         events = np.concatenate([lo, hi])
+        if self._sight_block is not None:
+            events = np.concatenate([events, self._sight_events(q0, q1, lo, hi)])
         events = np.unique(np.concatenate([[0.0, 1.0], events[(events > 0.0) & (events < 1.0)]]))
         mids = 0.5 * (events[:-1] + events[1:])
         left, right = events[:-1], events[1:]
-        if self.line_of_sight and self._sight_block is not None:
-            # Sampled: no MAV moves more than LOS_STEP between two instants tested.
-            m = int(np.ceil(np.hypot(*(q1 - q0).T).max() / LOS_STEP))
-            grid = np.linspace(0.0, 1.0, m + 1)
-            mids = np.concatenate([mids, grid])
-            left = np.concatenate([left, grid])
-            right = np.concatenate([right, grid])
-            order = np.argsort(mids, kind="stable")
-            mids, left, right = mids[order], left[order], right[order]
         member = (lo[None, :] <= mids[:, None]) & (mids[:, None] <= hi[None, :])
-        if self.line_of_sight and self._sight_block is not None:
+        if self._sight_block is not None:
             member &= ~self._sight_blocked(q0, q1, mids, member)
         A = adjacency(member, self.n)
         good = graph_ok(A, self.mode, self.min_neighbors)
@@ -283,6 +306,71 @@ class FeasibilityChecker:
             return None
         b = bad[0]
         return float(mids[b]), (float(left[b]), float(right[b])), A[b]
+
+    def _sight_never_blocked(self, Q0, Q1, candidates) -> np.ndarray:
+        """Pairs whose sight segment misses the obstacles for all s: (S, P) bool.
+
+        The moving sight segment stays in the box around its four end positions, so a
+        box clear of the obstacles clears the pair; pairs never in range are skipped."""
+        I, J = pair_indices(self.n)
+        clear = np.zeros(candidates.shape, dtype=bool)
+        k, p = np.nonzero(candidates)
+        if k.size:
+            corners = np.stack([Q0[k, I[p]], Q1[k, I[p]], Q0[k, J[p]], Q1[k, J[p]]], axis=1)
+            lo, hi = corners.min(axis=1), corners.max(axis=1)
+            clear[k, p] = ~shapely.intersects(shapely.box(lo[:, 0], lo[:, 1], hi[:, 0], hi[:, 1]), self._sight_block)
+        return clear
+
+    def _sight_events(self, q0, q1, lo, hi) -> np.ndarray:
+        """Every s in (0, 1) where some pair's sight may start or stop meeting an obstacle.
+
+        An obstacle vertex v lies on the line through p_i(s), p_j(s) where
+        ``cross(p_j - p_i, v - p_i) = 0``, a quadratic in s (kept where v lies within the
+        segment); an end starts or stops touching an obstacle where its MAV's segment
+        crosses the obstacles' boundary. The extremum of each quadratic joins too, so a
+        tangency lost to rounding still splits the interval.
+        """
+        I, J = pair_indices(self.n)
+        pairs = np.flatnonzero(lo <= hi)
+        if pairs.size == 0:
+            return np.zeros(0)
+        out = [self._end_touch_events(q0, q1)]
+        a_i, u_i = q0[I[pairs]], (q1 - q0)[I[pairs]]
+        a_j, u_j = q0[J[pairs]], (q1 - q0)[J[pairs]]
+        box_lo = np.minimum.reduce([a_i, a_i + u_i, a_j, a_j + u_j]) - SLACK
+        box_hi = np.maximum.reduce([a_i, a_i + u_i, a_j, a_j + u_j]) + SLACK
+        V = self._sight_vertices
+        near = ((V[None] >= box_lo[:, None]) & (V[None] <= box_hi[:, None])).all(axis=-1)  # (pairs, V)
+        p, v = np.nonzero(near)
+        if p.size:
+            D, E = (a_j - a_i)[p], (u_j - u_i)[p]  # sight vector d(s) = D + s E
+            F, U = V[v] - a_i[p], u_i[p]  # vertex from the first end: F - s U
+            c0 = _cross(D, F)
+            c1 = _cross(E, F) - _cross(D, U)
+            c2 = -_cross(E, U)
+            roots = _quadratic_roots(c2, c1, c0)  # (K, 3): two roots and the extremum
+            s = roots.reshape(-1)
+            rows = np.repeat(np.arange(p.size), 3)
+            keep = np.isfinite(s) & (s > 0.0) & (s < 1.0)
+            s, rows = s[keep], rows[keep]
+            d = D[rows] + s[:, None] * E[rows]
+            w = F[rows] - s[:, None] * U[rows]
+            dd = np.einsum("ij,ij->i", d, d)
+            t = np.einsum("ij,ij->i", w, d) / np.where(dd > 0, dd, 1.0)
+            tol = SLACK / np.sqrt(np.where(dd > 0, dd, 1.0))
+            out.append(s[(t >= -tol) & (t <= 1.0 + tol)])
+        return np.concatenate(out)
+
+    def _end_touch_events(self, q0, q1) -> np.ndarray:
+        """s where a MAV's straight segment crosses the boundary of the sight obstacles."""
+        lines = shapely.linestrings(np.stack([q0, q1], axis=1))
+        hit = np.flatnonzero(shapely.intersects(lines, self._sight_block))
+        if hit.size == 0:
+            return np.zeros(0)
+        points, owner = shapely.get_coordinates(shapely.intersection(lines[hit], self._sight_boundary), return_index=True)
+        a, u = q0[hit[owner]], (q1 - q0)[hit[owner]]
+        uu = np.einsum("ij,ij->i", u, u)
+        return np.einsum("ij,ij->i", points - a, u) / np.where(uu > 0, uu, 1.0)
 
     def _sight_blocked(self, q0, q1, s, member):
         """Pairs whose connecting segment enters an obstacle, at each s: (len(s), P) bool."""
@@ -345,7 +433,7 @@ class FeasibilityChecker:
             # Name the deepest of the pieces' midpoints: a point that is truly inside.
             pieces = shapely.get_parts(shapely.intersection(line, self._blocking))
             mids = shapely.line_interpolate_point(pieces, 0.5, normalized=True) if length > 0 else pieces
-            depth = shapely.distance(self.union.boundary, mids)
+            depth = shapely.distance(self._solid.boundary, mids)
             p = np.asarray(mids[int(np.argmax(depth))].coords[0])
             detail = f"enters an obstacle ({depth.max():.4g} m deep)"
         s = float(np.hypot(*(p - a)) / length) if length > 0 else 0.0
@@ -374,6 +462,32 @@ class FeasibilityChecker:
             detail += f" for s in ({left:.4f}, {right:.4f})"
         place = q[list(mavs)].mean(axis=0) if mavs else q.mean(axis=0)
         return Violation("localization", mavs, kind, k, s, _pt(place), detail)
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+
+
+def _quadratic_roots(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """Real roots of ``a s^2 + b s + c`` and the extremum ``-b / 2a``: (K, 3), nan where none.
+
+    Numerically stable (no cancellation in ``-b +- sqrt(disc)``); a vanishing ``a``
+    (relative to the other coefficients) leaves the linear root."""
+    scale = np.maximum(np.maximum(np.abs(a), np.abs(b)), np.abs(c))
+    scale = np.where(scale > 0, scale, 1.0)
+    a, b, c = a / scale, b / scale, c / scale
+    out = np.full(a.shape + (3,), np.nan)
+    quad = np.abs(a) > 1e-12
+    disc = b * b - 4 * a * c
+    real = quad & (disc >= 0)
+    q = -0.5 * (b + np.copysign(np.sqrt(np.maximum(disc, 0.0)), b))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        out[:, 0] = np.where(real, q / np.where(quad, a, 1.0), np.nan)
+        out[:, 1] = np.where(real & (q != 0), c / np.where(q != 0, q, 1.0), np.nan)
+        out[:, 2] = np.where(quad, -b / (2 * np.where(quad, a, 1.0)), np.nan)
+        lin = ~quad & (b != 0)
+        out[:, 0] = np.where(lin, -c / np.where(b != 0, b, 1.0), out[:, 0])
+    return out
 
 
 def _pt(p) -> tuple[float, float]:

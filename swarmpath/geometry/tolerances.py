@@ -3,8 +3,5 @@
 #: Slack on every distance rule, in metres: a value within SLACK of its limit is allowed.
 SLACK = 1e-6
 
-#: Line of sight is the one sampled rule: no MAV moves more than this between samples, m.
-LOS_STEP = 0.05
-
 #: Two configurations closer than this (per coordinate, m) are the same configuration.
 SAME_POINT = 1e-6

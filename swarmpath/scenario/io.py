@@ -308,7 +308,9 @@ class Plan:
     """A plan file's content (FORMATS.md, section Plan file).
 
     waypoints, (r, n, 2), m; times, (r,) s or None; samples_t (m,) s and
-    samples_positions (m, n, 2) m, or None; meta, free-form JSON-able mapping.
+    samples_positions (m, n, 2) m, or None; meta, free-form JSON-able mapping; pieces,
+    the timed trajectory as ``(duration s, coef (d + 1, n, 2) m)`` pairs, ascending
+    powers of the local time, consecutive from t = 0, or None.
     """
 
     scenario: str
@@ -317,6 +319,7 @@ class Plan:
     samples_t: np.ndarray | None = None
     samples_positions: np.ndarray | None = None
     meta: Mapping[str, Any] = field(default_factory=dict)
+    pieces: tuple[tuple[float, np.ndarray], ...] | None = None
 
 
 def load_plan(path: str | os.PathLike, scenario: Scenario) -> Plan:
@@ -327,7 +330,8 @@ def load_plan(path: str | os.PathLike, scenario: Scenario) -> Plan:
     SwarmpathError
         naming the file and key: wrong shapes, non-finite numbers, a first
         configuration that is not ``team.start``, times not starting at 0 or not
-        strictly increasing, samples more than 0.05 s apart.
+        strictly increasing, samples more than 0.05 s apart, pieces of a wrong shape
+        or with durations that are not > 0.
     """
     label = str(path)
     text = read_text(path, label)
@@ -381,10 +385,31 @@ def plan_from_mapping(data: Any, scenario: Scenario, *, label: str = "<plan>") -
             i = int(np.flatnonzero(dt > MAX_SAMPLE_DT + 1e-9)[0])
             raise f.fail(f"samples.t[{i + 1}]", f"is {dt[i]:.3g} s after the previous sample (at most {MAX_SAMPLE_DT} s)")
 
+    pieces = None if data.get("pieces") is None else _pieces(f, data["pieces"], n)
     meta = data.get("meta") or {}
     if not isinstance(meta, Mapping):
         raise f.fail("meta", "must be an object")
-    return Plan(scenario=scenario.name, waypoints=W, times=times, samples_t=samples_t, samples_positions=samples_P, meta=meta)
+    return Plan(scenario=scenario.name, waypoints=W, times=times, samples_t=samples_t, samples_positions=samples_P,
+                meta=meta, pieces=pieces)
+
+
+def _pieces(f: _Fields, value: Any, n: int) -> tuple[tuple[float, np.ndarray], ...]:
+    """FORMATS.md plan pieces: a list of {"duration": T > 0, "coef": (d + 1, n, 2)}."""
+    if not isinstance(value, list):
+        raise f.fail("pieces", 'must be a list of {"duration": T, "coef": C} objects')
+    out = []
+    for j, item in enumerate(value):
+        key = f"pieces[{j}]"
+        if not isinstance(item, Mapping) or "duration" not in item or "coef" not in item:
+            raise f.fail(key, "must be an object with keys 'duration' and 'coef'")
+        T = item["duration"]
+        if isinstance(T, bool) or not isinstance(T, (int, float)) or not math.isfinite(T) or T <= 0:
+            raise f.fail(f"{key}.duration", f"must be a finite number > 0 (got {T!r})")
+        C = _array(f, item["coef"], f"{key}.coef", (None, n, 2), "(d + 1, n, 2)", n)
+        if C.shape[0] < 1:
+            raise f.fail(f"{key}.coef", "must hold at least one coefficient")
+        out.append((float(T), C))
+    return tuple(out)
 
 
 def _array(f: _Fields, value: Any, key: str, shape: tuple, shape_text: str, n: int) -> np.ndarray:
@@ -406,6 +431,8 @@ def plan_to_mapping(plan: Plan) -> dict[str, Any]:
         out["times"] = np.asarray(plan.times).tolist()
     if plan.samples_t is not None:
         out["samples"] = {"t": np.asarray(plan.samples_t).tolist(), "positions": np.asarray(plan.samples_positions).tolist()}
+    if plan.pieces is not None:
+        out["pieces"] = [{"duration": float(T), "coef": np.asarray(C).tolist()} for T, C in plan.pieces]
     out["meta"] = jsonable(plan.meta)
     return out
 

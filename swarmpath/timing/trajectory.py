@@ -53,6 +53,11 @@ class TimedPath:
             out = np.where(inside[..., None, None], out, 0.0)
         return out
 
+    def pieces(self) -> tuple[np.ndarray, np.ndarray]:
+        """Durations (J,) s and coefficients (J, order + 1, n, 2), ascending powers of the
+        local time, m: the plan file's ``pieces`` (FORMATS.md)."""
+        return np.diff(self.poly.x), np.moveaxis(self.poly.c[::-1], 0, 1)
+
     def sample(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
         """The multiples of ``dt`` before the duration, then the duration; positions there."""
         t = np.arange(int(np.ceil(self.duration / dt - 1e-9))) * dt

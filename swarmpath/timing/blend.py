@@ -39,14 +39,13 @@ So ``h = max_i c_i |Delta_i| / a`` over the team (``c_i`` 0.5 cut, 2 cubic, 1.20
 Corner speeds start as high as the windows allow (each may use at most half of either
 segment beside it) and are lowered by forward and backward passes until every segment
 can accelerate and decelerate between them. Windows leave the certified segments, so
-each is checked by the feasibility checker on samples at most ``CHECK_STEP / max_speed``
-s apart (no MAV moves more than ``CHECK_STEP`` m between samples, so a pairwise distance
-or an obstacle clearance changes by at most ``2 * CHECK_STEP`` m between them). In a
-corner that fails, the MAVs named by the violations (all cut MAVs if none is named) are
+their pieces are certified at every instant by :mod:`swarmpath.geometry.curves`
+(Bernstein hulls, subdivided until decided; conservative). In a corner that fails or
+cannot be certified, the MAVs named by the violations (all cut MAVs if none is named) are
 switched to ``through``; when all named MAVs already fly through, the corner is tried at
 half the speed (``MAX_SHRINK`` times), then stopped at. The straight parts are
 sub-segments of the certified path flown with one shared progress: feasible by its
-certificate.
+certificate, so a stop at every corner is always feasible.
 """
 
 from __future__ import annotations
@@ -55,11 +54,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from swarmpath.geometry.curves import piece_violations
 from swarmpath.timing.parametrise import HOVER_S, ORDER, Piece, pieces_to_path, segment_lengths
 from swarmpath.timing.trajectory import TimedPath
 
-#: Largest MAV displacement between two checked samples of a corner window, m.
-CHECK_STEP = 0.01
 #: Halvings of a corner's speed before it becomes a stop.
 MAX_SHRINK = 3
 #: Share of a segment a corner window may take.
@@ -164,12 +162,8 @@ class _Corners:
         return np.maximum(self.L - d[:-1] - d[1:], 0.0)
 
 
-def blend(W: np.ndarray, checker, *, v: float, a: float, sample_dt: float = 0.05) -> BlendResult:
-    """Blend the corners of the certified path W (r, n, 2); see the module docstring.
-
-    Windows are checked on a time grid that contains every multiple of ``sample_dt``, so
-    the samples a plan file will carry (``TimedPath.sample(sample_dt)``) are among them.
-    """
+def blend(W: np.ndarray, checker, *, v: float, a: float) -> BlendResult:
+    """Blend the corners of the certified path W (r, n, 2); see the module docstring."""
     corners = _Corners(W, v, a)
     r, n = W.shape[:2]
     through = np.zeros((r, n), dtype=bool)
@@ -179,15 +173,10 @@ def blend(W: np.ndarray, checker, *, v: float, a: float, sample_dt: float = 0.05
         style = _style(corners, through)
         u = corners.reachable(through, style, corners.top_speed(through, style) * scale)
         h = corners.window(through, style, u)
-        pieces, times = _pieces(corners, through, style, u, h)
-        path = pieces_to_path(pieces)
-        failing = {}
-        for k in range(1, r - 1):
-            if h[k] > 0:
-                bad = _window_offenders(path, checker, times[k] - h[k], times[k] + h[k], v, sample_dt)
-                if bad is not None:
-                    failing[k] = bad
+        pieces, times, owner = _pieces(corners, through, style, u, h)
+        failing = _window_offenders(pieces, owner, checker)
         if not failing:
+            path = pieces_to_path(pieces)
             flown = u > 0
             return BlendResult(path, times, int((shrink > 0).sum()), int((~flown[1:-1]).sum()),
                                int((through.any(axis=1) & flown)[1:-1].sum()))
@@ -255,10 +244,12 @@ def _window_state(c: _Corners, k: int, through, style, u: float, h: float, t: fl
 
 
 def _pieces(c: _Corners, through, style, u, h):
-    """The pieces of the trajectory, and the time the team is at (or mid-way round) each waypoint."""
+    """The pieces of the trajectory, the time the team is at (or mid-way round) each
+    waypoint, and each piece's corner (-1 for the straight parts)."""
     W, e, a, v = c.W, c.e, c.a, c.v
     r = W.shape[0]
     pieces: list[Piece] = []
+    owner: list[int] = []
     times = np.zeros(r)
     clock = 0.0
     d = u * h  # distance each window takes on either side (of the longest segment)
@@ -270,6 +261,7 @@ def _pieces(c: _Corners, through, style, u, h):
             for t0, t1 in zip(cuts[:-1], cuts[1:]):
                 p, vel, acc, jerk = _window_state(c, k, through, style, u[k], h[k], t0)
                 pieces.append(_poly(t1 - t0, p, vel, acc / 2, jerk / 6))
+                owner.append(k)
             times[k] = clock + h[k]
             clock += 2 * h[k]
         else:
@@ -278,12 +270,14 @@ def _pieces(c: _Corners, through, style, u, h):
             break
         if c.hover[k]:
             pieces.append(_poly(HOVER_S, W[k]))
+            owner.append(-1)
             clock += HOVER_S
             continue
         for duration, s0, s_dot, s_ddot in _trapezoid(c.L[k] - d[k] - d[k + 1], u[k], u[k + 1], v, a):
             pieces.append(_poly(duration, W[k] + e[k] * (d[k] + s0), e[k] * s_dot, e[k] * 0.5 * s_ddot))
+            owner.append(-1)
             clock += duration
-    return pieces, times
+    return pieces, times, owner
 
 
 def _trapezoid(length, u0, u1, v, a):
@@ -311,15 +305,11 @@ def _poly(duration, *coefs) -> Piece:
     return Piece(float(duration), coef)
 
 
-def _window_offenders(path: TimedPath, checker, t0: float, t1: float, v: float, sample_dt: float):
-    """None if the window's samples are feasible, else the MAVs the violations name.
-
-    The samples are the multiples of ``sample_dt / q`` in [t0, t1] and both ends, q the
-    least integer that keeps them at most ``CHECK_STEP / v`` apart."""
-    step = sample_dt / max(int(np.ceil(sample_dt * v / CHECK_STEP)), 1)
-    grid = np.arange(np.ceil(t0 / step), np.floor(t1 / step) + 1) * step
-    P = path.evaluate(np.unique(np.concatenate([[t0], grid, [t1]])))
-    ok = checker.is_valid_configs(P)
-    if ok.all():
-        return None
-    return sorted({i for rec in checker.sample_violations(P[~ok]) for i in rec.mavs})
+def _window_offenders(pieces: list[Piece], owner: list[int], checker) -> dict[int, list[int]]:
+    """Corners whose window is not certified, each with the MAVs its violations name."""
+    idx = [j for j, k in enumerate(owner) if k >= 0 and pieces[j].duration > 0]
+    found = piece_violations([pieces[j].duration for j in idx], [pieces[j].coef for j in idx], checker)
+    failing: dict[int, set[int]] = {}
+    for rec in found:
+        failing.setdefault(owner[idx[rec.index]], set()).update(rec.mavs)
+    return {k: sorted(m) for k, m in failing.items()}

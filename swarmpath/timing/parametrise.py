@@ -160,7 +160,6 @@ def parametrise(
     profile: str = "smooth",
     max_speed: float | None = None,
     max_acceleration: float | None = None,
-    sample_dt: float = 0.05,
 ) -> TimingResult:
     """Time a certified joint path (r, n, 2) under per-MAV speed and acceleration limits.
 
@@ -171,8 +170,6 @@ def parametrise(
     profile : 'constant' | 'stop' | 'smooth' | 'blend'
     max_speed, max_acceleration : limits in m/s and m/s^2 (default: the checker's
         scenario's ``motion``)
-    sample_dt : the spacing, s, of the samples the plan will carry; ``blend`` checks
-        its corner windows on a grid that contains them
 
     Raises
     ------
@@ -196,7 +193,7 @@ def parametrise(
             raise ValueError("blend needs the feasibility checker to certify its corners")
         from swarmpath.timing.blend import blend
 
-        out = blend(W, checker, v=v, a=a, sample_dt=sample_dt)
+        out = blend(W, checker, v=v, a=a)
         pieces, times = _rest_to_rest(W, v, a, Profile.STOP)
         if out.path.duration > times[-1]:  # never slower than stopping everywhere
             path = pieces_to_path(pieces)

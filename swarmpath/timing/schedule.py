@@ -1,4 +1,4 @@
-"""Put a timing on a plan: fill ``times`` and ``samples`` (FORMATS.md) and record it in ``meta``."""
+"""Put a timing on a plan: fill ``times``, ``pieces`` and ``samples`` (FORMATS.md) and record it in ``meta``."""
 
 from __future__ import annotations
 
@@ -7,6 +7,7 @@ import dataclasses
 import numpy as np
 
 from swarmpath.errors import SwarmpathError
+from swarmpath.geometry.curves import pieces_certified
 from swarmpath.scenario.io import MAX_SAMPLE_DT, Plan
 from swarmpath.timing.parametrise import PROFILES, TimingResult, parametrise
 
@@ -14,18 +15,30 @@ from swarmpath.timing.parametrise import PROFILES, TimingResult, parametrise
 def schedule(plan: Plan, checker, *, profile: str = "smooth", dt: float = MAX_SAMPLE_DT) -> tuple[Plan, TimingResult, dict]:
     """Time ``plan`` with ``profile``; returns the new plan, the timing, and all profiles' durations.
 
-    The samples are checked by the feasibility checker (rules 1 to 4 at every sample)
-    before they are written; a failure there is a bug, reported as an error.
+    The pieces are certified at every instant (:mod:`swarmpath.geometry.curves`) and the
+    samples checked before they are written. A profile whose result does not pass falls
+    back to ``stop``, which stays on the certified segments (``meta.timing.fallback``).
+
+    Raises
+    ------
+    SwarmpathError
+        for a bad ``dt``, or a waypoint path that is itself infeasible.
     """
     if not 0 < dt <= MAX_SAMPLE_DT:
         raise SwarmpathError(f"--dt must be in (0, {MAX_SAMPLE_DT}] s (got {dt:g})")
-    durations = {p: parametrise(plan.waypoints, checker, profile=p, sample_dt=dt).duration for p in PROFILES if p != profile}
-    result = parametrise(plan.waypoints, checker, profile=profile, sample_dt=dt)
+    durations = {p: parametrise(plan.waypoints, checker, profile=p).duration for p in PROFILES if p != profile}
+    result = parametrise(plan.waypoints, checker, profile=profile)
+    fallback = None
+    t, P = _certified(result, checker, dt)
+    if P is None and profile != "stop":
+        fallback = "stop"
+        result = parametrise(plan.waypoints, checker, profile="stop")
+        t, P = _certified(result, checker, dt)
+    if P is None:
+        found = checker.violations(plan.waypoints)
+        why = f" ({found[0]})" if found else ""
+        raise SwarmpathError(f"the waypoint path is infeasible{why}; nothing timed")
     durations[profile] = result.duration
-    t, P = result.path.sample(dt)
-    bad = checker.sample_violations(P)
-    if bad:
-        raise SwarmpathError(f"internal error: the {profile} timing breaks a rule at a sample: {bad[0]}")
     motion = checker.scenario.motion
     meta = dict(plan.meta)
     meta["timing"] = {
@@ -38,5 +51,18 @@ def schedule(plan: Plan, checker, *, profile: str = "smooth", dt: float = MAX_SA
         "stops": result.n_stops,
         "time_s": result.time_s,
     }
-    timed = dataclasses.replace(plan, times=np.asarray(result.times), samples_t=t, samples_positions=P, meta=meta)
+    if fallback:
+        meta["timing"]["fallback"] = fallback
+    durations_s, coefs = result.path.pieces()
+    pieces = tuple(zip(durations_s.tolist(), coefs))
+    timed = dataclasses.replace(plan, times=np.asarray(result.times), samples_t=t, samples_positions=P,
+                                pieces=pieces, meta=meta)
     return timed, result, durations
+
+
+def _certified(result: TimingResult, checker, dt: float):
+    """The samples (t, P) of a timing whose pieces and samples pass, else (None, None)."""
+    t, P = result.path.sample(dt)
+    if pieces_certified(*result.path.pieces(), checker).all() and checker.is_valid_samples(P):
+        return t, P
+    return None, None

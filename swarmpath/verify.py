@@ -7,6 +7,7 @@ from dataclasses import asdict
 from pathlib import Path
 
 from swarmpath import metrics
+from swarmpath.geometry.curves import piece_violations
 from swarmpath.geometry.feasibility import FeasibilityChecker
 from swarmpath.scenario.io import Plan, load_plan, load_scenario
 from swarmpath.scenario.model import Scenario
@@ -19,7 +20,7 @@ def verify_plan(scenario_path: Path, plan_path: Path) -> dict:
 
 
 def report(scenario: Scenario, plan: Plan, checker: FeasibilityChecker | None = None) -> dict:
-    """Feasibility of the waypoint path (exact) and of the samples, and the metrics.
+    """Feasibility of the waypoint path (exact), the samples and the pieces (certified), and the metrics.
 
     Keys: feasible, violations (strings naming rule, MAVs, segment and place),
     violation_records, length, lower_bound (None where some final position has no
@@ -30,6 +31,8 @@ def report(scenario: Scenario, plan: Plan, checker: FeasibilityChecker | None = 
     found = checker.violations(W)
     if plan.samples_positions is not None:
         found += checker.sample_violations(plan.samples_positions)
+    if plan.pieces is not None:  # the timed trajectory, certified at every instant
+        found += piece_violations([T for T, _ in plan.pieces], [C for _, C in plan.pieces], checker)
     end = W[-1]
     bound = metrics.lower_bound(scenario, W)
     return {

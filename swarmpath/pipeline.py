@@ -102,10 +102,25 @@ def smooth_stages(W: np.ndarray, checker: FeasibilityChecker, *, seed: int, conf
     )
 
 
+def planning_checker(scenario: Scenario) -> FeasibilityChecker:
+    """The checker of the rules tightened by the scenario's ``safety`` margins, which every
+    planning stage keeps; a start that does not keep them is an input error."""
+    checker = FeasibilityChecker(scenario.with_margins())
+    if scenario.safety.any:
+        found = checker.config_violations(scenario.team.start)
+        if found:
+            raise SwarmpathError(f"{scenario.source}: team.start does not keep the safety margins: "
+                                 f"{found[0].describe(with_index=False)}")
+    return checker
+
+
 def run(scenario: Scenario, *, seed: int = 0, planner_options: dict | None = None,
         smoothing: SmoothingConfig = SmoothingConfig(), checker: FeasibilityChecker | None = None) -> RunResult:
-    """Plan, shortcut and minimise with one seed (the shortcut stage draws from ``seed + 1``)."""
-    checker = checker or FeasibilityChecker(scenario)
+    """Plan, shortcut and minimise with one seed (the shortcut stage draws from ``seed + 1``).
+
+    Every stage keeps the rules tightened by the safety margins (:func:`planning_checker`,
+    unless a checker is given); the lower bound is of the rules as written."""
+    checker = checker or planning_checker(scenario)
     planned = plan_stage(scenario, checker, seed=seed, planner_options=planner_options)
     raw = Stage("raw", planned.W, metrics.length(planned.W), planned.time_s,
                 {"iterations": planned.iterations, "nodes": planned.nodes, "checks": planned.checks,

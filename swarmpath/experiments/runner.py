@@ -56,12 +56,11 @@ class Experiment:
 def plan_task(scenario_text: str, label: str, seed: int, planner_options: dict) -> dict:
     """Worker: plan one raw path; a row of the ``trajectories`` table (without keys)."""
     from swarmpath import metrics
-    from swarmpath.geometry.feasibility import FeasibilityChecker
-    from swarmpath.pipeline import plan_stage
+    from swarmpath.pipeline import plan_stage, planning_checker
     from swarmpath.scenario.io import scenario_from_text
 
     scenario = scenario_from_text(scenario_text, label)
-    checker = FeasibilityChecker(scenario)
+    checker = planning_checker(scenario)
     try:
         result = plan_stage(scenario, checker, seed=seed, planner_options=planner_options)
     except SwarmpathError as exc:
@@ -84,13 +83,12 @@ def plan_task(scenario_text: str, label: str, seed: int, planner_options: dict) 
 def smooth_task(scenario_text: str, label: str, raw_path: str, seed: int, smoothing: dict) -> dict:
     """Worker: shortcut and minimise one raw path; a row of the ``runs`` table (without keys)."""
     from swarmpath import metrics
-    from swarmpath.geometry.feasibility import FeasibilityChecker
-    from swarmpath.pipeline import smooth_stages
+    from swarmpath.pipeline import planning_checker, smooth_stages
     from swarmpath.scenario.io import scenario_from_text
 
     started = time.perf_counter()
     scenario = scenario_from_text(scenario_text, label)
-    checker = FeasibilityChecker(scenario)
+    checker = planning_checker(scenario)
     W = np.array(json.loads(raw_path), dtype=float)
     try:
         short, best = smooth_stages(W, checker, seed=seed, config=SmoothingConfig(**smoothing))

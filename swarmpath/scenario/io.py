@@ -22,6 +22,7 @@ from swarmpath.scenario.model import (
     Camera,
     Constraints,
     Motion,
+    Safety,
     Scenario,
     Team,
     World,
@@ -34,12 +35,13 @@ PLAN_FORMAT = "swarmpath.plan/1"
 MAX_SAMPLE_DT = 0.05
 
 _SECTIONS = {
-    "": {"format", "name", "world", "team", "constraints", "camera", "motion", "planner"},
+    "": {"format", "name", "world", "team", "constraints", "camera", "motion", "safety", "planner"},
     "world": {"bounds", "obstacles", "goal_areas"},
     "team": {"start", "mav_radius"},
     "constraints": {"min_separation", "max_range", "localization", "min_neighbors", "line_of_sight"},
     "camera": {"footprint"},
     "motion": {"max_speed", "max_acceleration", "altitude"},
+    "safety": {"obstacle_margin", "separation_margin", "range_margin"},
 }
 
 
@@ -261,6 +263,16 @@ def scenario_from_mapping(data: Mapping[str, Any], *, label: str = "<scenario>",
         max_acceleration=f.positive(mot, "motion.max_acceleration", 1.0),
         altitude=f.positive(mot, "motion.altitude", 2.0),
     )
+    saf = _prefixed(f.section(data, "safety", required=False), "safety")
+    margins = {key: f.number(saf, f"safety.{key}", 0.0) for key in ("obstacle_margin", "separation_margin", "range_margin")}
+    for key, value in margins.items():
+        if value < 0:
+            raise f.fail(f"safety.{key}", f"must be >= 0 (got {value:g})")
+    if max_range - margins["range_margin"] <= min_sep + margins["separation_margin"]:
+        raise f.fail("safety.range_margin", "leaves no room between the separation and the range kept with margins "
+                     f"({max_range:g} - {margins['range_margin']:g} <= {min_sep:g} + {margins['separation_margin']:g})")
+    if 2 * (mav_radius + margins["obstacle_margin"]) >= min(xmax - xmin, ymax - ymin):
+        raise f.fail("safety.obstacle_margin", f"leaves no room inside world.bounds (got {margins['obstacle_margin']:g})")
     planner = data.get("planner") or {}
     if not isinstance(planner, Mapping):
         raise f.fail("planner", f"must be a mapping (got {type(planner).__name__})")
@@ -278,6 +290,7 @@ def scenario_from_mapping(data: Mapping[str, Any], *, label: str = "<scenario>",
         ),
         camera=Camera(footprint=(float(footprint[0]), float(footprint[1]))),
         motion=motion,
+        safety=Safety(**margins),
         planner=MappingProxyType(dict(planner)),
         source=label,
     )

@@ -6,7 +6,7 @@ stage (and sent to worker processes) without anyone changing it underneath the o
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from types import MappingProxyType
 from typing import Any, Mapping
 
@@ -76,6 +76,19 @@ class Motion:
 
 
 @dataclass(frozen=True)
+class Safety:
+    """Margins the planning stages keep beyond the rules (FORMATS.md ``safety:``), m."""
+
+    obstacle_margin: float = 0.0
+    separation_margin: float = 0.0
+    range_margin: float = 0.0
+
+    @property
+    def any(self) -> bool:
+        return bool(self.obstacle_margin or self.separation_margin or self.range_margin)
+
+
+@dataclass(frozen=True)
 class Scenario:
     """One planning problem (FORMATS.md, section Scenario).
 
@@ -89,6 +102,7 @@ class Scenario:
     constraints: Constraints
     camera: Camera = Camera()
     motion: Motion = Motion()
+    safety: Safety = Safety()
     planner: Mapping[str, Any] = field(default_factory=lambda: MappingProxyType({}))
     source: str = "<scenario>"
 
@@ -96,3 +110,18 @@ class Scenario:
     def n(self) -> int:
         """Number of MAVs."""
         return self.team.n
+
+    def with_margins(self) -> "Scenario":
+        """The rules the planning stages keep: obstacles and bounds inflated by
+        ``obstacle_margin``, separation raised and range lowered by theirs. A plan that
+        keeps these keeps the rules as written (each rule is monotone in its limit)."""
+        if not self.safety.any:
+            return self
+        m = self.safety
+        return replace(
+            self,
+            team=replace(self.team, mav_radius=self.team.mav_radius + m.obstacle_margin),
+            constraints=replace(self.constraints, min_separation=self.constraints.min_separation + m.separation_margin,
+                                max_range=self.constraints.max_range - m.range_margin),
+            safety=Safety(),
+        )

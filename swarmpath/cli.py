@@ -313,6 +313,10 @@ def format_durations(name: str, durations: dict, chosen: str) -> str:
     return "\n".join(lines)
 
 
+def _metres(value: float | None, missing: str = "undefined") -> str:
+    return f"{missing:>10}" if value is None else f"{value:10.3f} m"
+
+
 def format_report(report: dict) -> str:
     """A short human-readable verification summary."""
     bound = report["lower_bound"]
@@ -324,6 +328,12 @@ def format_report(report: dict) -> str:
         + (f", {report['samples']} samples" if report.get("samples") else ""),
         f"  length          {report['length']:10.3f} m",
         f"  lower bound     {bound_text}   (length / lower bound {ratio:.3f})",
+        f"  ideal-end bound {_metres(report.get('lower_bound_ideal_end'), 'none')}"
+        + (f"   (length / ideal-end bound {report['length'] / report['lower_bound_ideal_end']:.3f})"
+           if report.get("lower_bound_ideal_end") else ""),
+        f"  clearance       {_metres(report.get('clearance'))}",
+        f"  separation slack{_metres(report.get('separation_slack'))}",
+        f"  range slack     {_metres(report.get('range_slack'))}",
         f"  coverage        {report['coverage']:10.3f}",
         f"  coverage value  {report['coverage_value']:10.3f} m^2",
     ]

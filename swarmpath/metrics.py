@@ -1,4 +1,8 @@
-"""Plan metrics exactly as FORMATS.md defines them: length, lower bound, coverage."""
+"""Plan metrics exactly as FORMATS.md defines them: length, lower bounds, margins, coverage.
+
+Metrics are measurements, not verdicts: the feasibility checker alone decides rules 1 to 4;
+the margins here say by how much a plan keeps them (>= 0, up to the slack, when feasible).
+"""
 
 from __future__ import annotations
 
@@ -6,8 +10,14 @@ import numpy as np
 import shapely
 from scipy.optimize import linear_sum_assignment
 
-from swarmpath.geometry.visibility import ShortestPaths
+from swarmpath.geometry.feasibility import FeasibilityChecker
+from swarmpath.geometry.primitives import lerp, min_sq_distance, pair_distances, pair_indices, pair_offsets
+from swarmpath.geometry.tolerances import SLACK
+from swarmpath.geometry.visibility import ShortestPaths, obstacle_union
 from swarmpath.scenario.model import Scenario
+
+#: Relative tolerance on the coverage value for a plan's end to count as ideal.
+IDEAL_RTOL = 1e-9
 
 
 def length(W: np.ndarray) -> float:
@@ -78,3 +88,204 @@ def coverage_value(scenario: Scenario, q: np.ndarray, *, goal: shapely.Geometry 
     cells = shapely.box(xs[ix], ys[iy], xs[ix + 1], ys[iy + 1])
     area = shapely.area(shapely.intersection(cells, goal))
     return float(np.sum(area * np.log2(1.0 + count[ix, iy])))
+
+
+# ----------------------------------------------------------------- ideal end
+
+
+def is_ideal_end(scenario: Scenario, q: np.ndarray) -> bool:
+    """Whether ``q`` reaches the ideal coverage value: n disjoint footprints inside the goals."""
+    w, h = scenario.camera.footprint
+    ideal = scenario.n * w * h  # each footprint point counts log2(1 + 1) = 1
+    return coverage_value(scenario, q) >= ideal * (1.0 - IDEAL_RTOL)
+
+
+def erode_by_box(region: shapely.Geometry, hw: float, hh: float) -> shapely.Geometry:
+    """Centres c whose box ``c + [-hw, hw] x [-hh, hh]`` lies inside ``region``.
+
+    Exact for any polygonal region, convex or not, with holes: a box centred in the
+    region leaves it only if it meets the outline (a box is connected), so the erosion
+    is the region minus the Minkowski sum of the outline with the box: the union over
+    outline edges of the convex hull of the edge's 8 shifted end points. (A mitre buffer
+    is that sum only for axis-aligned edges.) GEOS keeps the closure of the interior, so
+    parts without area (a goal exactly one box wide) are lost; :func:`ideal_centres`
+    shrinks the box by the slack against that.
+    """
+    rings = shapely.get_rings(shapely.get_parts(region))
+    coords, owner = shapely.get_coordinates(rings, return_index=True)
+    edge = np.flatnonzero(owner[1:] == owner[:-1])
+    corners = np.array([[-hw, -hh], [hw, -hh], [hw, hh], [-hw, hh]])
+    ends = np.concatenate([coords[edge, None] + corners, coords[edge + 1, None] + corners], axis=1)
+    return shapely.difference(region, shapely.union_all(shapely.convex_hull(shapely.multipoints(ends))))
+
+
+def ideal_centres(scenario: Scenario, space: shapely.Geometry) -> shapely.Geometry:
+    """C of FORMATS.md: free centres (in ``space``) whose footprint lies inside the goal union.
+
+    The footprint is shrunk by the slack on each side, so C holds every centre within
+    the slack of the exact set (and a goal exactly one footprint wide keeps its centre):
+    C only grows, and distances to it stay lower bounds.
+    """
+    w, h = scenario.camera.footprint
+    inside = erode_by_box(goal_region(scenario), max(w / 2 - SLACK, 0.0), max(h / 2 - SLACK, 0.0))
+    return shapely.intersection(inside, space)
+
+
+def lower_bound_ideal_end(scenario: Scenario, W: np.ndarray, *, paths: ShortestPaths | None = None) -> float | None:
+    """``sum_i SP(start_i, C)``: no plan that ends with the ideal coverage value is shorter.
+
+    SP is the rules-1-2 shortest path to the nearest point of C (:func:`ideal_centres`),
+    exact on the visibility graph (:meth:`ShortestPaths.region_distances`) up to the
+    free-space polygon, which is never smaller than true free space, and C's slack, which
+    only grows C: never above the true value. MAVs may share a nearest point, so it does not
+    need an assignment. None when the plan's own end is below the ideal coverage value, or
+    when C is empty or out of reach of some start.
+    """
+    if not is_ideal_end(scenario, np.asarray(W, dtype=float)[-1]):
+        return None
+    paths = paths or ShortestPaths(scenario)
+    total = float(paths.region_distances(scenario.team.start, ideal_centres(scenario, paths.space)).sum())
+    return total if np.isfinite(total) else None
+
+
+# ----------------------------------------------------------------- margins
+
+
+def _segments(W: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Segment ends (S, n, 2) of a joint path; one still segment for a single configuration."""
+    W = np.asarray(W, dtype=float)
+    return (W[:-1], W[1:]) if W.shape[0] > 1 else (W, W)
+
+
+def clearance(scenario: Scenario, W: np.ndarray) -> float:
+    """Least distance from any MAV centre, at any instant, to an obstacle or the bounds, minus mav_radius, m.
+
+    Exact: the distance to the bounds (negative outside them) is linear along a straight
+    segment, so the configurations decide it; to the obstacles it is GEOS's distance of
+    each MAV's segment to their union (0 inside an obstacle: the checker says how deep).
+    """
+    Q0, Q1 = _segments(W)
+    xmin, ymin, xmax, ymax = scenario.world.bounds
+    P = np.concatenate([Q0, Q1]).reshape(-1, 2)
+    least = np.min([P[:, 0] - xmin, xmax - P[:, 0], P[:, 1] - ymin, ymax - P[:, 1]])
+    union = obstacle_union(scenario)
+    if union is not None:
+        lines = shapely.linestrings(np.stack([Q0.reshape(-1, 2), Q1.reshape(-1, 2)], axis=1))
+        least = min(least, float(shapely.distance(lines, union).min()))
+    return float(least - scenario.team.mav_radius)
+
+
+def separation_slack(scenario: Scenario, W: np.ndarray) -> float:
+    """Least distance of any pair at any instant minus min_separation, m (exact: closed form)."""
+    d2, _ = min_sq_distance(*pair_offsets(*_segments(W)))
+    return float(np.sqrt(d2.min()) - scenario.constraints.min_separation)
+
+
+def range_slack(
+    scenario: Scenario,
+    W: np.ndarray,
+    *,
+    checker: FeasibilityChecker | None = None,
+    tol: float = 1e-9,
+    step: float = 0.5,
+    max_intervals: int = 200_000,
+) -> float | None:
+    """Least over instants of the largest ``max_range - d`` of an edge set keeping rule 4, m.
+
+    At an instant the best edge set's longest edge ``g(s)`` is, for ``connected``, the
+    bottleneck of the minimum spanning tree; for ``nearest``, the worst MAV's
+    ``min_neighbors``-th nearest neighbour; for ``all``, the longest pair. With line of
+    sight only pairs the checker finds in sight count. The result is
+    ``max_range - max g``, a certified bound from below: over a sub-interval of a
+    segment each pair's distance is convex in s, so its larger end value bounds it, and
+    the sight of a pair is clear throughout if the hull of its two MAVs' sub-segments is
+    (``FeasibilityChecker.sight_clear``); the best edge set under those bounds bounds g
+    from above on the whole sub-interval. Sub-intervals (at first no MAV moves more than
+    ``step``) are halved while their bound exceeds the largest g found at an instant by
+    more than ``tol``, so the result is within ``tol`` of the exact value (unless
+    ``max_intervals`` stops refining first, leaving a looser bound). None where at some
+    instant line of sight leaves no edge set that keeps rule 4.
+    """
+    c = scenario.constraints
+    Q0, Q1 = _segments(W)
+    n = Q0.shape[1]
+    sight = c.line_of_sight and bool(scenario.world.obstacles)
+    if sight:
+        checker = checker or FeasibilityChecker(scenario)
+    pieces = np.maximum(np.ceil(np.linalg.norm(Q1 - Q0, axis=-1).max(axis=1) / step), 1).astype(int)
+    seg = np.repeat(np.arange(len(Q0)), pieces)
+    first = np.repeat(np.cumsum(pieces) - pieces, pieces)
+    a = (np.arange(seg.size) - first) / pieces[seg]
+    b = a + 1.0 / pieces[seg]
+    found, settled = -np.inf, -np.inf  # largest g at an instant; largest bound of a finished interval
+    while seg.size:
+        A, B = lerp(Q0[seg], Q1[seg], a), lerp(Q0[seg], Q1[seg], b)
+        da, db = pair_distances(A), pair_distances(B)
+        du = np.maximum(da, db)
+        if sight:
+            da, db, du = _sight_filtered(checker, A, B, da, db, du)
+        found = max(found, _best_edge_set(da, n, c).max(), _best_edge_set(db, n, c).max())
+        if not np.isfinite(found):
+            return None
+        bound = _best_edge_set(du, n, c)
+        split = bound > found + tol
+        if seg.size + np.count_nonzero(split) > max_intervals:
+            split[:] = False
+        split &= (b - a) > 1e-12
+        settled = max(settled, bound[~split].max(initial=-np.inf))
+        mid = 0.5 * (a + b)
+        seg = np.repeat(seg[split], 2)
+        a, b = np.stack([a[split], mid[split]], 1).ravel(), np.stack([mid[split], b[split]], 1).ravel()
+    top = max(found, settled)
+    return float(c.max_range - top) if np.isfinite(top) else None
+
+
+def _sight_filtered(checker, A, B, da, db, du):
+    """Pair distances with pairs out of sight set to inf: at the instants A and B, and,
+    conservatively, over the interval between (hull of the two sub-segments)."""
+    I, J = pair_indices(A.shape[1])
+    clear = checker.sight_clear
+    at_a = clear(shapely.linestrings(np.stack([A[:, I], A[:, J]], axis=2).reshape(-1, 2, 2))).reshape(da.shape)
+    at_b = clear(shapely.linestrings(np.stack([B[:, I], B[:, J]], axis=2).reshape(-1, 2, 2))).reshape(db.shape)
+    hull = shapely.convex_hull(shapely.multipoints(np.stack([A[:, I], B[:, I], A[:, J], B[:, J]], axis=2).reshape(-1, 4, 2)))
+    over = clear(hull).reshape(du.shape)
+    return np.where(at_a, da, np.inf), np.where(at_b, db, np.inf), np.where(over, du, np.inf)
+
+
+def _best_edge_set(d: np.ndarray, n: int, constraints, chunk: int = 1_000_000) -> np.ndarray:
+    """Longest edge of the best edge set keeping rule 4, per graph of n MAVs: pair lengths (m, P) -> (m,).
+
+    inf where no edge set keeps the rule (pairs unavailable are inf).
+    """
+    if constraints.localization == "all":
+        return d.max(axis=1)
+    m = d.shape[0]
+    I, J = pair_indices(n)
+    out = np.empty(m)
+    rows = max(1, chunk // (n * n))
+    for lo in range(0, m, rows):
+        D = np.full((min(rows, m - lo), n, n), np.inf)
+        D[:, I, J] = D[:, J, I] = d[lo:lo + rows]
+        if constraints.localization == "nearest":
+            k = constraints.min_neighbors
+            out[lo:lo + rows] = np.partition(D, k - 1, axis=2)[:, :, k - 1].max(axis=1)
+        else:
+            out[lo:lo + rows] = _spanning_bottleneck(D)
+    return out
+
+
+def _spanning_bottleneck(D: np.ndarray) -> np.ndarray:
+    """Longest edge of a minimum spanning tree of each graph (m, n, n): Prim, all graphs at once."""
+    m, n, _ = D.shape
+    rows = np.arange(m)
+    key = D[:, 0].copy()
+    done = np.zeros((m, n), dtype=bool)
+    done[:, 0] = True
+    worst = np.zeros(m)
+    for _ in range(n - 1):
+        free = np.where(done, np.inf, key)
+        j = free.argmin(axis=1)
+        worst = np.maximum(worst, free[rows, j])  # inf once the rest is cut off
+        done[rows, j] = True
+        key = np.minimum(key, D[rows, j])
+    return worst

@@ -9,6 +9,7 @@ from pathlib import Path
 from swarmpath import metrics
 from swarmpath.geometry.curves import piece_violations
 from swarmpath.geometry.feasibility import FeasibilityChecker
+from swarmpath.geometry.visibility import ShortestPaths
 from swarmpath.scenario.io import Plan, load_plan, load_scenario
 from swarmpath.scenario.model import Scenario
 
@@ -24,7 +25,11 @@ def report(scenario: Scenario, plan: Plan, checker: FeasibilityChecker | None = 
 
     Keys: feasible, violations (strings naming rule, MAVs, segment and place),
     violation_records, length, lower_bound (None where some final position has no
-    free-space path from the starts), coverage, coverage_value, and counts.
+    free-space path from the starts), lower_bound_ideal_end (None unless the plan ends
+    with the ideal coverage value and every start reaches the ideal centres), the
+    margins kept along the waypoint path (clearance, separation_slack, range_slack, m;
+    >= 0 up to the slack when feasible; range_slack None where line of sight leaves no
+    edge set), coverage, coverage_value, and counts.
     """
     checker = checker or FeasibilityChecker(scenario)
     W = plan.waypoints
@@ -34,7 +39,8 @@ def report(scenario: Scenario, plan: Plan, checker: FeasibilityChecker | None = 
     if plan.pieces is not None:  # the timed trajectory, certified at every instant
         found += piece_violations([T for T, _ in plan.pieces], [C for _, C in plan.pieces], checker)
     end = W[-1]
-    bound = metrics.lower_bound(scenario, W)
+    paths = ShortestPaths(scenario)
+    bound = metrics.lower_bound(scenario, W, paths=paths)
     return {
         "scenario": scenario.name,
         "feasible": not found,
@@ -42,6 +48,10 @@ def report(scenario: Scenario, plan: Plan, checker: FeasibilityChecker | None = 
         "violation_records": [asdict(v) for v in found],
         "length": metrics.length(W),
         "lower_bound": bound if math.isfinite(bound) else None,
+        "lower_bound_ideal_end": metrics.lower_bound_ideal_end(scenario, W, paths=paths),
+        "clearance": metrics.clearance(scenario, W),
+        "separation_slack": metrics.separation_slack(scenario, W),
+        "range_slack": metrics.range_slack(scenario, W, checker=checker),
         "coverage": metrics.coverage(scenario, end),
         "coverage_value": metrics.coverage_value(scenario, end),
         "mavs": scenario.n,

@@ -5,6 +5,8 @@ inflated by it. Inflated corners are arcs; GEOS buffers them with vertices *on* 
 so the polygon we search is inside the true inflation and every path length found is a
 lower bound of the true one (the error is below ``r (1 - cos(pi / 64))`` per corner).
 Shortest paths bend only at reflex vertices of free space, so only those become nodes.
+For ``mav_radius = 0`` an obstacle touching the bounds shares an edge with the box, and the
+difference leaves no zero-width slit along it (FORMATS.md rule 2): GEOS results are regular.
 """
 
 from __future__ import annotations
@@ -22,14 +24,26 @@ from swarmpath.scenario.model import Scenario
 QUAD_SEGS = 16
 
 
+#: Terminal legs to a region are tested against free space grown by this much (m), so a
+#: nearest point computed a rounding error outside it still counts: lengths stay lower bounds.
+LEG_TOLERANCE = 1e-9
+
+
+def obstacle_union(scenario: Scenario) -> shapely.Geometry | None:
+    """The union of the obstacles (None without obstacles)."""
+    if not scenario.world.obstacles:
+        return None
+    return shapely.union_all([shapely.Polygon(p) for p in scenario.world.obstacles])
+
+
 def free_space(scenario: Scenario) -> shapely.Geometry:
     """The closed set where a MAV centre may be under rules 1 and 2 (a polygon)."""
     r = scenario.team.mav_radius
     xmin, ymin, xmax, ymax = scenario.world.bounds
     box = shapely.box(xmin + r, ymin + r, xmax - r, ymax - r)
-    if not scenario.world.obstacles:
+    union = obstacle_union(scenario)
+    if union is None:
         return box
-    union = shapely.union_all([shapely.Polygon(p) for p in scenario.world.obstacles])
     if r > 0:
         union = union.buffer(r, quad_segs=QUAD_SEGS)
     return shapely.normalize(box.difference(union))
@@ -66,6 +80,7 @@ class ShortestPaths:
         shapely.prepare(self.space)
         self.nodes = _reflex_vertices(self.space)
         self._node_graph = self._visibility(self.nodes, self.nodes)
+        self._grown = None
 
     def snap(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Points moved onto free space where they lie outside it by at most the slack.
@@ -96,19 +111,76 @@ class ShortestPaths:
         """Shortest free-space path lengths, (len(sources), len(targets)), m (inf if none)."""
         src, src_free = self.snap(sources)
         dst, dst_free = self.snap(targets)
-        k, s, t = len(self.nodes), len(src), len(dst)
+        legs = np.vstack([self._visibility(self.nodes, dst), self._visibility(src, dst)])
+        dist = self._search(src, legs)
+        dist[~src_free, :] = np.inf
+        dist[:, ~dst_free] = np.inf
+        return dist
+
+    def region_distances(self, sources: np.ndarray, region: shapely.Geometry) -> np.ndarray:
+        """Shortest free-space path from each source to the nearest point of ``region``, m.
+
+        ``region`` is a closed set inside free space (any geometry). A shortest path to a
+        set bends at reflex vertices of free space and ends at a point of the region's
+        outline that is a vertex or the nearest point of an outline edge to the last bend
+        (elsewhere sliding the end along the edge shortens the path), so legs from every
+        node and source to those candidates, where the straight leg is free, make the
+        search exact; legs are tested against free space grown by ``LEG_TOLERANCE``, so a
+        rounding error can only shorten the result. Returns (len(sources),), inf where the
+        region is empty or out of reach.
+        """
+        src, src_free = self.snap(sources)
+        legs = self._region_legs(np.vstack([self.nodes, src]), region)
+        dist = self._search(src, legs[:, None])[:, 0]
+        dist[~src_free] = np.inf
+        return dist
+
+    def _region_legs(self, points: np.ndarray, region: shapely.Geometry) -> np.ndarray:
+        """Shortest free straight leg from each point to the region, (len(points),), inf if none."""
+        legs = np.full(len(points), np.inf)
+        if region.is_empty or len(points) == 0:
+            return legs
+        parts = shapely.get_parts(region)
+        outline = shapely.get_parts(np.where(shapely.get_dimensions(parts) == 2, shapely.boundary(parts), parts))
+        coords, owner = shapely.get_coordinates(outline, return_index=True)
+        edge = np.flatnonzero(owner[1:] == owner[:-1])
+        a, b = coords[edge], coords[edge + 1]  # outline edges; vertices join as candidates too
+        ab = b - a
+        ll = np.einsum("ij,ij->i", ab, ab)
+        t = np.einsum("pij,ij->pi", points[:, None] - a[None], ab) / np.where(ll > 0, ll, 1.0)
+        feet = a[None] + np.clip(t, 0.0, 1.0)[..., None] * ab[None]  # (points, edges, 2)
+        cand = np.concatenate([feet, np.broadcast_to(coords, (len(points),) + coords.shape)], axis=1)
+        P = np.broadcast_to(points[:, None], cand.shape)
+        length = np.hypot(*(cand - P).transpose(2, 0, 1))
+        lines = shapely.linestrings(np.stack([P, cand], axis=2).reshape(-1, 2, 2))
+        free = shapely.covers(self._leg_space, lines).reshape(length.shape) | (length < SLACK)
+        legs = np.where(free, length, np.inf).min(axis=1)
+        legs[shapely.covers(region, shapely.points(points))] = 0.0
+        return legs
+
+    @property
+    def _leg_space(self) -> shapely.Geometry:
+        if self._grown is None:
+            self._grown = self.space.buffer(LEG_TOLERANCE, join_style="mitre")
+            shapely.prepare(self._grown)
+        return self._grown
+
+    def _search(self, src: np.ndarray, legs: np.ndarray) -> np.ndarray:
+        """Dijkstra from ``src`` over the node graph to targets reached by ``legs``.
+
+        ``legs`` (nodes + sources, t) are the final straight legs' lengths (inf if none),
+        rows in the order nodes, then sources. Returns (len(src), t) path lengths.
+        """
+        k, s, t = len(self.nodes), len(src), legs.shape[1]
         # Node order: graph nodes, sources, targets; edges only where a path may use them.
         size = k + s + t
         dense = np.full((size, size), np.inf)
         dense[:k, :k] = self._node_graph
         dense[k:k + s, :k] = self._visibility(src, self.nodes)
-        dense[:k, k + s:] = self._visibility(self.nodes, dst)
-        dense[k:k + s, k + s:] = self._visibility(src, dst)
+        dense[:k + s, k + s:] = legs
         rows, cols = np.nonzero(np.isfinite(dense))
         # Zero-length edges would vanish in a sparse matrix: keep them as tiny weights.
         weights = np.maximum(dense[rows, cols], 1e-300)
         graph = coo_matrix((weights, (rows, cols)), shape=(size, size)).tocsr()
         dist = dijkstra(graph, directed=True, indices=np.arange(k, k + s))[:, k + s:]
-        dist[~src_free, :] = np.inf
-        dist[:, ~dst_free] = np.inf
-        return dist
+        return np.where(dist < 1e-200, 0.0, dist)  # sums of the stand-ins are 0

@@ -280,49 +280,110 @@ class FeasibilityChecker:
     def _localization_ok(self, Q0: np.ndarray, Q1: np.ndarray) -> np.ndarray:
         lo, hi = self._range_intervals(Q0, Q1)
         always = (lo <= 0.0) & (hi >= 1.0)
+        exposed = None
         if self._sight_block is not None:
-            always &= self._sight_never_blocked(Q0, Q1, lo <= hi)
+            exposed = (lo <= hi) & ~self._sight_never_blocked(Q0, Q1, lo <= hi)
+            always &= ~exposed
         ok = graph_ok(adjacency(always, self.n), self.mode, self.min_neighbors)
-        # The pairs in range (and in sight) throughout do not suffice: look between the events.
-        for k in np.flatnonzero(~ok):
-            ok[k] = self._first_graph_failure(Q0[k], Q1[k], lo[k], hi[k]) is None
+        # The pairs in range (and in sight) throughout do not suffice: look between the
+        # events, all remaining segments at once.
+        rest = np.flatnonzero(~ok)
+        if rest.size:
+            owner, _, _, _, member = self._timelines(Q0[rest], Q1[rest], lo[rest], hi[rest],
+                                                     None if exposed is None else exposed[rest])
+            good = graph_ok(adjacency(member, self.n), self.mode, self.min_neighbors)
+            ok[rest] = np.bincount(owner[~good], minlength=rest.size) == 0
         return ok
+
+    def edge_timeline(self, q0: np.ndarray, q1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The localization edges along one segment, exactly: ``(events, member)``.
+
+        ``events`` (E + 1,) from 0 to 1 bound the elementary intervals, inside each of
+        which the edge set is constant; ``member`` (E, P) holds it (in range and, with
+        line of sight, in sight). At an event the edges are a superset of those of the
+        intervals beside it, so rule 4 holds on a closed piece of the segment exactly when
+        it holds on the piece's intervals.
+        """
+        q0, q1 = _as_configs(q0, self.n)[None], _as_configs(q1, self.n)[None]
+        lo, hi = self._range_intervals(q0, q1)
+        _, left, right, _, member = self._timelines(q0, q1, lo, hi, self._exposed(q0, q1, lo, hi))
+        return np.append(left, right[-1]), member
+
+    def edges_throughout(self, Q0: np.ndarray, Q1: np.ndarray) -> np.ndarray:
+        """The localization edges present at every instant of each of S segments: (S, P) bool."""
+        Q0, Q1 = _as_configs(Q0, self.n), _as_configs(Q1, self.n)
+        lo, hi = self._range_intervals(Q0, Q1)
+        exposed = self._exposed(Q0, Q1, lo, hi)
+        out = (lo <= 0.0) & (hi >= 1.0)
+        if exposed is None or not (out & exposed).any():
+            return out & (True if exposed is None else ~exposed)
+        owner, _, _, _, member = self._timelines(Q0, Q1, lo, hi, exposed)
+        starts = np.flatnonzero(np.r_[True, owner[1:] != owner[:-1]])
+        return np.logical_and.reduceat(member, starts, axis=0)
+
+    def _exposed(self, Q0, Q1, lo, hi):
+        if self._sight_block is None:
+            return None
+        return (lo <= hi) & ~self._sight_never_blocked(Q0, Q1, lo <= hi)
+
+    def _timelines(self, Q0, Q1, lo, hi, exposed):
+        """Elementary intervals of K segments and their edges.
+
+        Returns ``owner`` (M,) the segment of each interval, ``left``, ``right``, ``mid``
+        (M,) its ends and middle in s, ``member`` (M, P) its edges; intervals come
+        sorted by segment, then s. ``exposed`` (K, P) marks the pairs whose sight may be
+        blocked (None without line of sight)."""
+        K = Q0.shape[0]
+        owner = [np.repeat(np.arange(K), lo.shape[1] * 2), np.arange(K), np.arange(K)]
+        at = [np.concatenate([lo, hi], axis=1).reshape(-1), np.zeros(K), np.ones(K)]
+        if exposed is not None:
+            k, s = self._sight_events(Q0, Q1, exposed)
+            owner.append(k)
+            at.append(s)
+        owner, at = np.concatenate(owner), np.concatenate(at)
+        keep = (at >= 0.0) & (at <= 1.0)
+        owner, at = owner[keep], at[keep]
+        order = np.lexsort((at, owner))
+        owner, at = owner[order], at[order]
+        fresh = np.ones(owner.size, dtype=bool)
+        fresh[1:] = (owner[1:] != owner[:-1]) | (at[1:] != at[:-1])
+        owner, at = owner[fresh], at[fresh]
+        inner = np.flatnonzero(owner[1:] == owner[:-1])  # consecutive events of one segment
+        left, right, owner = at[inner], at[inner + 1], owner[inner]
+        mid = 0.5 * (left + right)
+        member = (lo[owner] <= mid[:, None]) & (mid[:, None] <= hi[owner])
+        if exposed is not None:
+            test = member & exposed[owner]
+            member[test] = ~self._sight_blocked_at(Q0, Q1, owner, mid, test)
+        return owner, left, right, mid, member
 
     def _first_graph_failure(self, q0, q1, lo, hi):
         """(s, interval, adjacency) of the first instant where rule 4 fails, or None."""
-        events = np.concatenate([lo, hi])
-        if self._sight_block is not None:
-            events = np.concatenate([events, self._sight_events(q0, q1, lo, hi)])
-        events = np.unique(np.concatenate([[0.0, 1.0], events[(events > 0.0) & (events < 1.0)]]))
-        mids = 0.5 * (events[:-1] + events[1:])
-        left, right = events[:-1], events[1:]
-        member = (lo[None, :] <= mids[:, None]) & (mids[:, None] <= hi[None, :])
-        if self._sight_block is not None:
-            member &= ~self._sight_blocked(q0, q1, mids, member)
+        Q0, Q1, lo, hi = q0[None], q1[None], lo[None], hi[None]
+        _, left, right, mid, member = self._timelines(Q0, Q1, lo, hi, self._exposed(Q0, Q1, lo, hi))
         A = adjacency(member, self.n)
-        good = graph_ok(A, self.mode, self.min_neighbors)
-        bad = np.flatnonzero(~good)
+        bad = np.flatnonzero(~graph_ok(A, self.mode, self.min_neighbors))
         if bad.size == 0:
             return None
         b = bad[0]
-        return float(mids[b]), (float(left[b]), float(right[b])), A[b]
+        return float(mid[b]), (float(left[b]), float(right[b])), A[b]
 
     def _sight_never_blocked(self, Q0, Q1, candidates) -> np.ndarray:
         """Pairs whose sight segment misses the obstacles for all s: (S, P) bool.
 
-        The moving sight segment stays in the box around its four end positions, so a
-        box clear of the obstacles clears the pair; pairs never in range are skipped."""
+        The moving sight segment stays in the convex hull of its four end positions, so
+        a hull clear of the obstacles clears the pair; pairs never in range are skipped."""
         I, J = pair_indices(self.n)
         clear = np.zeros(candidates.shape, dtype=bool)
         k, p = np.nonzero(candidates)
         if k.size:
             corners = np.stack([Q0[k, I[p]], Q1[k, I[p]], Q0[k, J[p]], Q1[k, J[p]]], axis=1)
-            lo, hi = corners.min(axis=1), corners.max(axis=1)
-            clear[k, p] = ~shapely.intersects(shapely.box(lo[:, 0], lo[:, 1], hi[:, 0], hi[:, 1]), self._sight_block)
+            clear[k, p] = self.sight_clear(shapely.convex_hull(shapely.multipoints(corners)))
         return clear
 
-    def _sight_events(self, q0, q1, lo, hi) -> np.ndarray:
-        """Every s in (0, 1) where some pair's sight may start or stop meeting an obstacle.
+    def _sight_events(self, Q0, Q1, exposed) -> tuple[np.ndarray, np.ndarray]:
+        """``(segment, s)`` of every instant where an exposed pair's sight may start or stop
+        meeting an obstacle.
 
         An obstacle vertex v lies on the line through p_i(s), p_j(s) where
         ``cross(p_j - p_i, v - p_i) = 0``, a quadratic in s (kept where v lies within the
@@ -331,24 +392,21 @@ class FeasibilityChecker:
         tangency lost to rounding still splits the interval.
         """
         I, J = pair_indices(self.n)
-        pairs = np.flatnonzero(lo <= hi)
-        if pairs.size == 0:
-            return np.zeros(0)
-        out = [self._end_touch_events(q0, q1)]
-        a_i, u_i = q0[I[pairs]], (q1 - q0)[I[pairs]]
-        a_j, u_j = q0[J[pairs]], (q1 - q0)[J[pairs]]
+        kk, pp = np.nonzero(exposed)
+        if kk.size == 0:
+            return np.zeros(0, dtype=int), np.zeros(0)
+        a_i, u_i = Q0[kk, I[pp]], (Q1 - Q0)[kk, I[pp]]
+        a_j, u_j = Q0[kk, J[pp]], (Q1 - Q0)[kk, J[pp]]
         box_lo = np.minimum.reduce([a_i, a_i + u_i, a_j, a_j + u_j]) - SLACK
         box_hi = np.maximum.reduce([a_i, a_i + u_i, a_j, a_j + u_j]) + SLACK
         V = self._sight_vertices
         near = ((V[None] >= box_lo[:, None]) & (V[None] <= box_hi[:, None])).all(axis=-1)  # (pairs, V)
         p, v = np.nonzero(near)
+        owners, out = [], []
         if p.size:
             D, E = (a_j - a_i)[p], (u_j - u_i)[p]  # sight vector d(s) = D + s E
             F, U = V[v] - a_i[p], u_i[p]  # vertex from the first end: F - s U
-            c0 = _cross(D, F)
-            c1 = _cross(E, F) - _cross(D, U)
-            c2 = -_cross(E, U)
-            roots = _quadratic_roots(c2, c1, c0)  # (K, 3): two roots and the extremum
+            roots = _quadratic_roots(-_cross(E, U), _cross(E, F) - _cross(D, U), _cross(D, F))  # (R, 3)
             s = roots.reshape(-1)
             rows = np.repeat(np.arange(p.size), 3)
             keep = np.isfinite(s) & (s > 0.0) & (s < 1.0)
@@ -358,31 +416,38 @@ class FeasibilityChecker:
             dd = np.einsum("ij,ij->i", d, d)
             t = np.einsum("ij,ij->i", w, d) / np.where(dd > 0, dd, 1.0)
             tol = SLACK / np.sqrt(np.where(dd > 0, dd, 1.0))
-            out.append(s[(t >= -tol) & (t <= 1.0 + tol)])
-        return np.concatenate(out)
+            on = (t >= -tol) & (t <= 1.0 + tol)
+            owners.append(kk[p[rows[on]]])
+            out.append(s[on])
+        k, s = self._end_touch_events(Q0[np.unique(kk)], Q1[np.unique(kk)])
+        owners.append(np.unique(kk)[k])
+        out.append(s)
+        return np.concatenate(owners), np.concatenate(out)
 
-    def _end_touch_events(self, q0, q1) -> np.ndarray:
-        """s where a MAV's straight segment crosses the boundary of the sight obstacles."""
-        lines = shapely.linestrings(np.stack([q0, q1], axis=1))
+    def _end_touch_events(self, Q0, Q1) -> tuple[np.ndarray, np.ndarray]:
+        """``(segment, s)`` where a MAV's straight segment crosses the sight obstacles' boundary."""
+        A, B = Q0.reshape(-1, 2), Q1.reshape(-1, 2)
+        lines = shapely.linestrings(np.stack([A, B], axis=1))
         hit = np.flatnonzero(shapely.intersects(lines, self._sight_block))
         if hit.size == 0:
-            return np.zeros(0)
-        points, owner = shapely.get_coordinates(shapely.intersection(lines[hit], self._sight_boundary), return_index=True)
-        a, u = q0[hit[owner]], (q1 - q0)[hit[owner]]
+            return np.zeros(0, dtype=int), np.zeros(0)
+        points, which = shapely.get_coordinates(shapely.intersection(lines[hit], self._sight_boundary), return_index=True)
+        line = hit[which]
+        a, u = A[line], B[line] - A[line]
         uu = np.einsum("ij,ij->i", u, u)
-        return np.einsum("ij,ij->i", points - a, u) / np.where(uu > 0, uu, 1.0)
+        return line // self.n, np.einsum("ij,ij->i", points - a, u) / np.where(uu > 0, uu, 1.0)
 
-    def _sight_blocked(self, q0, q1, s, member):
-        """Pairs whose connecting segment enters an obstacle, at each s: (len(s), P) bool."""
+    def _sight_blocked_at(self, Q0, Q1, owner, mid, test) -> np.ndarray:
+        """Whether the sight of each marked (interval, pair) of ``test`` (M, P) enters an
+        obstacle at the interval's middle: (count of marks,) bool, row-major order."""
         I, J = pair_indices(self.n)
-        blocked = np.zeros(member.shape, dtype=bool)
-        rows, cols = np.nonzero(member)
-        if rows.size:
-            Q = q0[None] + s[rows][:, None, None] * (q1 - q0)[None]  # (K, n, 2)
-            k = np.arange(rows.size)
-            lines = shapely.linestrings(np.stack([Q[k, I[cols]], Q[k, J[cols]]], axis=1))
-            blocked[rows, cols] = shapely.intersects(lines, self._sight_block)
-        return blocked
+        rows, cols = np.nonzero(test)
+        if rows.size == 0:
+            return np.zeros(0, dtype=bool)
+        k, s = owner[rows], mid[rows][:, None]
+        a = Q0[k, I[cols]] + s * (Q1[k, I[cols]] - Q0[k, I[cols]])
+        b = Q0[k, J[cols]] + s * (Q1[k, J[cols]] - Q0[k, J[cols]])
+        return shapely.intersects(shapely.linestrings(np.stack([a, b], axis=1)), self._sight_block)
 
     # ------------------------------------------------------------------ records
 

@@ -16,7 +16,12 @@ path the optimiser keeps. The model of one round is built from the last certifie
   convex in ``s``, so an edge within range at both ends is within range throughout;
 - obstacles: per MAV segment and nearby convex obstacle piece, the distance of each
   piece vertex to the segment and of each segment end to each piece edge (the closest
-  pair of a segment and a convex polygon apart always involves one of these).
+  pair of a segment and a convex polygon apart always involves one of these);
+- line of sight: per kept edge and interior configuration, the distance of each nearby
+  piece vertex to the edge's sight segment (the same vertex feature, on the segment
+  between two MAVs): with its ends off the obstacles, a sight segment can only start
+  crossing a convex piece where a vertex crosses it. Between configurations the
+  sweep is left to the checker's certificate.
 
 The signed distance of a segment to a piece is the minimum of those features, with kinks
 where they tie; each feature alone is smooth, so the features are the constraints. But
@@ -130,10 +135,16 @@ class LengthModel:
         self._screen_separation(checker.min_separation, margin, min(2.0 * reach, sep_reach))
         self._set_range_edges(graph, checker.max_range - margin)
         self._screen_obstacles(checker.scenario.team.mav_radius, margin, reach)
+        self._screen_sight(checker.line_of_sight, margin, 2.0 * reach)
         self._index()
+        # Sight rows share the vertex rows' kernel and its clearance limit: an offset
+        # brings theirs down to the margin.
+        offset = np.zeros(self.n_constraints)
+        offset[len(offset) - len(self._edg_pts) - len(self.sight[0]):len(offset) - len(self._edg_pts)] = self.clear_limit - margin
+        self.shift[:] = offset
         # Relax what the certified path does not meet (see the module docstring); the
-        # evaluation adds the shift, so it starts at zero.
-        self.shift[:] = np.maximum(0.0, _INSIDE - self._evaluate(self.W.reshape(-1, 2)))
+        # evaluation adds the shift, so it starts at the offset.
+        self.shift[:] = offset + np.maximum(0.0, _INSIDE - self._evaluate(self.W.reshape(-1, 2)))
 
     # ------------------------------------------------------------------ set-up
 
@@ -201,6 +212,24 @@ class LengthModel:
         near = np.linalg.norm(q - c, axis=1) < limit
         self.edg = (kk[near], ii[near], pp[near] * K + jj[near])
 
+    def _screen_sight(self, line_of_sight: bool, margin: float, reach: float) -> None:
+        """Obstacle vertices near the sight segments of the kept edges, at the interior
+        configurations: with the MAVs kept off the obstacles, a sight segment can only
+        start crossing a convex piece where one of its vertices crosses the segment."""
+        empty = np.zeros(0, dtype=int)
+        self.sight = (empty, empty, empty, empty)
+        pc = self.pieces
+        if not line_of_sight or len(pc) == 0 or not len(self.rng[0]):
+            return
+        k, I, J = self.rng
+        flat_ok = np.flatnonzero(pc.valid.reshape(-1))
+        kk, ii, jj = (np.repeat(a, flat_ok.size) for a in (k, I, J))
+        vv = np.tile(flat_ok, len(k))
+        v = pc.vertices.reshape(-1, 2)[vv]
+        p, _ = _closest_on_segments(v, self.W[kk, ii], self.W[kk, jj])
+        near = np.linalg.norm(p - v, axis=1) < margin + reach
+        self.sight = (kk[near], ii[near], jj[near], vv[near])
+
     def _segment_piece(self, A, B, piece):
         pc = self.pieces
         return kernels.rows_distance(A, B, piece.astype(np.int64), pc.vertices, pc.ends, pc.normals, pc.valid)
@@ -209,7 +238,7 @@ class LengthModel:
 
     @property
     def n_constraints(self) -> int:
-        return sum(len(fam[0]) for fam in (self.sep, self.rng, self.vtx, self.edg))
+        return sum(len(fam[0]) for fam in (self.sep, self.rng, self.vtx, self.sight, self.edg))
 
     def at_trust_edge(self, x: np.ndarray) -> bool:
         """Whether x presses on the trust box (within 0.1 % of the radius)."""
@@ -229,9 +258,11 @@ class LengthModel:
         k, I, J = self.rng
         self._rng_pts = np.stack([k * n + I, k * n + J], axis=1)
         k, i, v = self.vtx
-        self._vtx_pts = np.stack([k * n + i, (k + 1) * n + i], axis=1)
-        self._vtx_at = pc.vertices.reshape(-1, 2)[v]
-        self._vtx_out = pc.vertex_normals.reshape(-1, 2)[v]
+        ks, si, sj, sv = self.sight  # sight rows: vertices against (MAV i, MAV j) at one configuration
+        self._vtx_pts = np.concatenate([np.stack([k * n + i, (k + 1) * n + i], axis=1),
+                                        np.stack([ks * n + si, ks * n + sj], axis=1)])
+        self._vtx_at = pc.vertices.reshape(-1, 2)[np.concatenate([v, sv])]
+        self._vtx_out = pc.vertex_normals.reshape(-1, 2)[np.concatenate([v, sv])]
         k, i, e = self.edg
         self._edg_pts = k * n + i
         self._edg_ends = pc.vertices.reshape(-1, 2)[e], pc.ends.reshape(-1, 2)[e]
@@ -325,8 +356,8 @@ class LengthModel:
         rows = np.arange(len(s))
         out += [(g[q], int(self.sep[0][q]), s[q]) for q in rows[(g[rows] < within) & (force[rows] >= min_force) & (s > 0.05) & (s < 0.95)]]
         m0 = len(s) + len(self._rng_pts)
-        vp = self._vtx_pts
-        _, t = _closest_on_segments(self._vtx_at, P[vp[:, 0]], P[vp[:, 1]])
+        vp = self._vtx_pts[:len(self.vtx[0])]  # MAV segments' rows (the sight rows follow)
+        _, t = _closest_on_segments(self._vtx_at[:len(vp)], P[vp[:, 0]], P[vp[:, 1]])
         rows = m0 + np.arange(len(t))
         pick = (g[rows] < within) & (force[rows] >= min_force) & (t > 0.05) & (t < 0.95)
         out += [(g[q], int(self.vtx[0][q - m0]), t[q - m0]) for q in rows[pick]]
@@ -337,7 +368,7 @@ def localization_edges(W: np.ndarray, checker: FeasibilityChecker) -> list[np.nd
     """Per segment, the localization edges to keep in range at both of its ends.
 
     An edge qualifies on a segment when it is within ``max_range`` at both ends (then
-    it is within range throughout). ``connected`` keeps a minimum spanning tree of the
+    it is within range throughout) and, with line of sight, in sight throughout. ``connected`` keeps a minimum spanning tree of the
     qualifying edges (shortest edges: most room), ``nearest`` each MAV's
     ``min_neighbors`` shortest, ``all`` every pair. Returns None when some segment has
     no such graph (its rule 4 relies on edges that change along it; see
@@ -348,6 +379,8 @@ def localization_edges(W: np.ndarray, checker: FeasibilityChecker) -> list[np.nd
     d = np.linalg.norm(W[:, I] - W[:, J], axis=-1)  # (r, P)
     worst = np.maximum(d[:-1], d[1:])  # (r - 1, P)
     ok = worst <= checker.max_range + SLACK
+    if checker.line_of_sight:  # and in sight all along the segment, decided by the checker
+        ok &= checker.edges_throughout(W[:-1], W[1:])
     if checker.mode == "all":
         return [np.stack([I, J], axis=1)] * len(ok) if ok.all() else None
     if checker.mode == "nearest":

@@ -44,39 +44,42 @@ def subdivide(W: np.ndarray, cuts: dict[int, list[float]], *, merge: float = _ME
 def split_for_localization(W: np.ndarray, checker: FeasibilityChecker) -> np.ndarray:
     """Subdivide segments so that on each piece a fixed set of edges keeps rule 4.
 
-    Along a segment the localization graph changes only where a pair enters or leaves
-    ``max_range`` (the checker's events). Greedily from ``s = 0``, each piece reaches
-    the furthest event up to which the edges in range throughout the piece still obey
-    rule 4 (``connected``, ``nearest`` or ``all``), and is cut in the middle of the
-    elementary interval before that event.
+    Along a segment the localization graph changes only at the checker's events (a pair
+    entering or leaving ``max_range`` or, with line of sight, an obstacle vertex crossing
+    its sight: :meth:`~FeasibilityChecker.edge_timeline`). Greedily from ``s = 0``, each
+    piece takes the most elementary intervals whose common edges still obey rule 4 and
+    is cut in the middle of the last one, so that the edges of both sides are strictly
+    within their limits at the new configuration; where even two intervals share too few
+    edges, the cut falls on the event between them (whose edges include both sides').
     """
     n = checker.n
     lo, hi = within_interval(*pair_offsets(W[:-1], W[1:]), checker.max_range + SLACK)  # (r-1, P)
     cuts: dict[int, list[float]] = {}
     for k in range(W.shape[0] - 1):
         member = (lo[k] <= 0.0) & (hi[k] >= 1.0)
-        if graph_ok(adjacency(member, n), checker.mode, checker.min_neighbors):
+        if not checker.line_of_sight and graph_ok(adjacency(member, n), checker.mode, checker.min_neighbors):
             continue
-        events = np.unique(np.concatenate([lo[k], hi[k], [1.0]]))
-        events = events[(events > 0.0) & (events <= 1.0)]
-        a, here = 0.0, []
-        while a < 1.0:
-            ends = events[events > a + 1e-12]
-            if ends.size == 0:
+        events, member = checker.edge_timeline(W[k], W[k + 1])
+        E = member.shape[0]
+        common = np.logical_and.accumulate  # edges shared by intervals a..b, for every b
+        here: list[float] = []
+        a, from_mid = 0, False  # the piece starts in interval a (at its middle or its start)
+        while True:
+            shared = common(member[a:], axis=0)
+            ok = graph_ok(adjacency(shared, n), checker.mode, checker.min_neighbors)
+            if not ok[0]:
+                break  # rule 4 fails inside the segment: no split can help
+            b = a + (int(np.flatnonzero(~ok)[0]) - 1 if not ok.all() else E - a - 1)
+            if b == E - 1:
                 break
-            member = (lo[k][None] <= a + 1e-9) & (hi[k][None] >= ends[:, None] - 1e-9)
-            ok = graph_ok(adjacency(member, n), checker.mode, checker.min_neighbors)
-            # The graph is constant inside each elementary interval: the first end works
-            # on a feasible segment; take the furthest that still does.
-            j = int(np.flatnonzero(ok)[-1]) if ok.any() else 0
-            if ends[j] >= 1.0:
-                break
-            # Cut inside the elementary interval that ends there, not at its end: the
-            # edges leaving at the end and those that took over before it are then
-            # both strictly within range at the new configuration.
-            a = float(0.5 * (ends[j - 1] + ends[j])) if j > 0 else float(ends[j])
-            here.append(a)
-        cuts[k] = here
+            if b > a or not from_mid:
+                here.append(float(0.5 * (events[b] + events[b + 1])))  # the middle of interval b
+                a, from_mid = b, True
+            else:
+                here.append(float(events[a + 1]))  # the event after interval a
+                a, from_mid = a + 1, False
+        if here:
+            cuts[k] = here
     return subdivide(W, cuts, merge=0.0)
 
 

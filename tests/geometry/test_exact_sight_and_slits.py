@@ -113,3 +113,48 @@ def test_lower_bound_agrees_that_the_slit_is_closed():
 
     slit = make_scenario(world={"obstacles": [[[4, 0], [6, 0], [6, 2], [4, 2]]]})
     assert not shapely.covers(free_space(slit), shapely.LineString([(2, 0), (8, 0)]))
+
+
+def _sampled_edges(W: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """Brute force: (len(s), 3) edges of the 3-MAV team of LOS at each instant."""
+    sc = oracle.parse_scenario(LOS)
+    P = W[0] + s[:, None, None] * (W[1] - W[0])
+    I, J = np.array([0, 0, 1]), np.array([1, 2, 2])
+    a, b = P[:, I].reshape(-1, 2), P[:, J].reshape(-1, 2)
+    edge = np.hypot(*(a - b).T) <= sc.max_range + oracle.TOL
+    edge &= ~shapely.intersects(sc.eroded_union, shapely.linestrings(np.stack([a, b], axis=1)))
+    return edge.reshape(len(s), 3)
+
+
+def test_edge_timeline_and_edges_throughout_match_brute_force():
+    rng = np.random.default_rng(7)
+    Q0 = np.clip(rng.uniform(1, 9, (40, 1, 2)) + rng.normal(0, 1.0, (40, 3, 2)), 0.2, 9.8)
+    Q1 = np.clip(Q0 + rng.normal(0, 1.5, (40, 1, 2)) + rng.normal(0, 1.0, (40, 3, 2)), 0.2, 9.8)
+    throughout = LOS_CHECKER.edges_throughout(Q0, Q1)
+    s = np.linspace(0, 1, 4001)
+    for k in range(len(Q0)):
+        W = np.stack([Q0[k], Q1[k]])
+        events, member = LOS_CHECKER.edge_timeline(W[0], W[1])
+        assert events[0] == 0.0 and events[-1] == 1.0 and np.all(np.diff(events) > 0)
+        mids = 0.5 * (events[:-1] + events[1:])
+        assert np.array_equal(member, _sampled_edges(W, mids))
+        assert np.array_equal(throughout[k], member.all(axis=0))
+        # the sampled edges never lack an edge the exact analysis says is there throughout
+        assert _sampled_edges(W, s)[:, throughout[k]].all()
+
+
+def test_split_for_localization_gives_pieces_with_fixed_edges_in_sight():
+    from swarmpath.optimisation.refine import split_for_localization
+
+    # MAVs 0 and 1 see each other over the wall at x = 3; MAV 2 passes under it, left to
+    # right: it sees MAV 0 until x = 3.22 and MAV 1 from x = 3.08 on, so no one set of
+    # edges serves the whole segment
+    W = seg([[1.5, 8.8], [4.0, 8.8], [2.0, 1.0]], [[1.5, 8.8], [4.0, 8.8], [4.5, 1.0]])
+    assert LOS_CHECKER.is_valid_path(W)
+    finer = split_for_localization(W, LOS_CHECKER)
+    assert LOS_CHECKER.is_valid_path(finer)
+    edges = LOS_CHECKER.edges_throughout(finer[:-1], finer[1:])
+    from swarmpath.geometry.primitives import adjacency, graph_ok
+
+    assert graph_ok(adjacency(edges, 3), "connected", 1).all()
+    assert len(finer) > len(W)

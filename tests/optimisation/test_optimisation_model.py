@@ -61,3 +61,27 @@ def test_derivatives_match_finite_differences():
         fm, gm, _ = model.trial(x - e)
         assert (fp - fm) / (2 * h) == pytest.approx(d.grad[j], abs=1e-6)
         np.testing.assert_allclose((gp - gm) / (2 * h), J[:, j], atol=1e-5)
+
+
+def test_line_of_sight_rows_keep_sight_segments_off_obstacle_vertices():
+    import dataclasses
+
+    from swarmpath.geometry.feasibility import FeasibilityChecker
+    from swarmpath.optimisation.model import _closest_on_segments
+
+    scenario, _ = bundled("corridor")
+    sight = dataclasses.replace(scenario, constraints=dataclasses.replace(scenario.constraints, line_of_sight=True))
+    checker = FeasibilityChecker(sight)
+    W = detour_path(checker, ROUTES["corridor"], rng=np.random.default_rng(1), step=3.0)
+    assert checker.is_valid_path(W)
+    model = LengthModel(W, checker, convex_pieces(checker), localization_edges(W, checker), trust=2.0, margin=1e-4)
+    k, i, j, v = model.sight
+    assert len(k) > 0 and set(zip(k, i, j)) <= set(zip(*model.rng))
+    # the rows measure the vertex's distance to the sight segment, less the margin
+    g = model.trial(model.x0)[1]
+    m0 = len(model.sep[0]) + len(model.rng[0]) + len(model.vtx[0])
+    vertex = convex_pieces(checker).vertices.reshape(-1, 2)[v]
+    p, _ = _closest_on_segments(vertex, W[k, i], W[k, j])
+    expected = np.linalg.norm(p - vertex, axis=1) - 1e-4
+    rows = g[m0:m0 + len(k)] - model.shift[m0:m0 + len(k)] + (model.clear_limit - 1e-4)
+    np.testing.assert_allclose(rows, expected, atol=1e-9)

@@ -44,8 +44,7 @@ def _run(args: argparse.Namespace) -> int:
     import numpy as np
 
     from swarmpath import __version__, metrics
-    from swarmpath.geometry.feasibility import FeasibilityChecker
-    from swarmpath.pipeline import SmoothingConfig, run, summary_table
+    from swarmpath.pipeline import SmoothingConfig, planning_checker, run, summary_table
     from swarmpath.scenario.io import Plan, load_scenario, save_plan, write_atomic
     from swarmpath.timing.schedule import schedule
 
@@ -55,7 +54,7 @@ def _run(args: argparse.Namespace) -> int:
     smoothing = SmoothingConfig(min_points=args.min_points, shortcut_iterations=args.shortcut_iterations,
                                 optimizer=args.optimizer)
     planner_options = {k: getattr(args, k) for k in PLANNER_OPTIONS}
-    checker = FeasibilityChecker(scenario)
+    checker = planning_checker(scenario)  # the rules tightened by the safety margins
     result = run(scenario, seed=args.seed, planner_options=planner_options, smoothing=smoothing, checker=checker)
     final = result.final.W
     stages = {s.name: {"configurations": s.configurations, "length": s.length, "time_s": s.time_s, **s.info}

@@ -83,8 +83,10 @@ def _run(args: argparse.Namespace) -> int:
     np.savez_compressed(buf, nodes=nodes, parent=parent)
     write_atomic(out / "tree.npz", buf.getvalue())
     print(summary_table(result))
+    fallback = plan.meta["timing"].get("fallback")
+    timed = f"{args.profile} timing" if not fallback else f"{args.profile} timing refused, {fallback} instead:"
     print(f"coverage {meta['coverage']:.3f}, coverage value {meta['coverage_value']:.3f} m^2; "
-          f"{args.profile} timing {timing.duration:.2f} s (stop {durations['stop']:.2f} s, blend {durations['blend']:.2f} s)")
+          f"{timed} {timing.duration:.2f} s (stop {durations['stop']:.2f} s, blend {durations['blend']:.2f} s)")
     print(f"wrote {out / 'plan.json'}")
     if not args.no_figure:
         from swarmpath.plots.paths import plan_figure

@@ -154,7 +154,7 @@ def _certify(durations, coefs, checker, *, explain: bool) -> tuple[np.ndarray, l
         starts = np.concatenate([[0.0], np.cumsum(T)[:-1]])
         for j, u, records in bad:
             k = int(curved[j])
-            at = f" at t={starts[k] + u * T[k]:.3f} s (s={u:.4f})"
+            at = f" (t={starts[k] + u * T[k]:.3f} s)"
             found += [dataclasses.replace(v, kind="piece", index=k, s=u, detail=v.detail + at) for v in records]
     return ok, sorted(found, key=lambda v: (v.index, v.s))
 

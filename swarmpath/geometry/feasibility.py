@@ -48,6 +48,7 @@ class Violation:
     """One broken rule: which MAVs, where in the path, and by how much.
 
     kind is 'segment' (index = segment k, from configuration k to k + 1, s its progress),
+    'piece' (index = polynomial piece of a timed plan, s = tau / duration),
     'configuration' (index = configuration, s = 0) or 'sample' (index = sample, s = 0).
     """
 
@@ -62,7 +63,7 @@ class Violation:
     def describe(self, *, with_index: bool = True) -> str:
         who = f"MAV {self.mavs[0]}" if len(self.mavs) == 1 else "MAVs " + ", ".join(map(str, self.mavs))
         where = f" on {self.kind} {self.index}" if with_index else ""
-        at = f" at s={self.s:.4f}" if self.kind == "segment" else ""
+        at = f" at s={self.s:.4f}" if self.kind in ("segment", "piece") else ""
         x, y = self.place
         return f"{self.rule}: {who}{where}{at} near ({x:.3f}, {y:.3f}): {self.detail}"
 

@@ -83,6 +83,7 @@ def plan_task(scenario_text: str, label: str, seed: int, planner_options: dict) 
 def smooth_task(scenario_text: str, label: str, raw_path: str, seed: int, smoothing: dict) -> dict:
     """Worker: shortcut and minimise one raw path; a row of the ``runs`` table (without keys)."""
     from swarmpath import metrics
+    from swarmpath.geometry.feasibility import FeasibilityChecker
     from swarmpath.pipeline import planning_checker, smooth_stages
     from swarmpath.scenario.io import scenario_from_text
 

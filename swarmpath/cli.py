@@ -13,6 +13,7 @@ from pathlib import Path
 
 from swarmpath import __version__
 from swarmpath.errors import SwarmpathError
+from swarmpath.scenario.model import SAFETY_KEYS
 
 BUNDLED = Path(__file__).parent / "scenarios"
 
@@ -32,7 +33,7 @@ def resolve_scenario(arg: str) -> Path:
 def _verify(args: argparse.Namespace) -> int:
     from swarmpath.verify import verify_plan
 
-    report = verify_plan(resolve_scenario(args.scenario), Path(args.plan))
+    report = verify_plan(resolve_scenario(args.scenario), Path(args.plan), with_margins=args.with_margins)
     if args.json:
         print(json.dumps(report))
     else:
@@ -45,10 +46,11 @@ def _run(args: argparse.Namespace) -> int:
 
     from swarmpath import __version__, metrics
     from swarmpath.pipeline import SmoothingConfig, planning_checker, run, summary_table
-    from swarmpath.scenario.io import Plan, load_scenario, save_plan, write_atomic
+    from swarmpath.scenario.io import Plan, load_scenario, save_plan, with_safety, write_atomic
     from swarmpath.timing.schedule import schedule
 
-    scenario = load_scenario(resolve_scenario(args.scenario))
+    scenario = with_safety(load_scenario(resolve_scenario(args.scenario)),
+                           {k: getattr(args, k) for k in SAFETY_KEYS if getattr(args, k) is not None})
     out = Path(args.out)
     _make_folder(out)
     smoothing = SmoothingConfig(min_points=args.min_points, shortcut_iterations=args.shortcut_iterations,
@@ -66,6 +68,7 @@ def _run(args: argparse.Namespace) -> int:
         "smoothing": {"min_points": smoothing.min_points, "shortcut_iterations": smoothing.shortcut_iterations,
                       "optimizer": smoothing.optimizer},
         "stages": stages,
+        "safety": {k: getattr(scenario.safety, k) for k in SAFETY_KEYS},
         "lower_bound": result.lower_bound,
         "coverage": metrics.coverage(scenario, final[-1]),
         "coverage_value": metrics.coverage_value(scenario, final[-1]),
@@ -396,6 +399,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0, help="random seed (same seed, same plan)")
     _planner_options(p)
     _smoothing_options(p)
+    g = p.add_argument_group("safety (override the scenario's safety: section), m")
+    for key in SAFETY_KEYS:
+        g.add_argument(f"--{key.replace('_', '-')}", dest=key, type=float, help=f"safety.{key}")
     g = p.add_argument_group("timing and output")
     g.add_argument("--profile", choices=PROFILES, default="smooth", help="speed profile for times and samples")
     g.add_argument("--tree", action="store_true", help="draw the RRT tree in plan.png")
@@ -461,6 +467,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("verify", help="check a plan exactly against its scenario and print its metrics")
     _scenario_and_plan(p, "plan file (JSON, swarmpath.plan/1)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--with-margins", action="store_true",
+                   help="judge the rules tightened by the scenario's safety margins (what run plans with)")
     p.set_defaults(func=_verify)
 
     p = sub.add_parser("time", help="time a plan: fill its times and samples (FORMATS.md)")

@@ -14,14 +14,18 @@ from swarmpath.scenario.io import Plan, load_plan, load_scenario
 from swarmpath.scenario.model import Scenario
 
 
-def verify_plan(scenario_path: Path, plan_path: Path) -> dict:
+def verify_plan(scenario_path: Path, plan_path: Path, *, with_margins: bool = False) -> dict:
     """Load both files and return the verification report of :func:`report`."""
     scenario = load_scenario(scenario_path)
-    return report(scenario, load_plan(plan_path, scenario))
+    return report(scenario, load_plan(plan_path, scenario), with_margins=with_margins)
 
 
-def report(scenario: Scenario, plan: Plan, checker: FeasibilityChecker | None = None) -> dict:
+def report(scenario: Scenario, plan: Plan, checker: FeasibilityChecker | None = None, *,
+           with_margins: bool = False) -> dict:
     """Feasibility of the waypoint path (exact), the samples and the pieces (certified), and the metrics.
+
+    The rules are judged as written, or with ``with_margins`` tightened by the scenario's
+    safety margins (what the planning stages keep); the metrics are of the rules as written.
 
     Keys: feasible, violations (strings naming rule, MAVs, segment and place),
     violation_records, length, lower_bound (None where some final position has no
@@ -32,18 +36,20 @@ def report(scenario: Scenario, plan: Plan, checker: FeasibilityChecker | None = 
     edge set), coverage, coverage_value, and counts.
     """
     checker = checker or FeasibilityChecker(scenario)
+    judge = FeasibilityChecker(scenario.with_margins()) if with_margins and scenario.safety.any else checker
     W = plan.waypoints
-    found = checker.violations(W)
+    found = judge.violations(W)
     if plan.samples_positions is not None:
-        found += checker.sample_violations(plan.samples_positions)
+        found += judge.sample_violations(plan.samples_positions)
     if plan.pieces is not None:  # the timed trajectory, certified at every instant
-        found += piece_violations([T for T, _ in plan.pieces], [C for _, C in plan.pieces], checker)
+        found += piece_violations([T for T, _ in plan.pieces], [C for _, C in plan.pieces], judge)
     end = W[-1]
     paths = ShortestPaths(scenario)
     bound = metrics.lower_bound(scenario, W, paths=paths)
     return {
         "scenario": scenario.name,
         "feasible": not found,
+        "with_margins": bool(with_margins),
         "violations": [str(v) for v in found],
         "violation_records": [asdict(v) for v in found],
         "length": metrics.length(W),

@@ -7,7 +7,7 @@ import json
 import math
 import os
 import tempfile
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from types import MappingProxyType
 from typing import Any, Mapping
@@ -19,6 +19,7 @@ import yaml
 from swarmpath.errors import SwarmpathError
 from swarmpath.scenario.model import (
     LOCALIZATION_MODES,
+    SAFETY_KEYS,
     Camera,
     Constraints,
     Motion,
@@ -264,15 +265,8 @@ def scenario_from_mapping(data: Mapping[str, Any], *, label: str = "<scenario>",
         altitude=f.positive(mot, "motion.altitude", 2.0),
     )
     saf = _prefixed(f.section(data, "safety", required=False), "safety")
-    margins = {key: f.number(saf, f"safety.{key}", 0.0) for key in ("obstacle_margin", "separation_margin", "range_margin")}
-    for key, value in margins.items():
-        if value < 0:
-            raise f.fail(f"safety.{key}", f"must be >= 0 (got {value:g})")
-    if max_range - margins["range_margin"] <= min_sep + margins["separation_margin"]:
-        raise f.fail("safety.range_margin", "leaves no room between the separation and the range kept with margins "
-                     f"({max_range:g} - {margins['range_margin']:g} <= {min_sep:g} + {margins['separation_margin']:g})")
-    if 2 * (mav_radius + margins["obstacle_margin"]) >= min(xmax - xmin, ymax - ymin):
-        raise f.fail("safety.obstacle_margin", f"leaves no room inside world.bounds (got {margins['obstacle_margin']:g})")
+    margins = {key: f.number(saf, f"safety.{key}", 0.0) for key in SAFETY_KEYS}
+    _check_safety(f, margins, mav_radius, min_sep, max_range, (xmin, ymin, xmax, ymax))
     planner = data.get("planner") or {}
     if not isinstance(planner, Mapping):
         raise f.fail("planner", f"must be a mapping (got {type(planner).__name__})")
@@ -296,6 +290,33 @@ def scenario_from_mapping(data: Mapping[str, Any], *, label: str = "<scenario>",
     )
     _check_start(scenario, f)
     return scenario
+
+
+def _check_safety(f: _Fields, margins: dict[str, float], mav_radius: float, min_sep: float, max_range: float,
+                  bounds: tuple, names: Mapping[str, str] | None = None) -> None:
+    """The margins must be >= 0 and leave room: a range above the separation, a team in the bounds."""
+    name = {key: f"safety.{key}" for key in SAFETY_KEYS} | dict(names or {})
+    for key, value in margins.items():
+        if value < 0:
+            raise f.fail(name[key], f"must be >= 0 (got {value:g})")
+    if max_range - margins["range_margin"] <= min_sep + margins["separation_margin"]:
+        raise f.fail(name["range_margin"], "leaves no room between the separation and the range kept with margins "
+                     f"({max_range:g} - {margins['range_margin']:g} <= {min_sep:g} + {margins['separation_margin']:g})")
+    xmin, ymin, xmax, ymax = bounds
+    if 2 * (mav_radius + margins["obstacle_margin"]) >= min(xmax - xmin, ymax - ymin):
+        raise f.fail(name["obstacle_margin"], f"leaves no room inside world.bounds (got {margins['obstacle_margin']:g})")
+
+
+def with_safety(scenario: Scenario, overrides: Mapping[str, float]) -> Scenario:
+    """The scenario with some safety margins replaced (``run --obstacle-margin`` etc.), checked
+    as the file's would be; errors name the command-line option."""
+    if not overrides:
+        return scenario
+    margins = {key: getattr(scenario.safety, key) for key in SAFETY_KEYS} | {k: float(v) for k, v in overrides.items()}
+    c = scenario.constraints
+    _check_safety(_Fields(scenario.source), margins, scenario.team.mav_radius, c.min_separation, c.max_range,
+                  scenario.world.bounds, names={key: "--" + key.replace("_", "-") for key in SAFETY_KEYS})
+    return replace(scenario, safety=Safety(**margins))
 
 
 def _prefixed(section: Mapping[str, Any], prefix: str) -> dict[str, Any]:

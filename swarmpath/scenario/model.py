@@ -13,6 +13,7 @@ from typing import Any, Mapping
 import numpy as np
 
 LOCALIZATION_MODES = ("connected", "nearest", "all")
+SAFETY_KEYS = ("obstacle_margin", "separation_margin", "range_margin")
 
 
 def frozen_array(a: Any) -> np.ndarray:

@@ -5,14 +5,17 @@ package version, host), ``trajectories`` (one planned raw path per planner seed)
 ``runs`` (one shortcut + minimise per trajectory and repeat seed), and ``flights`` (one
 simulated flight per reliability run). Every row is committed as soon as it is known;
 uniqueness constraints make a resumed or concurrent batch skip what is done instead of
-duplicating it. WAL journal and a busy timeout let several batches share one file.
+duplicating it. WAL journal and a busy timeout let several batches share one file; opening
+one that other batches are creating at the same moment waits for them (:func:`connect`).
 """
 
 from __future__ import annotations
 
 import json
+import random
 import socket
 import sqlite3
+import time
 from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any, Iterable
@@ -106,8 +109,44 @@ CREATE TABLE IF NOT EXISTS flights (
 """
 
 
+BUSY_TIMEOUT_S = 60.0  # how long a batch waits for the others before giving up on the database
+
+
 def now() -> str:
     return datetime.now(timezone.utc).isoformat(timespec="seconds")
+
+
+def connect(path: Path) -> sqlite3.Connection:
+    """A connection to ``path`` in WAL mode with the schema created, waiting for other openers.
+
+    The busy timeout makes statements wait while another connection writes, with one
+    exception that bites when several batches create a database together: switching the
+    journal to WAL first reads the file header and then needs the write lock, and SQLite
+    refuses that upgrade of a read lock at once (SQLITE_BUSY, busy handler not called, since
+    two connections doing the same would deadlock). So that switch is retried with backoff.
+    It is a no-op once the file is in WAL mode (the mode is stored in the file).
+    """
+    db = sqlite3.connect(path, timeout=BUSY_TIMEOUT_S, isolation_level=None)  # autocommit
+    try:
+        deadline = time.monotonic() + BUSY_TIMEOUT_S
+        delay = 0.005
+        while True:
+            try:
+                db.execute("PRAGMA journal_mode=WAL").fetchone()
+                break
+            except sqlite3.OperationalError as exc:
+                if exc.sqlite_errorcode & 0xFF != sqlite3.SQLITE_BUSY or time.monotonic() + delay > deadline:
+                    raise
+            time.sleep(delay * random.uniform(0.5, 1.5))  # jitter: openers that collided do not retry in step
+            delay = min(2 * delay, 0.2)
+        # One write transaction for the whole schema: BEGIN IMMEDIATE takes the write lock
+        # up front (waiting for it, busy timeout), so no opener sees a half-made schema and
+        # none needs to upgrade a read lock midway. Closing on error rolls it back.
+        db.executescript(f"BEGIN IMMEDIATE; {SCHEMA} COMMIT;")
+    except BaseException:
+        db.close()
+        raise
+    return db
 
 
 class Store:
@@ -116,11 +155,7 @@ class Store:
     def __init__(self, path: Path):
         self.path = Path(path)
         try:
-            # The timeout is the busy timeout: other batches writing make us wait, not fail.
-            self.db = sqlite3.connect(self.path, timeout=60.0, isolation_level=None)  # autocommit
-            self.db.execute("PRAGMA busy_timeout=60000")
-            self.db.execute("PRAGMA journal_mode=WAL")
-            self.db.executescript(SCHEMA)
+            self.db = connect(self.path)
         except sqlite3.DatabaseError as exc:
             if "not a database" in str(exc):
                 raise SwarmpathError(f"{self.path}: not a usable SQLite database ({exc})") from None

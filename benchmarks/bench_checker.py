@@ -2,7 +2,8 @@
 
 Both run in this one process, interleaved, on the same segments: the exact
 `FeasibilityChecker.is_valid_motions` and the prototype's way, every segment sampled at
-20 configurations each checked by `is_valid_samples`. Segments are the team's start
+20 configurations each checked by `is_valid_samples`; with line of sight forced on for
+some maps (exact event analysis against the same sampled check). Segments are the team's start
 formation moved by planner-sized steps (0.5 m, with jitter) around the bundled maps.
 
     .venv/bin/python benchmarks/bench_checker.py [--repeats 5]
@@ -11,6 +12,7 @@ formation moved by planner-sized steps (0.5 m, with jitter) around the bundled m
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import time
 from pathlib import Path
 
@@ -20,7 +22,9 @@ from swarmpath.geometry.feasibility import FeasibilityChecker
 from swarmpath.scenario.io import load_scenario
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "swarmpath" / "scenarios"
-CASES = [("forest", 3, 4000), ("forest-10", 10, 1000), ("fields-50", 50, 200)]
+# (scenario, MAVs, segments, line of sight forced on)
+CASES = [("forest", 3, 4000, False), ("forest", 3, 4000, True), ("rooms", 3, 4000, True),
+         ("forest-10", 10, 1000, False), ("forest-10", 10, 1000, True), ("fields-50", 50, 200, False)]
 SAMPLES = 20  # per segment, as the thesis's prototype
 
 
@@ -61,8 +65,11 @@ def main():
     print("| MAVs | scenario | segments | feasible | exact seg/s | exact single-call seg/s "
           "| sampled (20) seg/s | exact / sampled | sampled misses |")
     print("|---:|---|---:|---:|---:|---:|---:|---:|---:|")
-    for name, n, count in CASES:
+    for name, n, count, sight in CASES:
         scenario = load_scenario(SCENARIOS / f"{name}.yaml")
+        if sight:
+            scenario = dataclasses.replace(scenario, constraints=dataclasses.replace(scenario.constraints, line_of_sight=True))
+            name += " + line of sight"
         checker = FeasibilityChecker(scenario)
         Q0, Q1 = segments(scenario, count, rng)
         exact = checker.is_valid_motions(Q0, Q1)

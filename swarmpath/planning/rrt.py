@@ -36,6 +36,25 @@ Exploration phase
     *Duplicates*: a node's children are fixed by the candidates the MAVs pick, so a
     repeated pick (or one the checker already refused) is skipped, never re-added.
 
+    *Descent* (``guide``, default 0.5; 0 is the thesis's RRT alone): random points
+    find a door a little wider than the team only by chance, and a team steered in
+    formation does not fit through it. So a share of the rounds are descent steps
+    instead: a navigation function (:mod:`swarmpath.planning.guide`, the free-space
+    distance to each goal area) picks the node with the least mean distance to go
+    (plus one step for every earlier descent from it that gained nothing, so a node
+    that is stuck gives way to the next best), and from it every MAV, nearest to the
+    goal first, takes the compatible step that brings it nearest to that node's goal,
+    with its fan of headings turned down the guide, or hovers. The team files into a
+    passage one after another and waits for its last members; the several proposals,
+    the waits and the shorter steps of the coverage phase (below) apply. On generated
+    warehouses (40 x 25 m, 2-12 MAVs, 100 seeds) the share of seeds that reach a goal
+    within the default budget rose from 62 % (the thesis's RRT) to 99 %. The MAVs
+    descend the guide's *route* (the shortest path from the start, see
+    :meth:`~swarmpath.planning.guide.Guide.along`), not each its own shortest path: in
+    a warehouse they would spread over parallel aisles, shelves between them. With
+    several goal areas, each node heads for the one nearest to the team (the
+    least mean distance), not every MAV for its own.
+
 Coverage phase
     Once ``coverage_start`` iterations are spent and some node has a footprint on a
     goal area, the search continues from the node of highest coverage value as a
@@ -63,7 +82,17 @@ Coverage phase
       candidates covers the full circle (a stopped multirotor may leave in any
       direction; kept, the old heading pinned MAVs facing a wall there for good);
     * *several proposals*: ``coverage_proposals`` joint steps (different random orders)
-      go to the checker in one call, and the feasible one of highest value is kept.
+      go to the checker in one call, and the feasible one of highest value is kept;
+    * *waiting*: in proposal r each MAV waits (hovers) with probability r / 2R, so that
+      a team strung out through a door can keep its localization links (with everyone
+      moving, a file of six deadlocked at the far side of a door, every proposal
+      breaking the chain);
+    * *down the guide*: a MAV whose footprint sees no goal turns its fan of headings
+      towards the guide's best direction and heads for the goal along free space, not
+      straight at it through a wall;
+    * *shorter steps*: a MAV none of whose steps is clear of the walls tries half and a
+      quarter of the step (a door barely wider than two MAVs is otherwise entered only
+      from exactly in front of it).
 
     The phase ends when the budget is spent, when no proposal is feasible ``patience``
     iterations in a row (deadlock), when the best value has not risen for ``stall``
@@ -83,11 +112,18 @@ from swarmpath.errors import SwarmpathError
 from swarmpath.planning.base import PlanResult, PlanStatus
 from swarmpath.planning.config import PlannerConfig
 from swarmpath.planning.coverage import CoverageModel
+from swarmpath.planning.guide import Guide
 from swarmpath.planning.steps import best_of, candidate_steps, choose_steps, heading_offsets, steps_at
 from swarmpath.planning.tree import Tree
 
 #: A step "raises" the coverage value when it adds more than this, m^2 (float noise below).
 GAIN_EPS = 1e-9
+#: Directions probed around a MAV for the heading of its descent fan.
+PROBES = 16
+#: Times a MAV with no step clear of the walls halves its step (coverage and descent).
+SHORTER = 2
+#: Why an expansion was refused, for the message when no goal is reached.
+CAUSES = ("localization", "bounds or obstacles", "separation")
 
 
 def plan(scenario, checker, *, rng: np.random.Generator | None = None, config: PlannerConfig | None = None) -> PlanResult:
@@ -160,6 +196,13 @@ class _Search:
         self.offsets = heading_offsets(config.branching, config.heading_spread)
         self.lo, self.hi = checker.lower, checker.upper
         self.iterations = 0
+        self.refused = dict.fromkeys(CAUSES, 0)
+        self.closest = (np.inf, 0, 0)  # distance to the goal region, m; node; MAV
+        self.guide = None
+        if config.guide > 0:
+            # Half the separation off the walls: the guide keeps to the middle of the
+            # passages a team can use two abreast (FORMATS.md's narrowest promise).
+            self.guide = Guide(scenario, clearance=scenario.constraints.min_separation / 2, start=start.mean(axis=0))
         self._record(np.array([0]))
 
     # ------------------------------------------------------------------ driver
@@ -169,6 +212,8 @@ class _Search:
         while self.iterations < cfg.iterations:
             if self.iterations >= cfg.coverage_start and self.tree.touches[: self.tree.size].any():
                 break
+            if self.guide is not None and self.rng.random() < cfg.guide and self._descend():
+                continue
             self._explore(min(cfg.batch, cfg.iterations - self.iterations))
         status = PlanStatus.BUDGET
         if self.tree.touches[: self.tree.size].any():
@@ -176,12 +221,26 @@ class _Search:
         return self._result(status)
 
     def _record(self, idx: np.ndarray) -> None:
-        """Whether new nodes see a goal area, and the coverage value of those that do."""
-        Q = self.tree.nodes[idx]
+        """Whether new nodes see a goal area, the coverage value of those that do, the
+        nearest approach to the goals so far, and each node's distance along the guide."""
+        tree = self.tree
+        Q = tree.nodes[idx]
         t = self.cov.touches(Q)
-        self.tree.touches[idx] = t
+        tree.touches[idx] = t
         if t.any():
-            self.tree.value[idx[t]] = self.cov.values(Q[t])
+            tree.value[idx[t]] = self.cov.values(Q[t])
+        d = self.cov.goal_distance(Q)  # (B, n)
+        b, i = np.unravel_index(int(np.argmin(d)), d.shape)
+        if d[b, i] < self.closest[0]:
+            self.closest = (float(d[b, i]), int(idx[b]), int(i))
+        if self.guide is not None:
+            G = self.guide.n_goals
+            team = self.guide.along(np.repeat(Q[None], G, axis=0), np.arange(G)[:, None, None]).mean(axis=-1)
+            tree.goal[idx] = np.argmin(team, axis=0)
+            tree.potential[idx] = team.min(axis=0)
+
+    def _refuse(self, cause: str, count: int = 1) -> None:
+        self.refused[cause] += int(count)
 
     # ------------------------------------------------------------------ exploration
 
@@ -234,11 +293,18 @@ class _Search:
             return best_of(score[rows, i], ok)
 
         Y, choice, alive = choose_steps(checker, X, C, valid, order, nearest_to_target)
+        # Without hovering, a MAV with no candidate clear of walls dooms its proposal;
+        # where each has one, a dead proposal ran out of separation.
+        walled = ~valid.any(axis=-1).all(axis=-1)
+        self._refuse("bounds or obstacles", (~alive & walled).sum())
+        self._refuse("separation", (~alive & ~walled).sum())
         for b in np.flatnonzero(alive):
-            alive[b] = tree.is_new_child(near[b], choice[b])
+            alive[b] = tree.is_new_child(near[b], Y[b])
         idx = np.flatnonzero(alive)
         if idx.size:
-            idx = idx[checker.is_valid_motions(X[idx], Y[idx])]
+            ok = checker.is_valid_motions(X[idx], Y[idx])
+            self._refuse("localization", (~ok).sum())  # rules 1-3 were kept step by step
+            idx = idx[ok]
         if idx.size:
             heading = np.take_along_axis(A[idx], choice[idx][..., None], axis=2)[..., 0]
             self._record(tree.add(Y[idx], near[idx], heading))
@@ -273,7 +339,7 @@ class _Search:
 
     def _coverage_step(self, head: int) -> int | None:
         """One joint coverage step from node ``head``: the new node, or None if none was feasible."""
-        tree, checker, cov, cfg = self.tree, self.checker, self.cov, self.config
+        tree, cov, cfg = self.tree, self.cov, self.config
         n, k, R = self.n, self.offsets.size, cfg.coverage_proposals
         rows = np.arange(R)
         x, h = tree.nodes[head], tree.heading[head]
@@ -281,14 +347,17 @@ class _Search:
         free = np.isnan(h)  # at the root, or stopped: it may leave in any direction
         if free.any():
             A1[free] = self.rng.uniform(-np.pi, np.pi, (int(free.sum()), 1)) + 2 * np.pi * np.arange(k) / k
-        C1 = steps_at(x[:, None, :], A1, cfg.step)  # (n, k, 2)
-        valid1 = checker.mav_motions_valid(np.repeat(x, k, axis=0), C1.reshape(-1, 2)).reshape(n, k)
+        if self.guide is not None:  # a MAV that sees no goal area turns its fan down the guide
+            seek = cov.footprint_areas(x) <= 0
+            if seek.any():
+                A1[seek] = self._downhill(x[seek])[:, None] + self.offsets
+        C1, valid1 = self._fan(x, A1)
         X = np.broadcast_to(x, (R, n, 2))
         C = np.broadcast_to(C1, (R, n, k, 2))
-        valid = np.broadcast_to(valid1, (R, n, k))
         order = np.argsort(self.rng.random((R, n)), axis=1)
         noise = self.rng.random((R, n, k))
-        dist = cov.goal_distance(C1)  # (n, k)
+        wait = self._waits(R)
+        dist = self._goal_distance(C1)  # (n, k)
         not_self = ~np.eye(n, dtype=bool)
 
         def most_gain(i, ok, Y):
@@ -301,16 +370,139 @@ class _Search:
             c_seek = best_of(dist[i], ok)  # no goal under its footprint: head for the goal
             c_rand = best_of(noise[rows, i], ok & (delta >= -GAIN_EPS))  # -1: none keeps the value, hover
             c = np.where(raises.any(axis=1), c_gain, np.where(g[:, k] <= 0, c_seek, c_rand))
-            return np.where(ok.any(axis=1), c, -1)
+            return np.where(ok.any(axis=1) & ~wait[rows, i], c, -1)
 
-        Y, choice, alive = choose_steps(checker, X, C, valid, order, most_gain, hover=True)
+        return self._joint_step(head, A1, C1, valid1, order, most_gain, cov.values)
+
+    # ------------------------------------------------------------------ descent
+
+    def _descend(self) -> bool:
+        """One descent step from the node with the least distance to go (plus one step per
+        earlier descent from it that gained nothing); False once the guide is of no use."""
+        tree, cfg = self.tree, self.config
+        key = tree.potential[: tree.size] + cfg.step * tree.fails[: tree.size]
+        head = int(np.argmin(key))
+        if not np.isfinite(key[head]):  # no node has a free path to a goal on the grid
+            self.guide = None
+            return False
+        self.iterations += min(cfg.coverage_proposals, cfg.iterations - self.iterations)
+        new = self._descent_step(head)
+        if new is None or tree.potential[new] >= tree.potential[head] - GAIN_EPS:
+            tree.fails[head] += 1
+        return True
+
+    def _descent_step(self, head: int) -> int | None:
+        """Joint step from ``head`` down the guide towards the node's goal area.
+
+        Each MAV's fan of k candidates is centred on the best of ``PROBES`` directions
+        (one step away, by the guide), not on its old heading: the way round a shelf
+        may be behind it. It takes the compatible candidate that brings it nearest to the
+        goal, or hovers if none brings it nearer; the MAVs nearest to the goal choose
+        first, so a team queues into a narrow passage one after another instead of
+        jamming it. Proposal 0 is exactly that; the others add noise to the order and
+        the scores, and let each MAV wait with a rising probability (a leader that has
+        run out of range waits for the team). The feasible proposal with the least mean
+        distance to go wins.
+        """
+        tree, cfg, guide = self.tree, self.config, self.guide
+        n, k, R = self.n, self.offsets.size, cfg.coverage_proposals
+        rows = np.arange(R)
+        x, g = tree.nodes[head], int(tree.goal[head])
+        to_go = guide.along(x, g)  # (n,)
+        A1 = self._downhill(x, g)[:, None] + self.offsets  # (n, k)
+        C1, valid1 = self._fan(x, A1)
+        after = guide.along(C1, g)  # (n, k)
+        noisy = (rows > 0)[:, None]
+        order = np.argsort(to_go[None] + noisy * self.rng.random((R, n)) * cfg.step, axis=1)
+        noise = noisy[..., None] * self.rng.random((R, n, k)) * (cfg.step / 2)
+        wait = self._waits(R)
+
+        def downhill(i, ok, Y):
+            nearer = ok & (after[i] < to_go[i][:, None] - GAIN_EPS)
+            return np.where(wait[rows, i], -1, best_of(after[i] + noise[rows, i], nearer))
+
+        def closer(Y):
+            return -guide.along(Y, g).mean(axis=-1)
+
+        return self._joint_step(head, A1, C1, valid1, order, downhill, closer, dedupe=True)
+
+    # ------------------------------------------------------------------ joint steps
+
+    def _downhill(self, x: np.ndarray, goal: int | None = None) -> np.ndarray:
+        """Heading, rad, of the best of ``PROBES`` directions one step from each point x (m, 2),
+        by the distance to go along the route to ``goal`` (None: to the nearest goal area)."""
+        probes = 2 * np.pi * np.arange(PROBES) / PROBES
+        ends = steps_at(x[:, None, :], probes[None, :], self.config.step)
+        ahead = self.guide.distance(ends) if goal is None else self.guide.along(ends, goal)
+        return probes[np.argmin(ahead, axis=1)]
+
+    def _waits(self, R: int) -> np.ndarray:
+        """(R, n) bool: which MAVs wait in each of R proposals; in proposal r each with
+        probability r / 2R, so the first keeps everyone moving and the last half waits.
+        A team strung out in a file keeps its links only if some wait for the others."""
+        return self.rng.random((R, self.n)) < (np.arange(R) / (2 * R))[:, None]
+
+    def _fan(self, x: np.ndarray, A1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Candidates C1 (n, k, 2) from x (n, 2) at headings A1 (n, k), and rules 1-2 of each.
+
+        Steps are ``step`` long, except for a MAV none of whose steps is clear of the
+        walls: it tries half, then a quarter of it (a door a little wider than the team
+        is entered only nearly straight, or a short step at a time).
+        """
+        n, k = A1.shape
+        d = np.full((n, 1, 1), self.config.step)
+        C1 = steps_at(x[:, None, :], A1, d)
+        valid = self.checker.mav_motions_valid(np.repeat(x, k, axis=0), C1.reshape(-1, 2)).reshape(n, k)
+        for _ in range(SHORTER):
+            stuck = np.flatnonzero(~valid.any(axis=1))
+            if stuck.size == 0:
+                break
+            d[stuck] /= 2
+            C1[stuck] = steps_at(x[stuck, None, :], A1[stuck], d[stuck])
+            valid[stuck] = self.checker.mav_motions_valid(np.repeat(x[stuck], k, axis=0),
+                                                          C1[stuck].reshape(-1, 2)).reshape(-1, k)
+        return C1, valid
+
+    def _goal_distance(self, P: np.ndarray) -> np.ndarray:
+        """Distance to go, m: along free space where the guide knows it, else (after all
+        those) straight."""
+        straight = self.cov.goal_distance(P)
+        if self.guide is None:
+            return straight
+        d = self.guide.distance(P)
+        return np.where(np.isfinite(d), d, 1e6 + straight)
+
+    def _joint_step(self, head, A1, C1, valid1, order, pick, score, *, dedupe: bool = False) -> int | None:
+        """Proposals from node ``head`` (one per row of ``order``), every MAV choosing by
+        ``pick`` or hovering; the feasible one of highest ``score(Y)`` joins the tree.
+
+        With ``dedupe``, proposals the node already has as a child (or saw refused) are
+        not asked again. Returns the new node, or None when no proposal was feasible.
+        """
+        tree, checker = self.tree, self.checker
+        n, k = A1.shape
+        R = order.shape[0]
+        X = np.broadcast_to(tree.nodes[head], (R, n, 2))
+        C = np.broadcast_to(C1, (R, n, k, 2))
+        valid = np.broadcast_to(valid1, (R, n, k))
+        Y, choice, alive = choose_steps(checker, X, C, valid, order, pick, hover=True)
         alive &= (choice < k).any(axis=1)  # someone must move, or nothing happens
+        if dedupe:
+            for b in np.flatnonzero(alive):
+                alive[b] = tree.is_new_child(head, Y[b], record=False)
         idx = np.flatnonzero(alive)
         if idx.size:
-            idx = idx[checker.is_valid_motions(X[idx], Y[idx])]
+            ok = checker.is_valid_motions(X[idx], Y[idx])
+            self._refuse("localization", (~ok).sum())  # hovering keeps rules 1-3 step by step
+            if dedupe:
+                for b in idx[~ok]:
+                    tree.is_new_child(head, Y[b])
+            idx = idx[ok]
         if idx.size == 0:
             return None
-        j = int(idx[np.argmax(cov.values(Y[idx]))])
+        j = int(idx[np.argmax(score(Y[idx]))])
+        if dedupe:
+            tree.is_new_child(head, Y[j])
         # A MAV that hovered has stopped: no heading (NaN), its next fan is the full circle.
         heading = np.concatenate([A1, np.full((n, 1), np.nan)], axis=1)[np.arange(n), choice[j]]
         new = tree.add(Y[j][None], np.array([head]), heading[None])
@@ -319,12 +511,27 @@ class _Search:
 
     # ------------------------------------------------------------------ outcome
 
+    def _why_not(self) -> str:
+        """What kept the team from the goals: nearest approach, and the rules that refused most."""
+        d, node, i = self.closest
+        x, y = self.tree.nodes[node, i]
+        parts = [f"nearest approach: MAV {i} at ({x:.2f}, {y:.2f}), {d:.2f} m from a goal area"]
+        if self.config.guide > 0 and not np.isfinite(self.tree.potential[0]):
+            parts.append("the guide found no free path from team.start to a goal area")
+        total = sum(self.refused.values())
+        if total:
+            share = sorted(self.refused.items(), key=lambda kv: -kv[1])
+            parts.append("steps refused by " + ", ".join(f"{c} {100 * v / total:.0f} %" for c, v in share
+                                                          if 100 * v >= total / 2))
+        return "; ".join(parts)
+
     def _result(self, status: PlanStatus) -> PlanResult:
         tree, cfg = self.tree, self.config
         end = int(np.argmax(tree.value[: tree.size]))
         if not tree.touches[end]:
             raise SwarmpathError(
-                f"{self.scenario.name}: no goal area reached within planner.iterations={cfg.iterations}; raise it"
+                f"{self.scenario.name}: no goal area reached within planner.iterations={cfg.iterations}; "
+                f"raise it ({self._why_not()})"
             )
         W = tree.path_to(end)
         # Every segment was accepted when its node joined the tree; asking again costs

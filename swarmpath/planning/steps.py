@@ -49,8 +49,9 @@ def candidate_steps(X: np.ndarray, H: np.ndarray, step: float, offsets: np.ndarr
     return steps_at(X[..., None, :], A, step), A
 
 
-def steps_at(X: np.ndarray, A: np.ndarray, step: float) -> np.ndarray:
-    """Positions one step of length ``step`` (m) from X (..., 2) at headings A (...), rad."""
+def steps_at(X: np.ndarray, A: np.ndarray, step) -> np.ndarray:
+    """Positions one step of length ``step`` (m; a float, or an array broadcasting with
+    X) from X (..., 2) at headings A (...), rad."""
     return X + step * np.stack([np.cos(A), np.sin(A)], axis=-1)
 
 

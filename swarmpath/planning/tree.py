@@ -4,7 +4,9 @@ The thesis (Hobza 2015, section 4.1) keeps the tree as a matrix whose columns ar
 ``[i, j, x1, y1, ..., xn, yn]`` (node, parent, positions). Here the same data live in
 parallel arrays, with what the expansion needs per node: each MAV's heading (the
 direction it flew from the parent, rad; NaN at the root), the team centroid (for the
-nearest-node query) and the coverage value of the configuration.
+nearest-node query), the coverage value of the configuration, and for guided descent
+(:mod:`swarmpath.planning.guide`) the team's distance to its nearest goal area, which
+goal that is, and how often a descent from the node gave nothing new.
 """
 
 from __future__ import annotations
@@ -33,6 +35,9 @@ class Tree:
         self.centroid = np.empty((capacity, 2))
         self.value = np.zeros(capacity)
         self.touches = np.zeros(capacity, dtype=bool)
+        self.potential = np.full(capacity, np.inf)
+        self.goal = np.zeros(capacity, dtype=np.int64)
+        self.fails = np.zeros(capacity, dtype=np.int64)
         self._children: set[tuple[int, bytes]] = set()
         self.add(root[None], np.array([-1]), np.full((1, n), np.nan))
 
@@ -41,9 +46,9 @@ class Tree:
         if self.size + need <= cap:
             return
         new = max(2 * cap, self.size + need)
-        for name in ("nodes", "parent", "heading", "centroid", "value", "touches"):
+        for name in ("nodes", "parent", "heading", "centroid", "value", "touches", "potential", "goal", "fails"):
             old = getattr(self, name)
-            arr = np.zeros((new,) + old.shape[1:], dtype=old.dtype)
+            arr = np.full((new,) + old.shape[1:], np.inf if name == "potential" else 0, dtype=old.dtype)
             arr[: self.size] = old[: self.size]
             setattr(self, name, arr)
 
@@ -59,16 +64,19 @@ class Tree:
         self.size += B
         return idx
 
-    def is_new_child(self, parent: int, choice: np.ndarray) -> bool:
-        """Whether ``parent`` has no child made of the same candidate steps yet; records it.
+    def is_new_child(self, parent: int, q: np.ndarray, *, record: bool = True) -> bool:
+        """Whether ``parent`` has no child at configuration q (n, 2) yet; records it (unless
+        ``record`` is False: a proposal that may still lose to another).
 
-        A node's children are fixed by the candidate index each MAV picks, and nearby
-        random points often yield the same picks: a repeat would add a duplicate node.
+        A node's children are fixed by the candidate steps the MAVs pick, and nearby
+        random points (or repeated descents) often yield the same picks: a repeat would
+        add a duplicate node. The same picks give bitwise the same positions.
         """
-        key = (int(parent), np.asarray(choice, dtype=np.int16).tobytes())
+        key = (int(parent), np.ascontiguousarray(q, dtype=float).tobytes())
         if key in self._children:
             return False
-        self._children.add(key)
+        if record:
+            self._children.add(key)
         return True
 
     def nearest(self, P: np.ndarray) -> np.ndarray:

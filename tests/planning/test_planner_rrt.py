@@ -5,6 +5,7 @@ the independent dense-sampling oracle), not taken from the planner's bookkeeping
 """
 
 import dataclasses
+import re
 
 import numpy as np
 import pytest
@@ -73,13 +74,21 @@ def test_same_seed_same_result_and_config_seed():
     assert not np.array_equal(a.tree_nodes[:20], run(scn, seed=6).tree_nodes[:20])
 
 
-def test_no_goal_within_budget_names_the_budget():
+def test_no_goal_within_budget_names_the_budget_and_what_blocked():
     with pytest.raises(SwarmpathError) as err:
         run(bundled("corridor"), iterations=50)
-    assert str(err.value) == "corridor: no goal area reached within planner.iterations=50; raise it"
+    text = str(err.value)
+    assert text.startswith("corridor: no goal area reached within planner.iterations=50; raise it (nearest approach: MAV ")
+    assert re.search(r"at \(\d+\.\d\d, \d+\.\d\d\), \d+\.\d\d m from a goal area", text) and "\n" not in text
     scn = variant("corridor", planner={"iterations": 40})  # the scenario's own planner mapping
-    with pytest.raises(SwarmpathError, match=r"planner.iterations=40; raise it$"):
+    with pytest.raises(SwarmpathError, match=r"planner.iterations=40; raise it \(nearest approach"):
         run(scn)
+    # between shelves: the rules that refused the steps, most first
+    with pytest.raises(SwarmpathError) as err:
+        run(bundled("warehouse"), iterations=100)
+    shares = re.search(r"; steps refused by (.*)\)$", str(err.value)).group(1).split(", ")
+    values = [int(re.fullmatch(r"(localization|bounds or obstacles|separation) (\d+) %", p).group(2)) for p in shares]
+    assert values == sorted(values, reverse=True) and 98 <= sum(values) <= 102
 
 
 def test_unreachable_goal_raises():
@@ -90,7 +99,8 @@ def test_unreachable_goal_raises():
         [[29.5, 13], [30, 13], [30, 20], [29.5, 20]],
     ]
     scn = variant("corridor", world={"obstacles": bundled_dict("corridor")["world"]["obstacles"] + walls})
-    with pytest.raises(SwarmpathError, match="no goal area reached within planner.iterations=600"):
+    with pytest.raises(SwarmpathError, match="no goal area reached within planner.iterations=600.*"
+                                             "no free path from team.start to a goal area"):
         run(scn, iterations=600)
 
 

@@ -1,5 +1,6 @@
 """The navigation function behind the planner's descent steps (swarmpath.planning.guide)."""
 
+from pathlib import Path
 import numpy as np
 import pytest
 
@@ -9,6 +10,9 @@ from swarmpath.planning import PlannerConfig, plan
 from swarmpath.planning.guide import Guide
 from swarmpath.scenario.io import scenario_from_mapping
 from test_planner_rrt import assert_sound
+from swarmpath.scenario.io import load_scenario
+
+WAREHOUSE = Path(__file__).resolve().parents[2] / "benchmarks" / "scenarios" / "warehouse.yaml"
 
 GOAL = [[16, 4], [18, 4], [18, 6], [16, 6]]
 
@@ -61,7 +65,7 @@ def test_route_keeps_to_one_of_two_equal_aisles():
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_descent_files_the_team_down_the_warehouse_aisles(seed):
-    scn = bundled("warehouse")
+    scn = load_scenario(WAREHOUSE)
     config = PlannerConfig.from_scenario(scn)
     assert config.guide == 0.5
     result = plan(scn, FeasibilityChecker(scn), rng=np.random.default_rng(seed), config=config)

@@ -4,6 +4,7 @@ Validity is asked again here of a fresh FeasibilityChecker (and, on small cases,
 the independent dense-sampling oracle), not taken from the planner's bookkeeping.
 """
 
+from pathlib import Path
 import dataclasses
 import re
 
@@ -17,6 +18,9 @@ from swarmpath.errors import SwarmpathError
 from swarmpath.geometry.feasibility import FeasibilityChecker
 from swarmpath.planning import Planner, PlannerConfig, PlanResult, PlanStatus, RRTPlanner, plan
 from swarmpath.scenario.model import Team, frozen_array
+from swarmpath.scenario.io import load_scenario
+
+WAREHOUSE = Path(__file__).resolve().parents[2] / "benchmarks" / "scenarios" / "warehouse.yaml"
 
 SEEDS = (0, 1, 2)
 
@@ -85,7 +89,7 @@ def test_no_goal_within_budget_names_the_budget_and_what_blocked():
         run(scn)
     # between shelves: the rules that refused the steps, most first
     with pytest.raises(SwarmpathError) as err:
-        run(bundled("warehouse"), iterations=100)
+        run(load_scenario(WAREHOUSE), iterations=100)
     shares = re.search(r"; steps refused by (.*)\)$", str(err.value)).group(1).split(", ")
     values = [int(re.fullmatch(r"(localization|bounds or obstacles|separation) (\d+) %", p).group(2)) for p in shares]
     assert values == sorted(values, reverse=True) and 98 <= sum(values) <= 102

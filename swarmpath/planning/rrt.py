@@ -122,6 +122,8 @@ GAIN_EPS = 1e-9
 PROBES = 16
 #: Times a MAV with no step clear of the walls halves its step (coverage and descent).
 SHORTER = 2
+#: Step lengths, as shares of the step, of the proposals of a joint step, in turn.
+STRIDES = (1.0, 0.5)
 #: Why an expansion was refused, for the message when no goal is reached.
 CAUSES = ("localization", "bounds or obstacles", "separation")
 
@@ -351,13 +353,12 @@ class _Search:
             seek = cov.footprint_areas(x) <= 0
             if seek.any():
                 A1[seek] = self._downhill(x[seek])[:, None] + self.offsets
-        C1, valid1 = self._fan(x, A1)
+        C, valid = self._fans(x, A1, R)
         X = np.broadcast_to(x, (R, n, 2))
-        C = np.broadcast_to(C1, (R, n, k, 2))
         order = np.argsort(self.rng.random((R, n)), axis=1)
         noise = self.rng.random((R, n, k))
         wait = self._waits(R)
-        dist = self._goal_distance(C1)  # (n, k)
+        dist = self._goal_distance(C)  # (R, n, k)
         not_self = ~np.eye(n, dtype=bool)
 
         def most_gain(i, ok, Y):
@@ -367,12 +368,12 @@ class _Search:
             delta = g[:, :k] - g[:, k:]  # change of the whole configuration's value
             raises = ok & (delta > GAIN_EPS)
             c_gain = np.argmax(np.where(raises, delta, -np.inf), axis=1)
-            c_seek = best_of(dist[i], ok)  # no goal under its footprint: head for the goal
+            c_seek = best_of(dist[rows, i], ok)  # no goal under its footprint: head for the goal
             c_rand = best_of(noise[rows, i], ok & (delta >= -GAIN_EPS))  # -1: none keeps the value, hover
             c = np.where(raises.any(axis=1), c_gain, np.where(g[:, k] <= 0, c_seek, c_rand))
             return np.where(ok.any(axis=1) & ~wait[rows, i], c, -1)
 
-        return self._joint_step(head, A1, C1, valid1, order, most_gain, cov.values)
+        return self._joint_step(head, A1, C, valid, order, most_gain, cov.values)
 
     # ------------------------------------------------------------------ descent
 
@@ -410,31 +411,36 @@ class _Search:
         x, g = tree.nodes[head], int(tree.goal[head])
         to_go = guide.along(x, g)  # (n,)
         A1 = self._downhill(x, g)[:, None] + self.offsets  # (n, k)
-        C1, valid1 = self._fan(x, A1)
-        after = guide.along(C1, g)  # (n, k)
+        C, valid = self._fans(x, A1, R, lambda C, rows: guide.along(C, g) < to_go[rows, None] - GAIN_EPS)
+        after = guide.along(C, g)  # (R, n, k)
         noisy = (rows > 0)[:, None]
         order = np.argsort(to_go[None] + noisy * self.rng.random((R, n)) * cfg.step, axis=1)
         noise = noisy[..., None] * self.rng.random((R, n, k)) * (cfg.step / 2)
         wait = self._waits(R)
 
         def downhill(i, ok, Y):
-            nearer = ok & (after[i] < to_go[i][:, None] - GAIN_EPS)
-            return np.where(wait[rows, i], -1, best_of(after[i] + noise[rows, i], nearer))
+            nearer = ok & (after[rows, i] < to_go[i][:, None] - GAIN_EPS)
+            return np.where(wait[rows, i], -1, best_of(after[rows, i] + noise[rows, i], nearer))
 
         def closer(Y):
             return -guide.along(Y, g).mean(axis=-1)
 
-        return self._joint_step(head, A1, C1, valid1, order, downhill, closer, dedupe=True)
+        return self._joint_step(head, A1, C, valid, order, downhill, closer, dedupe=True)
 
     # ------------------------------------------------------------------ joint steps
 
     def _downhill(self, x: np.ndarray, goal: int | None = None) -> np.ndarray:
-        """Heading, rad, of the best of ``PROBES`` directions one step from each point x (m, 2),
-        by the distance to go along the route to ``goal`` (None: to the nearest goal area)."""
+        """Heading, rad, of the best of ``PROBES`` directions from each point x (m, 2), by the
+        distance to go along the route to ``goal`` (None: to the nearest goal area), half
+        a step away; directions whose half step breaks rules 1-2 come last. A MAV beside a
+        door jamb must first step sideways: the way straight into the door is shut."""
+        m = x.shape[0]
         probes = 2 * np.pi * np.arange(PROBES) / PROBES
-        ends = steps_at(x[:, None, :], probes[None, :], self.config.step)
+        ends = steps_at(x[:, None, :], probes[None, :], self.config.step / 2)  # (m, PROBES, 2)
         ahead = self.guide.distance(ends) if goal is None else self.guide.along(ends, goal)
-        return probes[np.argmin(ahead, axis=1)]
+        clear = self.checker.mav_motions_valid(np.repeat(x, PROBES, axis=0), ends.reshape(-1, 2)).reshape(m, PROBES)
+        score = np.where(np.isfinite(ahead), ahead, 1e9) + np.where(clear, 0.0, 1e12)
+        return probes[np.argmin(score, axis=1)]
 
     def _waits(self, R: int) -> np.ndarray:
         """(R, n) bool: which MAVs wait in each of R proposals; in proposal r each with
@@ -442,25 +448,37 @@ class _Search:
         A team strung out in a file keeps its links only if some wait for the others."""
         return self.rng.random((R, self.n)) < (np.arange(R) / (2 * R))[:, None]
 
-    def _fan(self, x: np.ndarray, A1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def _fans(self, x: np.ndarray, A1: np.ndarray, R: int, nearer=None) -> tuple[np.ndarray, np.ndarray]:
+        """Candidates (R, n, k, 2) and their rules 1-2 (R, n, k) for R proposals: proposal r
+        steps ``STRIDES[r % len(STRIDES)]`` of the step (see :meth:`_fan`). Where
+        ``max_range`` leaves little slack over the spacing, a team keeps its links only in
+        steps shorter than the step."""
+        fans = [self._fan(x, A1, nearer, scale=scale) for scale in STRIDES]
+        pick = np.arange(R) % len(STRIDES)
+        return np.stack([fans[p][0] for p in pick]), np.stack([fans[p][1] for p in pick])
+
+    def _fan(self, x: np.ndarray, A1: np.ndarray, nearer=None, *, scale: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
         """Candidates C1 (n, k, 2) from x (n, 2) at headings A1 (n, k), and rules 1-2 of each.
 
-        Steps are ``step`` long, except for a MAV none of whose steps is clear of the
-        walls: it tries half, then a quarter of it (a door a little wider than the team
-        is entered only nearly straight, or a short step at a time).
+        Steps are ``scale * step`` long, except for a MAV none of whose steps is clear of the
+        walls (and, given ``nearer(C, rows) -> (m, k) bool``, brings it nearer): it tries
+        half, then a quarter of it. A door a little wider than the team is otherwise
+        entered only from exactly in front of it, and a MAV a step from it cannot move.
         """
         n, k = A1.shape
-        d = np.full((n, 1, 1), self.config.step)
+        d = np.full((n, 1, 1), scale * self.config.step)
         C1 = steps_at(x[:, None, :], A1, d)
         valid = self.checker.mav_motions_valid(np.repeat(x, k, axis=0), C1.reshape(-1, 2)).reshape(n, k)
+        rows = np.arange(n)
         for _ in range(SHORTER):
-            stuck = np.flatnonzero(~valid.any(axis=1))
-            if stuck.size == 0:
+            useful = valid[rows] if nearer is None else valid[rows] & nearer(C1[rows], rows)
+            rows = rows[~useful.any(axis=1)]
+            if rows.size == 0:
                 break
-            d[stuck] /= 2
-            C1[stuck] = steps_at(x[stuck, None, :], A1[stuck], d[stuck])
-            valid[stuck] = self.checker.mav_motions_valid(np.repeat(x[stuck], k, axis=0),
-                                                          C1[stuck].reshape(-1, 2)).reshape(-1, k)
+            d[rows] /= 2
+            C1[rows] = steps_at(x[rows, None, :], A1[rows], d[rows])
+            valid[rows] = self.checker.mav_motions_valid(np.repeat(x[rows], k, axis=0),
+                                                         C1[rows].reshape(-1, 2)).reshape(-1, k)
         return C1, valid
 
     def _goal_distance(self, P: np.ndarray) -> np.ndarray:
@@ -472,9 +490,10 @@ class _Search:
         d = self.guide.distance(P)
         return np.where(np.isfinite(d), d, 1e6 + straight)
 
-    def _joint_step(self, head, A1, C1, valid1, order, pick, score, *, dedupe: bool = False) -> int | None:
-        """Proposals from node ``head`` (one per row of ``order``), every MAV choosing by
-        ``pick`` or hovering; the feasible one of highest ``score(Y)`` joins the tree.
+    def _joint_step(self, head, A1, C, valid, order, pick, score, *, dedupe: bool = False) -> int | None:
+        """Proposals from node ``head`` (one per row of ``order``, candidates C (R, n, k, 2),
+        their rules 1-2 ``valid``), every MAV choosing by ``pick`` or hovering; the
+        feasible one of highest ``score(Y)`` joins the tree.
 
         With ``dedupe``, proposals the node already has as a child (or saw refused) are
         not asked again. Returns the new node, or None when no proposal was feasible.
@@ -483,8 +502,6 @@ class _Search:
         n, k = A1.shape
         R = order.shape[0]
         X = np.broadcast_to(tree.nodes[head], (R, n, 2))
-        C = np.broadcast_to(C1, (R, n, k, 2))
-        valid = np.broadcast_to(valid1, (R, n, k))
         Y, choice, alive = choose_steps(checker, X, C, valid, order, pick, hover=True)
         alive &= (choice < k).any(axis=1)  # someone must move, or nothing happens
         if dedupe:

@@ -55,7 +55,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from swarmpath.geometry.curves import piece_violations
-from swarmpath.timing.parametrise import HOVER_S, ORDER, Piece, pieces_to_path, segment_lengths
+from swarmpath.timing.pieces import HOVER_S, ORDER, Piece, pieces_to_path, segment_lengths
 from swarmpath.timing.trajectory import TimedPath
 
 #: Halvings of a corner's speed before it becomes a stop.

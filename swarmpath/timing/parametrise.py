@@ -21,18 +21,15 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.interpolate import PPoly
 
 from swarmpath.errors import SwarmpathError
+from swarmpath.timing.blend import blend
+from swarmpath.timing.pieces import HOVER_S, ORDER, Piece, pieces_to_path, progress_piece, segment_lengths  # noqa: F401 (re-exported)
 from swarmpath.timing.trajectory import TimedPath
 
-#: Polynomial order used for every piece (quintic covers all profiles).
-ORDER = 5
 #: Peak of s' and s'' of the minimum-jerk quintic over unit time: 15/8 and 10/sqrt(3).
 QUINTIC_PEAK_SPEED = 1.875
 QUINTIC_PEAK_ACCEL = 10.0 / np.sqrt(3.0)
-#: A segment on which no MAV moves (a hover) lasts this long, s.
-HOVER_S = 0.1
 
 
 class Profile(str, enum.Enum):
@@ -63,39 +60,6 @@ class TimingResult:
     n_blends_shrunk: int = 0
     n_stops: int = 0
     n_through: int = 0
-
-
-@dataclass(frozen=True)
-class Piece:
-    """A polynomial piece of the joint trajectory: ``p(tau) = sum_m coef[m] tau^m``.
-
-    coef (ORDER + 1, n, 2), ascending powers, tau from 0 to duration s.
-    """
-
-    duration: float
-    coef: np.ndarray
-
-
-def pieces_to_path(pieces: list[Piece]) -> TimedPath:
-    """Join consecutive pieces into one :class:`TimedPath` (zero-length pieces dropped)."""
-    pieces = [p for p in pieces if p.duration > 0]
-    breaks = np.concatenate([[0.0], np.cumsum([p.duration for p in pieces])])
-    c = np.stack([p.coef[::-1] for p in pieces], axis=1)  # PPoly wants highest power first
-    return TimedPath(PPoly(c, breaks, extrapolate=True))
-
-
-def progress_piece(start: np.ndarray, delta: np.ndarray, duration: float, s_coef) -> Piece:
-    """The piece ``start + delta * s(tau)`` for a polynomial progress ``s`` (ascending coefs)."""
-    coef = np.zeros((ORDER + 1,) + start.shape)
-    for m, a in enumerate(s_coef):
-        coef[m] = a * delta
-    coef[0] += start
-    return Piece(duration, coef)
-
-
-def segment_lengths(W: np.ndarray) -> np.ndarray:
-    """Longest MAV displacement of every segment, (r - 1,) m."""
-    return np.linalg.norm(np.diff(W, axis=0), axis=-1).max(axis=-1)
 
 
 def trapezoid(length: float, v: float, a: float) -> tuple[float, float]:
@@ -191,8 +155,6 @@ def parametrise(
     if kind is Profile.BLEND:
         if checker is None:
             raise ValueError("blend needs the feasibility checker to certify its corners")
-        from swarmpath.timing.blend import blend
-
         out = blend(W, checker, v=v, a=a)
         pieces, times = _rest_to_rest(W, v, a, Profile.STOP)
         if out.path.duration > times[-1]:  # never slower than stopping everywhere

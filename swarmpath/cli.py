@@ -283,15 +283,25 @@ def _time(args: argparse.Namespace) -> int:
 
 
 def _export(args: argparse.Namespace) -> int:
-    from swarmpath.export import export
-    from swarmpath.timing.parametrise import parametrise
+    from swarmpath.export import export, plan_trajectory
 
     scenario, plan, checker = _load_feasible(args)
-    profile = args.profile or plan.meta.get("timing", {}).get("profile", "smooth")
-    result = parametrise(plan.waypoints, checker, profile=profile)
-    files = export(result.path, args.format, Path(args.out), altitude=scenario.motion.altitude, dt=args.dt)
-    print(f"{scenario.name}: {profile} profile, {result.duration:.2f} s; wrote {len(files)} {args.format} files to {args.out}")
+    path, profile = plan_trajectory(plan, checker, profile=args.profile)
+    flight = _load_flight_arg(args)
+    files = export(path, args.format, Path(args.out), altitude=scenario.motion.altitude, dt=args.dt,
+                   scenario=scenario, flight=flight)
+    print(f"{scenario.name}: {profile} profile, {path.duration:.2f} s; wrote {len(files)} {args.format} "
+          f"file{'s' if len(files) > 1 else ''} to {args.out}")
     return 0
+
+
+def _load_flight_arg(args: argparse.Namespace):
+    """The flight of ``--flight DIR`` (flight.npz and flight.json of ``swarmpath simulate``), or None."""
+    if not getattr(args, "flight", None):
+        return None
+    from swarmpath.simulation.flight import load_flight
+
+    return load_flight(args.flight)
 
 
 def _load_feasible(args: argparse.Namespace):
@@ -484,12 +494,13 @@ def build_parser() -> argparse.ArgumentParser:
 
     from swarmpath.export import FORMATS
 
-    p = sub.add_parser("export", help="export a timed plan for real fleets (csv, mrs, crazyswarm)")
+    p = sub.add_parser("export", help="export a timed plan for real fleets (csv, mrs, crazyswarm) or Foxglove (mcap)")
     _scenario_and_plan(p, "plan file")
     p.add_argument("--format", required=True, choices=FORMATS)
-    p.add_argument("--out", required=True, metavar="DIR", help="folder for one file per MAV")
-    p.add_argument("--profile", choices=PROFILES, help="default: the plan's own (meta.timing), else smooth")
-    p.add_argument("--dt", type=float, help="sample spacing for csv (0.05 s) and mrs (0.2 s)")
+    p.add_argument("--out", required=True, metavar="DIR", help="folder for one file per MAV (mcap: SCENARIO.mcap)")
+    p.add_argument("--profile", choices=PROFILES, help="default: the plan's own pieces, else meta.timing's profile, else smooth")
+    p.add_argument("--dt", type=float, help="sample spacing for csv (0.05 s), mrs (0.2 s) and mcap (0.05 s)")
+    p.add_argument("--flight", metavar="FLIGHT_DIR", help="mcap: also the flown team (a swarmpath simulate --out folder)")
     p.set_defaults(func=_export)
     return parser
 

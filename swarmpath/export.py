@@ -6,6 +6,9 @@
 - ``crazyswarm``: Crazyswarm's ``uav_trajectory`` CSV, a header then one row per
   polynomial piece: ``Duration,x^0..x^7,y^0..y^7,z^0..z^7,yaw^0..yaw^7`` with ascending
   coefficients in time since the piece began; the firmware holds at most 31 pieces.
+- ``mcap``: one ``SCENARIO.mcap`` for Foxglove and ROS 2 tools: map, goal areas, the
+  planned (and, given a flight, the flown) team over time, footprints, localization edges
+  and pair distances (:mod:`swarmpath.replay.mcap`).
 """
 
 from __future__ import annotations
@@ -19,20 +22,30 @@ from swarmpath.errors import SwarmpathError
 from swarmpath.scenario.io import write_atomic
 from swarmpath.timing.trajectory import TimedPath
 
-FORMATS = ("csv", "mrs", "crazyswarm")
-DEFAULT_DT = {"csv": 0.05, "mrs": 0.2}
+FORMATS = ("csv", "mrs", "crazyswarm", "mcap")
+DEFAULT_DT = {"csv": 0.05, "mrs": 0.2, "mcap": 0.05}
 CRAZYSWARM_MAX_PIECES = 31
 CRAZYSWARM_ORDER = 7
 
 
-def export(path: TimedPath, fmt: str, out_dir: Path, *, altitude: float, dt: float | None = None) -> list[Path]:
-    """Write one file per MAV into ``out_dir`` (created); returns the files written."""
+def export(path: TimedPath, fmt: str, out_dir: Path, *, altitude: float, dt: float | None = None,
+           scenario=None, flight=None) -> list[Path]:
+    """Write one file per MAV into ``out_dir`` (created), or for ``mcap`` one file of the
+    whole team (needs ``scenario``; ``flight`` adds the flown team); returns the files written."""
     if fmt not in FORMATS:
         raise SwarmpathError(f"--format must be one of {', '.join(FORMATS)} (got {fmt!r})")
     if dt is not None and not dt > 0:
         raise SwarmpathError(f"--dt must be > 0 (got {dt:g})")
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
+    if fmt != "mcap" and flight is not None:
+        raise SwarmpathError("--flight goes with --format mcap only")
+    if fmt == "mcap":
+        from swarmpath.replay.frames import make_replay
+        from swarmpath.replay.mcap import write_mcap
+
+        replay = make_replay(scenario, path, flight=flight, dt=dt or DEFAULT_DT[fmt])
+        return [write_mcap(replay, out_dir / f"{scenario.name}.mcap")]
     if fmt == "crazyswarm":
         tables = crazyswarm_tables(path, altitude)
         texts = [_table_text(t, "Duration," + ",".join(f"{a}^{k}" for a in ("x", "y", "z", "yaw") for k in range(8)))
@@ -59,6 +72,23 @@ def export(path: TimedPath, fmt: str, out_dir: Path, *, altitude: float, dt: flo
     for f, text in zip(files, texts):
         write_atomic(f, text)
     return files
+
+
+def plan_trajectory(plan, checker, *, profile: str | None = None) -> tuple[TimedPath, str]:
+    """The timed trajectory of a plan and its profile's name.
+
+    Without ``profile``, the plan's own ``pieces`` (what ``verify`` certified) where it has
+    them; else the waypoints timed with ``profile`` (default: the plan's meta.timing
+    profile, else smooth).
+    """
+    from swarmpath.timing.parametrise import Piece, parametrise, pieces_to_path
+
+    timing = plan.meta.get("timing", {})
+    if profile is None and plan.pieces:
+        path = pieces_to_path([Piece(float(T), np.asarray(C, dtype=float)) for T, C in plan.pieces])
+        return path, timing.get("fallback") or timing.get("profile", "pieces")
+    profile = profile or timing.get("profile", "smooth")
+    return parametrise(plan.waypoints, checker, profile=profile).path, profile
 
 
 def crazyswarm_tables(path: TimedPath, altitude: float) -> list[np.ndarray]:

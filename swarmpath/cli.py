@@ -295,6 +295,20 @@ def _export(args: argparse.Namespace) -> int:
     return 0
 
 
+def _view(args: argparse.Namespace) -> int:
+    from swarmpath.export import plan_trajectory
+    from swarmpath.replay.frames import make_replay
+    from swarmpath.replay.html import write_page
+
+    scenario, plan, checker = _load_feasible(args)
+    path, profile = plan_trajectory(plan, checker, profile=args.profile)
+    flight = _load_flight_arg(args)
+    meta = {"profile": profile, **({"vehicle": flight.meta.get("vehicle")} if flight is not None else {})}
+    replay = make_replay(scenario, path, flight=flight, dt=args.dt, meta=meta)
+    print(f"wrote {write_page(replay, Path(args.out))}")
+    return 0
+
+
 def _load_flight_arg(args: argparse.Namespace):
     """The flight of ``--flight DIR`` (flight.npz and flight.json of ``swarmpath simulate``), or None."""
     if not getattr(args, "flight", None):
@@ -502,6 +516,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--dt", type=float, help="sample spacing for csv (0.05 s), mrs (0.2 s) and mcap (0.05 s)")
     p.add_argument("--flight", metavar="FLIGHT_DIR", help="mcap: also the flown team (a swarmpath simulate --out folder)")
     p.set_defaults(func=_export)
+
+    p = sub.add_parser("view", help="one self-contained HTML page replaying a plan (and a flight of it)")
+    _scenario_and_plan(p, "plan file")
+    p.add_argument("--out", required=True, metavar="PAGE", help="the HTML file to write")
+    p.add_argument("--flight", metavar="FLIGHT_DIR", help="also the flown team (a swarmpath simulate --out folder)")
+    p.add_argument("--profile", choices=PROFILES, help="default: the plan's own pieces, else meta.timing's profile, else smooth")
+    p.add_argument("--dt", type=float, default=0.05, help="frame spacing, s (0.05)")
+    p.set_defaults(func=_view)
     return parser
 
 

@@ -178,6 +178,10 @@ def _report(args: argparse.Namespace) -> int:
     with open_store(args.db, must_exist=True) as store:
         files = write_report(store, out, trajectory=args.trajectory)
         tables = [summary(store), reliability_summary(store)]
+        if args.html:
+            from swarmpath.replay.report_page import write_html_report
+
+            files.append(write_html_report(store, out, files, trajectory=args.trajectory))
     for header, rows in tables:
         if rows:
             print(" | ".join(header))
@@ -481,6 +485,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("db", help="SQLite results database")
     p.add_argument("--out", required=True, metavar="DIR")
     p.add_argument("--trajectory", type=int, default=0, help="trajectory shown in the Table 5.1 layout (0)")
+    p.add_argument("--html", action="store_true",
+                   help="also DIR/report.html: tables, figures and a replay of that trajectory, self-contained")
     p.set_defaults(func=_report)
 
     p = sub.add_parser("plot", help="draw a plan over its map (PNG)")

@@ -11,7 +11,9 @@ always the same physical MAV).
 
 The thesis tries all ``n!`` assignments; that is kept for small teams. Larger teams start
 from the assignment of least total distance (``scipy.optimize.linear_sum_assignment``)
-and repair it by swapping the targets of MAVs that break separation.
+and repair it by swapping the targets of MAVs that break separation. Neither step
+enumerates every pair for every candidate: the MAV-to-target segments are checked only
+where the assignment looks (lazily), and a swap is scored by the pairs of its two MAVs.
 
 Every rule is decided by :class:`~swarmpath.geometry.feasibility.FeasibilityChecker`;
 permuting the columns of a feasible path keeps it feasible (every rule treats the MAVs
@@ -26,6 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.optimize import linear_sum_assignment
+from scipy.spatial import cKDTree
 
 from swarmpath import metrics
 from swarmpath.geometry.feasibility import FeasibilityChecker
@@ -33,6 +36,8 @@ from swarmpath.geometry.primitives import pair_indices
 
 #: A cost that ``linear_sum_assignment`` accepts for a forbidden MAV-to-target pair, m.
 _FORBIDDEN = 1e9
+#: Least-distance solves with the MAV-to-target table asked lazily before it is asked whole.
+_LAZY_SOLVES = 8
 
 
 @dataclass(frozen=True)
@@ -182,12 +187,56 @@ def _shortcut_assignment(
     # Longest the shortcut may be: the team's length between i and j.
     budget = metrics.length(W[i : j + 1])
     dist = np.linalg.norm(a[:, None, :] - b[None, :, :], axis=-1)  # dist[a, target]
-    # Rules 1 and 2 for every MAV-to-target segment at once.
-    own_ok = checker.mav_motions_valid(np.repeat(a, n, axis=0), np.tile(b, (n, 1))).reshape(n, n)
+    own = _OwnMotions(a, b, checker)
     if n <= exhaustive_up_to:
         perms = np.array(list(itertools.permutations(range(n)))[1:], dtype=int).reshape(-1, n)
-        return _best_valid(perms, a, b, dist, own_ok, budget, checker)
-    return _repaired_assignment(a, b, dist, own_ok, budget, checker, max_repairs=max_repairs)
+        return _best_valid(perms, a, b, dist, own.all(), budget, checker)
+    return _repaired_assignment(a, b, dist, own, budget, checker, max_repairs=max_repairs)
+
+
+class _OwnMotions:
+    """Rules 1 and 2 of MAV-to-target segments ``a[m] -> b[t]``, asked for lazily.
+
+    A large team's assignment search looks at a few entries per MAV of the ``n x n``
+    table; each entry is decided by the checker once and remembered (-1: not asked).
+    """
+
+    def __init__(self, a: np.ndarray, b: np.ndarray, checker: FeasibilityChecker):
+        self.a, self.b, self.checker = a, b, checker
+        n = a.shape[0]
+        self.known = np.full((n, n), -1, dtype=np.int8)
+        self.known[np.arange(n), np.arange(n)] = 1  # the identity's segments passed already
+
+    def __call__(self, m: np.ndarray, t: np.ndarray) -> np.ndarray:
+        """Whether each MAV m may fly straight to target t (broadcast index arrays)."""
+        m, t = np.broadcast_arrays(np.asarray(m), np.asarray(t))
+        ask = self.known[m, t] < 0
+        if ask.any():
+            mm, tt = m[ask], t[ask]
+            self.known[mm, tt] = self.checker.mav_motions_valid(self.a[mm], self.b[tt])
+        return self.known[m, t] == 1
+
+    def all(self) -> np.ndarray:
+        n = self.known.shape[0]
+        return self(np.arange(n)[:, None], np.arange(n)[None, :])
+
+
+def _least_distance(dist: np.ndarray, own: _OwnMotions) -> np.ndarray | None:
+    """The assignment of least total distance among those whose segments all obey rules
+    1 and 2, or None. Solved with only the entries known to fail forbidden, its segments
+    checked, and solved again until they pass: the optimum of a relaxation that turns
+    out feasible is the optimum. After ``_LAZY_SOLVES`` solves the whole table is asked."""
+    n = dist.shape[0]
+    rows = np.arange(n)
+    for attempt in range(_LAZY_SOLVES + 1):
+        if attempt == _LAZY_SOLVES:
+            own.all()
+        _, perm = linear_sum_assignment(np.where(own.known == 0, _FORBIDDEN, dist))
+        if (own.known[rows, perm] == 0).any():
+            return None  # every assignment uses a segment known to fail
+        if own(rows, perm).all():
+            return perm
+    return None
 
 
 def _best_valid(perms, a, b, dist, own_ok, budget, checker) -> np.ndarray | None:
@@ -205,51 +254,75 @@ def _best_valid(perms, a, b, dist, own_ok, budget, checker) -> np.ndarray | None
     return perms[int(np.argmax(ok))] if ok.any() else None
 
 
-def _repaired_assignment(a, b, dist, own_ok, budget, checker, *, max_repairs: int) -> np.ndarray | None:
+def _repaired_assignment(a, b, dist, own, budget, checker, *, max_repairs: int) -> np.ndarray | None:
     """Least-distance assignment, then greedy swaps of targets between MAVs that collide.
 
     Each round proposes, for every pair that breaks separation along the segment, the
     swap of the two MAVs' targets and the swaps of each with its nearest other MAVs,
     keeps the proposal with the fewest separation failures (then the shortest), and
-    stops when the checker passes it or no proposal helps.
+    stops when the checker passes it or no proposal helps. A swap changes only the
+    pairs of its two MAVs, so a proposal's failures are the round's less those of its
+    two MAVs plus theirs after the swap: ``2 n`` pair checks per proposal, not all pairs.
     """
     n = a.shape[0]
-    rows, cols = linear_sum_assignment(np.where(own_ok, dist, _FORBIDDEN))
-    perm = cols[np.argsort(rows)]
-    if not own_ok[np.arange(n), perm].all():
+    perm = _least_distance(dist, own)
+    if perm is None:
         return None
     I, J = pair_indices(n)
-    near = np.argsort(np.linalg.norm(a[:, None] - a[None], axis=-1), axis=1)[:, 1:4]
-
-    def failures(P: np.ndarray) -> np.ndarray:
-        Q1 = b[P]  # (K, n, 2)
-        ok = checker.pair_motions_valid(a[I][None], Q1[:, I], a[J][None], Q1[:, J])
-        return (~ok).sum(axis=1)
-
+    near = cKDTree(a).query(a, k=min(4, n))[1][:, 1:]  # each MAV's nearest others
     best = None
     for _ in range(max_repairs + 1):
         cost = dist[np.arange(n), perm].sum()
         if cost <= budget and checker.is_valid_motion(a, b[perm]):
             best = perm
             break
-        bad = np.flatnonzero(~checker.pair_motions_valid(a[I], b[perm][I], a[J], b[perm][J]))
+        pair_bad = ~checker.pair_motions_valid(a[I], b[perm][I], a[J], b[perm][J])
+        bad = np.flatnonzero(pair_bad)
         if bad.size == 0:
             break  # localization alone fails: swaps of colliding MAVs do not address it
         swaps = {(int(I[p]), int(J[p])) for p in bad}
         for m in np.unique(np.concatenate([I[bad], J[bad]])):
-            swaps.update((min(int(m), int(o)), max(int(m), int(o))) for o in near[m])
-        swaps = sorted(swaps)
-        proposals = np.repeat(perm[None], len(swaps), axis=0)
-        for k, (x, y) in enumerate(swaps):
-            proposals[k, [x, y]] = perm[[y, x]]
-        valid_own = own_ok[np.arange(n), proposals].all(axis=1)
-        proposals = proposals[valid_own]
-        if proposals.shape[0] == 0:
+            swaps.update((min(int(m), int(o)), max(int(m), int(o))) for o in near[m] if o != m)
+        X, Y = np.array(sorted(swaps)).T
+        keep = own(X, perm[Y]) & own(Y, perm[X])
+        X, Y = X[keep], Y[keep]
+        if X.size == 0:
             break
-        fails = failures(proposals)
+        proposals = np.repeat(perm[None], X.size, axis=0)
+        proposals[np.arange(X.size), X], proposals[np.arange(X.size), Y] = perm[Y], perm[X]
+        fails = _swap_failures(a, b, perm, pair_bad, X, Y, checker)
         costs = dist[np.arange(n), proposals].sum(axis=1)
         k = int(np.lexsort((costs, fails))[0])
         if fails[k] >= bad.size:
             break
         perm = proposals[k]
     return best
+
+
+def _swap_failures(a, b, perm, pair_bad, X, Y, checker) -> np.ndarray:
+    """Separation failures of ``perm`` with the targets of MAVs X[k] and Y[k] swapped, (K,)."""
+    n = a.shape[0]
+    bad_of = np.zeros(n, dtype=int)  # failing pairs each MAV is in
+    I, J = pair_indices(n)
+    np.add.at(bad_of, I[pair_bad], 1)
+    np.add.at(bad_of, J[pair_bad], 1)
+    both = pair_bad[_pair_index(np.minimum(X, Y), np.maximum(X, Y), n)]
+    before = bad_of[X] + bad_of[Y] - both
+    # After the swap: the pairs (m, o) for m in {X, Y}, every o (o = m left out, and
+    # the pair (X, Y) counted once, in X's row).
+    K = X.size
+    T = np.repeat(b[perm][None], K, axis=0)  # (K, n, 2) targets
+    T[np.arange(K), X], T[np.arange(K), Y] = b[perm[Y]], b[perm[X]]
+    M = np.stack([X, Y], axis=1)  # (K, 2)
+    rows = np.arange(K)[:, None]
+    ok = checker.pair_motions_valid(a[M][:, :, None], T[rows, M][:, :, None], a[None, None], T[:, None])  # (K, 2, n)
+    count = ~ok
+    others = np.arange(n)[None, None]
+    count &= others != M[:, :, None]
+    count[:, 1] &= others[0] != X[:, None]
+    return np.count_nonzero(pair_bad) - before + count.sum(axis=(1, 2))
+
+
+def _pair_index(i: np.ndarray, j: np.ndarray, n: int) -> np.ndarray:
+    """Position of the pairs ``i < j`` in :func:`~swarmpath.geometry.primitives.pair_indices`."""
+    return i * n - i * (i + 1) // 2 + (j - i - 1)

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import math
+import sys
+import types
 from dataclasses import asdict
 from pathlib import Path
 
@@ -65,3 +67,19 @@ def report(scenario: Scenario, plan: Plan, checker: FeasibilityChecker | None = 
         "samples": 0 if plan.samples_t is None else int(plan.samples_t.shape[0]),
         "duration": None if plan.times is None else float(plan.times[-1]),
     }
+
+
+class _VerifyModule(types.ModuleType):
+    """This module, callable as the API's :func:`swarmpath.api.verify`.
+
+    ``swarmpath.verify`` names both this module and the API function; importing the
+    module rebinds the package attribute to it, so the module itself answers the call.
+    """
+
+    def __call__(self, scenario: Scenario, plan, *, with_margins: bool = False) -> dict:
+        from swarmpath.api import verify
+
+        return verify(scenario, plan, with_margins=with_margins)
+
+
+sys.modules[__name__].__class__ = _VerifyModule

@@ -1,0 +1,91 @@
+"""The Python API (docs/api.md): the example script runs, each function returns its stage's
+result type and agrees with the command it wraps, and ``import swarmpath`` stays light."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import swarmpath
+from conftest import ROOT, scenario_dict
+from swarmpath.pipeline import RunResult
+from swarmpath.scenario.io import load_plan
+from swarmpath.timing.parametrise import TimingResult
+
+CORRIDOR = ROOT / "swarmpath" / "scenarios" / "corridor.yaml"
+EXAMPLE = ROOT / "swarmpath" / "examples" / "corridor-plan.json"
+
+
+def test_import_is_light():
+    code = ("import sys, swarmpath; heavy = ('numpy', 'scipy', 'shapely', 'yaml', 'swarmpath.api', 'swarmpath.pipeline');"
+            " print([m for m in heavy if m in sys.modules])")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"
+
+
+def test_example_script_runs(tmp_path):
+    out = subprocess.run([sys.executable, str(ROOT / "examples" / "plan_corridor.py"), str(tmp_path)],
+                         capture_output=True, text=True, cwd=tmp_path, timeout=600)
+    assert out.returncode == 0, out.stderr
+    assert "feasible: True" in out.stdout and "minimised" in out.stdout
+    scenario = swarmpath.load_scenario("corridor")
+    plan = load_plan(tmp_path / "plan.json", scenario)
+    assert plan.pieces and plan.meta["timing"]["profile"] == "blend"
+    assert swarmpath.verify(scenario, plan)["feasible"]
+    assert (tmp_path / "page.html").stat().st_size > 10_000
+    assert (tmp_path / "corridor.mcap").exists() or "foxglove-sdk" in out.stdout
+
+
+def test_load_scenario_from_name_path_and_mapping():
+    assert swarmpath.load_scenario("corridor").name == "corridor"
+    assert swarmpath.load_scenario(CORRIDOR).n == 3
+    assert swarmpath.load_scenario(scenario_dict()).name == "box"
+    with pytest.raises(swarmpath.SwarmpathError, match="no such scenario"):
+        swarmpath.load_scenario("atlantis")
+    with pytest.raises(swarmpath.SwarmpathError, match="constraints.max_range"):
+        swarmpath.load_scenario(scenario_dict(constraints={"max_range": 0.1}))
+
+
+def test_verify_and_time_agree_with_the_commands(tmp_path):
+    scenario = swarmpath.load_scenario(CORRIDOR)
+    plan = load_plan(EXAMPLE, scenario)
+    cli = subprocess.run([sys.executable, "-m", "swarmpath", "verify", str(CORRIDOR), str(EXAMPLE), "--json"],
+                         capture_output=True, text=True)
+    report = swarmpath.verify(scenario, plan)
+    assert json.loads(cli.stdout) == json.loads(json.dumps(report))
+    # the module swarmpath.verify keeps working beside the function of the same name
+    import swarmpath.verify as module
+
+    assert swarmpath.verify is module and module.report(scenario, plan)["length"] == report["length"]
+
+    timed = swarmpath.time(scenario, plan.waypoints, profile="stop")
+    assert isinstance(timed, swarmpath.TimedPlan) and isinstance(timed.timing, TimingResult)
+    subprocess.run([sys.executable, "-m", "swarmpath", "time", str(CORRIDOR), str(EXAMPLE), "--profile", "stop",
+                    "--out", str(tmp_path / "timed.json")], check=True, capture_output=True)
+    by_cli = load_plan(tmp_path / "timed.json", scenario)
+    assert np.allclose(timed.plan.times, by_cli.times) and np.allclose(timed.plan.samples_positions, by_cli.samples_positions)
+    assert timed.durations["stop"] == pytest.approx(timed.timing.duration)
+    assert swarmpath.verify(scenario, timed)["feasible"]
+    with pytest.raises(swarmpath.SwarmpathError, match=r"shape \(r, 3, 2\)"):
+        swarmpath.time(scenario, np.zeros((4, 2, 2)))
+
+
+def test_run_returns_the_pipeline_result():
+    scenario = swarmpath.load_scenario(scenario_dict())
+    result = swarmpath.run(scenario, seed=3, smoothing=swarmpath.SmoothingConfig(shortcut_iterations=50))
+    assert isinstance(result, RunResult) and [s.name for s in result.stages] == ["raw", "shortcut", "minimised"]
+    assert np.array_equal(result.final.W[0], scenario.team.start)
+    assert swarmpath.verify(scenario, result)["feasible"]
+
+
+@pytest.mark.slow
+def test_simulate_returns_flight_and_report():
+    pytest.importorskip("rotorpy")
+    scenario = swarmpath.load_scenario(CORRIDOR)
+    timed = swarmpath.time(scenario, load_plan(EXAMPLE, scenario), profile="blend")
+    sim = swarmpath.simulate(scenario, timed, seed=2, t_extra=0.5)
+    assert sim.flight.positions.shape[1:] == (3, 3) and sim.report.feasible
+    planned = timed.timing.path.evaluate(sim.flight.t)
+    assert np.abs(sim.flight.planned[..., :2] - planned).max() < 1e-9  # the plan's own pieces were flown

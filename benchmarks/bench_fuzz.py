@@ -12,7 +12,7 @@ give it back), planned, shortcut and minimised once with the pipeline's stages
 * ``internal error``: a ``SwarmpathError`` saying ``internal error`` (a stage certified
   a path or samples that broke a rule);
 * ``infeasible``: the certification found a violation in what the pipeline returned;
-* ``traceback``: any other exception; ``timeout``: the case ran out of ``--timeout``.
+* ``traceback``: any other exception; ``timeout``: the case ran out of ``--timeout`` (CPU seconds).
 
 ``--full`` runs ``pipeline.run`` and ``verify.report`` instead, lower bounds included:
 their visibility graph grows with the square of the obstacle corners, minutes on maps of
@@ -139,8 +139,8 @@ def run_case(mapping: dict, seed: int, *, profiles=PROFILES, timeout_s: float = 
     family = mapping["name"].rsplit("-", 1)[0]
     out = lambda profile, kind, message="", **kw: Outcome(family, seed, profile, kind, message, **kw)  # noqa: E731
     if timeout_s:
-        signal.signal(signal.SIGALRM, _alarm)
-        signal.setitimer(signal.ITIMER_REAL, timeout_s)
+        signal.signal(signal.SIGPROF, _alarm)
+        signal.setitimer(signal.ITIMER_PROF, timeout_s)  # CPU time: load elsewhere does not time a case out
     try:
         t0 = time.perf_counter()
         try:
@@ -178,7 +178,7 @@ def run_case(mapping: dict, seed: int, *, profiles=PROFILES, timeout_s: float = 
         return [out(p, "timeout", f"over {timeout_s:g} s") for p in (["plan"] if plan_only else profiles)]
     finally:
         if timeout_s:
-            signal.setitimer(signal.ITIMER_REAL, 0)
+            signal.setitimer(signal.ITIMER_PROF, 0)
 
 
 def _task(args) -> list[Outcome]:
@@ -231,7 +231,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--bounds", type=float, nargs=2, metavar=("W", "H"), help="every map W x H m instead")
     parser.add_argument("--mavs", type=int, nargs=2, default=(2, 12), help="team size range")
     parser.add_argument("--workers", type=int, default=1, help="processes (1: inline)")
-    parser.add_argument("--timeout", type=float, default=300.0, help="seconds per case (0: none)")
+    parser.add_argument("--timeout", type=float, default=300.0, help="CPU seconds per case (0: none)")
     parser.add_argument("--dump", metavar="DIR", help="write the scenario of every failing case here")
     parser.add_argument("--scenario", nargs="+", metavar="SCENARIO",
                         help="instead of generated maps: these scenario files or bundled names, --cases seeds each")

@@ -71,6 +71,7 @@ def _run(args: argparse.Namespace) -> int:
         "stages": stages,
         "safety": {k: getattr(scenario.safety, k) for k in SAFETY_KEYS},
         "lower_bound": result.lower_bound,
+        "lower_bound_ideal_end": result.lower_bound_ideal_end,
         "coverage": metrics.coverage(scenario, final[-1]),
         "coverage_value": metrics.coverage_value(scenario, final[-1]),
         "raw_path": result.stage("raw").W,

@@ -61,6 +61,7 @@ class RunResult:
     stages: tuple[Stage, ...]
     lower_bound: float
     tree: tuple[np.ndarray, np.ndarray]
+    lower_bound_ideal_end: float | None = None
 
     @property
     def final(self) -> Stage:
@@ -126,8 +127,10 @@ def run(scenario: Scenario, *, seed: int = 0, planner_options: dict | None = Non
                 {"iterations": planned.iterations, "nodes": planned.nodes, "checks": planned.checks,
                  "status": planned.status.name})
     stages = (raw, *smooth_stages(planned.W, checker, seed=seed + 1, config=smoothing))
-    bound = metrics.lower_bound(scenario, stages[-1].W, paths=ShortestPaths(scenario))
-    return RunResult(stages, bound, (planned.tree_nodes, planned.tree_parent))
+    paths = ShortestPaths(scenario)
+    bound = metrics.lower_bound(scenario, stages[-1].W, paths=paths)
+    ideal = metrics.lower_bound_ideal_end(scenario, stages[-1].W, paths=paths)
+    return RunResult(stages, bound, (planned.tree_nodes, planned.tree_parent), ideal)
 
 
 def _certify(checker: FeasibilityChecker, W: np.ndarray, stage: str) -> None:
@@ -137,12 +140,21 @@ def _certify(checker: FeasibilityChecker, W: np.ndarray, stage: str) -> None:
 
 
 def summary_table(result: RunResult) -> str:
-    """Stage, configurations, length, ratio to raw, ratio to lower bound, time."""
+    """Stage, configurations, length, ratios to raw and to both lower bounds, time.
+
+    ``/ bound`` judges the path to the final path's own end, ``/ ideal`` (the ideal-end
+    bound, FORMATS.md) the choice of end and route too; ``-`` where a bound is undefined.
+    """
     raw = result.stages[0].length
-    lb = result.lower_bound
-    lines = [f"{'stage':10s} {'configs':>7s} {'length m':>10s} {'/ raw':>7s} {'/ bound':>8s} {'time s':>8s}"]
+    lb, ideal = result.lower_bound, result.lower_bound_ideal_end
+
+    def ratio(length: float, bound: float | None) -> str:
+        return f"{length / bound:8.3f}" if bound is not None and np.isfinite(bound) and bound > 0 else f"{'-':>8s}"
+
+    lines = [f"{'stage':10s} {'configs':>7s} {'length m':>10s} {'/ raw':>7s} {'/ bound':>8s} {'/ ideal':>8s} {'time s':>8s}"]
     for s in result.stages:
-        ratio_lb = f"{s.length / lb:8.3f}" if np.isfinite(lb) and lb > 0 else f"{'-':>8s}"
-        lines.append(f"{s.name:10s} {s.configurations:7d} {s.length:10.2f} {s.length / raw:7.3f} {ratio_lb} {s.time_s:8.3f}")
+        lines.append(f"{s.name:10s} {s.configurations:7d} {s.length:10.2f} {s.length / raw:7.3f} "
+                     f"{ratio(s.length, lb)} {ratio(s.length, ideal)} {s.time_s:8.3f}")
     lines.append(f"{'bound':10s} {'':7s} {lb:10.2f}")
+    lines.append(f"{'ideal end':10s} {'':7s} " + (f"{ideal:10.2f}" if ideal is not None else f"{'none':>10s}"))
     return "\n".join(lines)

@@ -21,6 +21,15 @@ def _median_iqr(values) -> str:
     return f"{med:.3f} [{q1:.3f}, {q3:.3f}]"
 
 
+def _ratio(length, bound) -> float | None:
+    """length / bound, None where the bound is missing (older rows, or no ideal end)."""
+    return length / bound if bound else None
+
+
+def _fixed(value: float | None) -> str:
+    return "-" if value is None else f"{value:.4f}"
+
+
 def _write_table(out: Path, stem: str, header: list[str], rows: list[list], title: str) -> list[Path]:
     buf = io.StringIO()
     csv.writer(buf).writerows([header, *rows])
@@ -42,7 +51,7 @@ def runs_of(store: Store, eid: int) -> list:
 def summary(store: Store) -> tuple[list[str], list[list]]:
     """Per experiment: counts and median [IQR] of the thesis's figures."""
     header = ["scenario", "experiment", "trajectories", "runs", "failed", "feasible",
-              "minimised / original", "length / lower bound", "configurations after shortcut",
+              "minimised / original", "length / lower bound", "length / ideal-end bound", "configurations after shortcut",
               "minimising time s"]
     rows = []
     for e in smoothing_experiments(store):
@@ -55,6 +64,7 @@ def summary(store: Store) -> tuple[list[str], list[list]]:
             f"{sum(r['feasible'] for r in runs)}/{len(runs)}",
             _median_iqr(r["minimised_length"] / r["original_length"] for r in runs),
             _median_iqr(r["minimised_length"] / r["lower_bound"] if r["lower_bound"] else None for r in runs),
+            _median_iqr(_ratio(r["minimised_length"], r["lower_bound_ideal_end"]) for r in runs),
             _median_iqr(r["shortcut_configurations"] for r in runs),
             _median_iqr(r["minimising_time"] for r in runs),
         ])
@@ -64,9 +74,10 @@ def summary(store: Store) -> tuple[list[str], list[list]]:
 def table_51(store: Store, eid: int, trajectory: int) -> tuple[list[str], list[list]]:
     """The thesis's Table 5.1 for one trajectory: one row per repeat."""
     header = ["repeat", "original length m", "configurations after shortcut", "minimising time s", "minimised length m",
-              "length / lower bound"]
+              "length / lower bound", "length / ideal-end bound"]
     rows = [[r["repeat"], f"{r['original_length']:.2f}", r["shortcut_configurations"], f"{r['minimising_time']:.4f}",
-             f"{r['minimised_length']:.2f}", f"{r['minimised_length'] / r['lower_bound']:.4f}" if r["lower_bound"] else "-"]
+             f"{r['minimised_length']:.2f}", f"{r['minimised_length'] / r['lower_bound']:.4f}" if r["lower_bound"] else "-",
+             _fixed(_ratio(r["minimised_length"], r["lower_bound_ideal_end"]))]
             for r in runs_of(store, eid) if r["trajectory"] == trajectory]
     return header, rows
 

@@ -84,6 +84,7 @@ def smooth_task(scenario_text: str, label: str, raw_path: str, seed: int, smooth
     """Worker: shortcut and minimise one raw path; a row of the ``runs`` table (without keys)."""
     from swarmpath import metrics
     from swarmpath.geometry.feasibility import FeasibilityChecker
+    from swarmpath.geometry.visibility import ShortestPaths
     from swarmpath.pipeline import planning_checker, smooth_stages
     from swarmpath.scenario.io import scenario_from_text
 
@@ -96,6 +97,7 @@ def smooth_task(scenario_text: str, label: str, raw_path: str, seed: int, smooth
     except SwarmpathError as exc:
         return {"status": "failed", "message": str(exc)}
     final = best.W
+    paths = ShortestPaths(scenario)  # the rules as written, for both bounds
     return {
         "status": "ok",
         "original_length": metrics.length(W),
@@ -104,7 +106,8 @@ def smooth_task(scenario_text: str, label: str, raw_path: str, seed: int, smooth
         "shortcut_length": short.length,
         "minimised_configurations": best.configurations,
         "minimised_length": best.length,
-        "lower_bound": metrics.lower_bound(scenario, final),
+        "lower_bound": metrics.lower_bound(scenario, final, paths=paths),
+        "lower_bound_ideal_end": metrics.lower_bound_ideal_end(scenario, final, paths=paths),
         "coverage": metrics.coverage(scenario, final[-1]),
         "coverage_value": metrics.coverage_value(scenario, final[-1]),
         "feasible": int(FeasibilityChecker(scenario).is_valid_path(final)),  # certified afresh

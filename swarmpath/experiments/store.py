@@ -71,6 +71,7 @@ CREATE TABLE IF NOT EXISTS runs (
     minimised_configurations INTEGER,
     minimised_length REAL,
     lower_bound REAL,
+    lower_bound_ideal_end REAL,
     coverage REAL,
     coverage_value REAL,
     feasible INTEGER,
@@ -109,6 +110,12 @@ CREATE TABLE IF NOT EXISTS flights (
 """
 
 
+#: Columns added since the first schema, per table: (name, SQL type). A database made
+#: before them gets them on opening (NULL in old rows), so it stays readable and writable.
+ADDED_COLUMNS = {
+    "runs": (("lower_bound_ideal_end", "REAL"),),
+}
+
 BUSY_TIMEOUT_S = 60.0  # how long a batch waits for the others before giving up on the database
 
 
@@ -139,10 +146,20 @@ def connect(path: Path) -> sqlite3.Connection:
                     raise
             time.sleep(delay * random.uniform(0.5, 1.5))  # jitter: openers that collided do not retry in step
             delay = min(2 * delay, 0.2)
-        # One write transaction for the whole schema: BEGIN IMMEDIATE takes the write lock
-        # up front (waiting for it, busy timeout), so no opener sees a half-made schema and
-        # none needs to upgrade a read lock midway. Closing on error rolls it back.
-        db.executescript(f"BEGIN IMMEDIATE; {SCHEMA} COMMIT;")
+        # One write transaction for the whole schema and its migration: BEGIN IMMEDIATE
+        # takes the write lock up front (waiting for it, busy timeout), so no opener sees a
+        # half-made schema, none needs to upgrade a read lock midway, and the columns one
+        # opener finds missing are still missing when it adds them. Closing on error rolls it back.
+        db.execute("BEGIN IMMEDIATE")
+        for statement in SCHEMA.split(";"):
+            if statement.strip():
+                db.execute(statement)
+        for table, columns in ADDED_COLUMNS.items():
+            have = {row[1] for row in db.execute(f"PRAGMA table_info({table})")}
+            for name, kind in columns:
+                if name not in have:
+                    db.execute(f"ALTER TABLE {table} ADD COLUMN {name} {kind}")
+        db.execute("COMMIT")
     except BaseException:
         db.close()
         raise

@@ -12,7 +12,7 @@ EXPECTED_UPDATE_SIGNATURE = ["self", "t"]
 KEYS = {"x": (3,), "x_dot": (3,), "x_ddot": (3,), "x_dddot": (3,), "x_ddddot": (3,), "yaw": (), "yaw_dot": (), "yaw_ddot": ()}
 
 
-@pytest.mark.parametrize("profile", [p for p in PROFILES if p != "blend"])
+@pytest.mark.parametrize("profile", [p for p in PROFILES if p not in ("blend", "snap")])  # these need a checker
 def test_mav_trajectory_has_rotorpy_interface(profile):
     W = seg([[0, 0], [1, 0]], [[4, 3], [5, 3]], [[8, 3], [9, 3]])
     path = parametrise(W, profile=profile, max_speed=2, max_acceleration=1).path

@@ -16,8 +16,10 @@ dynamics is re-implemented here. They differ in how the work is laid out:
   same classic RK4 step), so both engines solve the same discrete system and agree to
   round-off.
 
-The controller always gets the nominal vehicle parameters; the vehicle model gets the
-true (disturbed) mass. The control is held over a simulation step (100 Hz, RotorPy's
+The controller (``CONTROLLERS``: RotorPy's ``SE3Control`` as it is, ``plain``, or fed the
+whole reference, ``feedforward``, plus integral action, ``integral``; see
+:mod:`swarmpath.simulation.control`) always gets the nominal vehicle parameters; the
+vehicle model gets the true (disturbed) mass. The control is held over a simulation step (100 Hz, RotorPy's
 default rate); the hummingbird's motors (5 ms time constant) need two RK4 sub-steps per
 control step to be integrated accurately (6e-5 m from tight RK45 instead of 4e-3 m).
 """
@@ -37,6 +39,11 @@ VEHICLES = ("crazyflie", "hummingbird")
 #: RK4 sub-steps per control step, by vehicle (see the module docstring).
 SUBSTEPS = {"crazyflie": 1, "hummingbird": 2}
 ENGINES = ("auto", "per-mav", "batched")
+#: plain: RotorPy's SE3Control fed position, velocity and acceleration (RotorPy's own use);
+#: feedforward: also drag, and body rates and angular accelerations from jerk and snap;
+#: integral: feedforward plus integral action with anti-windup (the default).
+CONTROLLERS = ("plain", "feedforward", "integral")
+DEFAULT_CONTROLLER = "integral"
 #: RotorPy declares a vehicle out of control beyond these (simulate.py's safety exits).
 MAX_SPEED = 100.0  # m/s
 MAX_POSITION_ERROR = 20.0  # m
@@ -146,7 +153,8 @@ class Mission:
 
     t (m,) s, shared time grid, dt apart; flat: dict of (m, n, 3) flat outputs x, x_dot,
     x_ddot, x_dddot, x_ddddot (m, m/s, ...; yaw held at 0); start (B, 3) m, true start
-    positions; mass_factor (B,), true over nominal mass; wind (m, B, 3) m/s; vehicle name.
+    positions; mass_factor (B,), true over nominal mass; wind (m, B, 3) m/s; vehicle name;
+    controller, one of ``CONTROLLERS``.
     """
 
     t: np.ndarray
@@ -155,6 +163,7 @@ class Mission:
     mass_factor: np.ndarray
     wind: np.ndarray
     vehicle: str
+    controller: str = DEFAULT_CONTROLLER
 
     @property
     def n(self) -> int:
@@ -195,11 +204,27 @@ def _initial_state(params: dict, x0: np.ndarray) -> dict:
     }
 
 
+def check_controller(controller: str) -> str:
+    if controller not in CONTROLLERS:
+        raise SwarmpathError(f"controller must be one of {', '.join(CONTROLLERS)} (got {controller!r})")
+    return controller
+
+
+def make_controller(controller: str, nominal: dict):
+    """A fresh controller of kind ``controller`` for one MAV-flight (the integral is state)."""
+    require_rotorpy()
+    from swarmpath.simulation.control import Integral, TrackingControl
+
+    check_controller(controller)
+    return TrackingControl(nominal, feedforward=controller != "plain",
+                           integral=Integral() if controller == "integral" else None)
+
+
 def fly_per_mav(mission: Mission, *, mavs: np.ndarray | None = None) -> Flown:
     """Fly the MAV-flights ``mavs`` (default all B) one after another; see the module docstring."""
     Multirotor, SE3Control, _, _ = require_rotorpy()
     nominal = vehicle_params(mission.vehicle)
-    controller = SE3Control(nominal)  # stateless: one serves every MAV
+    plain = SE3Control(nominal) if mission.controller == "plain" else None  # stateless: serves every MAV
     substeps = SUBSTEPS[mission.vehicle]
     t, n, dt = mission.t, mission.n, mission.dt
     h = dt / substeps
@@ -219,6 +244,7 @@ def fly_per_mav(mission: Mission, *, mavs: np.ndarray | None = None) -> Flown:
         flats = [mission.flat[key][:, i] for key in FLAT_KEYS]
         wind = mission.wind[:, b]
         X[0, col], V[0, col] = state["x"], state["v"]
+        controller = plain or make_controller(mission.controller, nominal)
         for k in range(m - 1):
             flat = dict(zip(FLAT_KEYS, (a[k] for a in flats)), **yaw)
             try:
@@ -308,7 +334,13 @@ def _fly_batched(mission, torch, BatchedMultirotor, BatchedMultirotorParams, Bat
     state = {k: torch.from_numpy(np.stack([s[k] for s in states])).double() for k in states[0]}
     vehicle = BatchedMultirotor(true_params, B, state, device, control_abstraction="cmd_motor_speeds",
                                 aero=True, integrator="rk4")
-    controller = BatchedSE3Control(nominal_params, B, device)
+    if mission.controller == "plain":
+        controller = BatchedSE3Control(nominal_params, B, device)
+    else:
+        from swarmpath.simulation.control import Integral, batched_controller
+
+        controller = batched_controller(nominal_params, B, device,
+                                        integral=Integral() if mission.controller == "integral" else None)
     mav_of = np.tile(np.arange(n), B // n)
     wind = torch.from_numpy(np.ascontiguousarray(mission.wind))  # (m, B, 3)
     zeros = torch.zeros(B, dtype=torch.double)

@@ -50,7 +50,7 @@ def flat_outputs(path, t: np.ndarray, altitude: float) -> dict:
 
 def simulate_team(scenario, timed_path, *, vehicle: str = "crazyflie", disturbance: Disturbance | None = None,
                   rng: np.random.Generator | None = None, dt: float = DEFAULT_DT, t_extra: float = DEFAULT_T_EXTRA,
-                  engine: str = "auto", workers: int = 1) -> Flight:
+                  engine: str = "auto", workers: int = 1, controller: str = adapter.DEFAULT_CONTROLLER) -> Flight:
     """Fly the team through ``timed_path`` with RotorPy and return what was flown.
 
     Parameters
@@ -64,6 +64,8 @@ def simulate_team(scenario, timed_path, *, vehicle: str = "crazyflie", disturban
     t_extra : s, hover time simulated after the plan's end
     engine : 'auto' | 'per-mav' | 'batched' (see :mod:`swarmpath.simulation.rotorpy_adapter`)
     workers : processes for the per-MAV engine (MAVs split between them)
+    controller : 'plain' | 'feedforward' | 'integral' (default), see
+        :mod:`swarmpath.simulation.control`
 
     Raises
     ------
@@ -73,12 +75,13 @@ def simulate_team(scenario, timed_path, *, vehicle: str = "crazyflie", disturban
     """
     return simulate_teams(scenario, timed_path, [disturbance or Disturbance()], vehicle=vehicle,
                           rngs=[rng if rng is not None else np.random.default_rng(0)], dt=dt, t_extra=t_extra,
-                          engine=engine, workers=workers)[0]
+                          engine=engine, workers=workers, controller=controller)[0]
 
 
 def simulate_teams(scenario, timed_path, disturbances: Sequence[Disturbance], *, vehicle: str = "crazyflie",
                    rngs: Sequence[np.random.Generator], dt: float = DEFAULT_DT, t_extra: float = DEFAULT_T_EXTRA,
-                   engine: str = "auto", workers: int = 1, threads: int | None = None) -> list[Flight]:
+                   engine: str = "auto", workers: int = 1, threads: int | None = None,
+                   controller: str = adapter.DEFAULT_CONTROLLER) -> list[Flight]:
     """Fly the same plan once per disturbance (with its own rng): Monte Carlo in one go.
 
     The flights are independent, so they are simulated together: with the batched engine
@@ -88,6 +91,7 @@ def simulate_teams(scenario, timed_path, disturbances: Sequence[Disturbance], *,
     adapter.require_rotorpy()
     if vehicle not in adapter.VEHICLES:
         raise SwarmpathError(f"vehicle must be one of {', '.join(adapter.VEHICLES)} (got {vehicle!r})")
+    adapter.check_controller(controller)
     if not 0.001 <= dt <= 0.02:
         raise SwarmpathError(f"dt must be in [0.001, 0.02] s (got {dt:g})")
     if not 0 <= t_extra <= 60:
@@ -111,7 +115,7 @@ def simulate_teams(scenario, timed_path, disturbances: Sequence[Disturbance], *,
         phases.append(d.gust_phases(n, rng))
         winds.append(adapter.wind_series(d, t, phases[-1]))
     mission = adapter.Mission(t=t, flat=flat, start=np.concatenate(starts), mass_factor=np.concatenate(masses),
-                              wind=np.concatenate(winds, axis=1), vehicle=vehicle)
+                              wind=np.concatenate(winds, axis=1), vehicle=vehicle, controller=controller)
     chosen = adapter.choose_engine(engine, mission.B)
     if chosen == "batched":
         flown = adapter.fly_batched(mission, threads=threads)
@@ -121,7 +125,7 @@ def simulate_teams(scenario, timed_path, disturbances: Sequence[Disturbance], *,
     flights = []
     for r, d in enumerate(disturbances):
         cols = slice(r * n, (r + 1) * n)
-        meta = {"vehicle": vehicle, "engine": chosen, "dt": dt, "t_extra": t_extra, "altitude": altitude,
+        meta = {"vehicle": vehicle, "controller": controller, "engine": chosen, "dt": dt, "t_extra": t_extra, "altitude": altitude,
                 "plan_duration": timed_path.duration, "disturbance": d.to_dict(), "mass_factor": masses[r].tolist(), "gust_phase": phases[r].tolist(),
                 "start_offset": (starts[r][:, :2] - flat["x"][0][:, :2]).tolist(), "batch": len(disturbances),
                 "wall_time_s": wall / len(disturbances)}

@@ -75,11 +75,15 @@ THROUGH_SHAPES: tuple[float, ...] = (BANG, CUBIC)
 
 @dataclass(frozen=True)
 class BlendResult:
+    """The blended trajectory; times (r,) at (or mid-way round) each waypoint, s; corner
+    counts; speeds (r,), each corner's speed (of the longest segment), m/s, 0 at a stop."""
+
     path: TimedPath
     times: np.ndarray
     n_shrunk: int
     n_stops: int
     n_through: int
+    speeds: np.ndarray | None = None
 
 
 def _norms(x: np.ndarray) -> np.ndarray:
@@ -162,13 +166,17 @@ class _Corners:
         return np.maximum(self.L - d[:-1] - d[1:], 0.0)
 
 
-def blend(W: np.ndarray, checker, *, v: float, a: float) -> BlendResult:
-    """Blend the corners of the certified path W (r, n, 2); see the module docstring."""
+def blend(W: np.ndarray, checker, *, v: float, a: float, stops=()) -> BlendResult:
+    """Blend the corners of the certified path W (r, n, 2); see the module docstring.
+
+    stops: indices of configurations the team must stop at (for :mod:`swarmpath.timing.snap`).
+    """
     corners = _Corners(W, v, a)
     r, n = W.shape[:2]
     through = np.zeros((r, n), dtype=bool)
     shrink = np.zeros(r, dtype=int)
     scale = np.ones(r)  # halvings applied to a corner's speed
+    scale[list(stops)] = 0.0
     while True:
         style = _style(corners, through)
         u = corners.reachable(through, style, corners.top_speed(through, style) * scale)
@@ -179,7 +187,7 @@ def blend(W: np.ndarray, checker, *, v: float, a: float) -> BlendResult:
             path = pieces_to_path(pieces)
             flown = u > 0
             return BlendResult(path, times, int((shrink > 0).sum()), int((~flown[1:-1]).sum()),
-                               int((through.any(axis=1) & flown)[1:-1].sum()))
+                               int((through.any(axis=1) & flown)[1:-1].sum()), u)
         for k, offenders in failing.items():
             cut = [i for i in offenders if not through[k, i]] or ([] if offenders else list(np.flatnonzero(~through[k])))
             if cut:

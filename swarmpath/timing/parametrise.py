@@ -12,6 +12,8 @@ bind for the whole team. Profiles:
 - ``smooth``: rest to rest with the minimum-jerk quintic ``s = 10u^3 - 15u^4 + 6u^5``,
   acceleration continuous everywhere; the default for flying.
 - ``blend``: through waypoints without stopping (:mod:`swarmpath.timing.blend`).
+- ``snap``: ``blend`` mollified, continuous snap everywhere (:mod:`swarmpath.timing.snap`);
+  the profile to fly: a controller can be handed its jerk and snap.
 """
 
 from __future__ import annotations
@@ -24,6 +26,7 @@ import numpy as np
 
 from swarmpath.errors import SwarmpathError
 from swarmpath.timing.blend import blend
+from swarmpath.timing.snap import snap
 from swarmpath.timing.pieces import HOVER_S, ORDER, Piece, pieces_to_path, progress_piece, segment_lengths  # noqa: F401 (re-exported)
 from swarmpath.timing.trajectory import TimedPath
 
@@ -37,6 +40,7 @@ class Profile(str, enum.Enum):
     STOP = "stop"
     SMOOTH = "smooth"
     BLEND = "blend"
+    SNAP = "snap"
 
 
 PROFILES = tuple(p.value for p in Profile)
@@ -130,8 +134,9 @@ def parametrise(
     Parameters
     ----------
     W : (r, n, 2) joint waypoint path, m, feasible by the checker
-    checker : FeasibilityChecker, required for ``blend`` (its pieces leave the segments)
-    profile : 'constant' | 'stop' | 'smooth' | 'blend'
+    checker : FeasibilityChecker, required for ``blend`` and ``snap`` (their pieces leave
+        the segments)
+    profile : 'constant' | 'stop' | 'smooth' | 'blend' | 'snap'
     max_speed, max_acceleration : limits in m/s and m/s^2 (default: the checker's
         scenario's ``motion``)
 
@@ -152,9 +157,13 @@ def parametrise(
     if W.shape[0] < 2:
         raise SwarmpathError("the plan has a single configuration: there is no motion to time")
     kind = Profile(profile)
+    if kind in (Profile.BLEND, Profile.SNAP) and checker is None:
+        raise ValueError(f"{profile} needs the feasibility checker to certify its corners")
+    if kind is Profile.SNAP:
+        out = snap(W, checker, v=v, a=a)
+        return TimingResult(out.path, out.times, out.path.duration, profile, time.perf_counter() - started,
+                            n_blends_shrunk=out.n_shrunk, n_stops=out.n_stops, n_through=out.n_through)
     if kind is Profile.BLEND:
-        if checker is None:
-            raise ValueError("blend needs the feasibility checker to certify its corners")
         out = blend(W, checker, v=v, a=a)
         pieces, times = _rest_to_rest(W, v, a, Profile.STOP)
         if out.path.duration > times[-1]:  # never slower than stopping everywhere

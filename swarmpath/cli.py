@@ -154,15 +154,19 @@ def _reliability(args: argparse.Namespace) -> int:
     for name, value in (("--runs", args.runs), ("--plans", args.plans), ("--chunk", args.chunk)):
         if value < 1:
             raise SwarmpathError(f"{name} must be >= 1 (got {value})")
-    if not 0 <= args.severity <= 1:
-        raise SwarmpathError(f"--severity must be in [0, 1] (got {args.severity:g})")
+    if args.level is not None and args.severity is not None:
+        raise SwarmpathError("give --level or --severity, not both")
+    severity = 1.0 if args.severity is None else args.severity  # the default is the strong level
+    if not 0 <= severity <= 1:
+        raise SwarmpathError(f"--severity must be in [0, 1] (got {severity:g})")
     profiles = tuple(p.strip() for p in args.profiles.split(","))
     unknown = [p for p in profiles if p not in PROFILES]
     if unknown:
         raise SwarmpathError(f"--profiles: unknown profile {unknown[0]!r} (known: {', '.join(PROFILES)})")
     planner_options = {k: getattr(args, k) for k in PLANNER_OPTIONS if getattr(args, k) is not None}
     batches = [Reliability(label=label, scenario_text=text, plans=args.plans, runs=args.runs, profiles=profiles,
-                           vehicle=args.vehicle, severity=args.severity, seed=args.seed, chunk=args.chunk,
+                           vehicle=args.vehicle, severity=severity, level=args.level, controller=args.controller,
+                           seed=args.seed, chunk=args.chunk,
                            planner_options=planner_options)
                for label, text in _scenario_texts(args.scenarios)]
     counts = _run_batches(args, run_reliability, batches)
@@ -215,10 +219,18 @@ def _simulate(args: argparse.Namespace) -> int:
 
     # Per-MAV stepping splits the team over processes: a 3-MAV minute flies in about 7 s on 2 cores.
     workers = args.workers or min(os.cpu_count() or 1, scenario.n)
+    if args.level is not None:
+        import numpy as np
+
+        if disturbance != Disturbance():
+            raise SwarmpathError("give --level or the disturbance fields (--wind, --gust, ...), not both")
+        disturbance = Disturbance.draw_level(np.random.default_rng([args.seed, 1]), args.level)
     result = fly(scenario, plan.waypoints, profile=profile, vehicle=args.vehicle, disturbance=disturbance,
-                 seed=args.seed, engine=args.engine, workers=workers, out=out)
+                 seed=args.seed, engine=args.engine, workers=workers, out=out, controller=args.controller)
     state = "no violation" if result["feasible"] else f"{result['n_violations']} violations"
-    print(f"{scenario.name}: {args.vehicle}, {profile} profile, {result['duration']:.1f} s flown: {state}")
+    air = f"{args.level} level" if args.level else ("calm air" if disturbance.is_calm else "wind")
+    print(f"{scenario.name}: {args.vehicle}, {profile} profile, {args.controller} controller, {air}, "
+          f"{result['duration']:.1f} s flown: {state}")
     sep_t = result["min_separation_time"]
     print(f"  min separation  {result['min_separation']:.3f} m (planned {result['planned_min_separation']:.3f} m, "
           f"limit {scenario.constraints.min_separation:g} m) at t={sep_t:.2f} s, MAVs {result['min_separation_pair']}")
@@ -426,8 +438,13 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("run", help="plan, shortcut and minimise; write DIR/plan.json and DIR/plan.png")
     p.add_argument("scenario", help="scenario file (YAML or JSON) or bundled scenario name")
     p.add_argument("--out", required=True, metavar="DIR", help="output folder")
+    from swarmpath.simulation.disturbance import LEVELS
     p.add_argument("--seed", type=int, default=0, help="random seed (same seed, same plan)")
     _planner_options(p)
+    LEVEL_NAMES = tuple(LEVELS)
+    LEVEL_HELP = ("named disturbances: calm; light (wind up to 1.5 m/s, gusts 0.5 m/s, start errors 3 cm, mass "
+                  "+-5 %%); moderate (3 m/s, 1 m/s, 5 cm, +-10 %%); strong (6 m/s, 2 m/s, 20 cm, +-20 %%)")
+
     _smoothing_options(p)
     g = p.add_argument_group("safety (override the scenario's safety: section), m")
     for key in SAFETY_KEYS:
@@ -443,8 +460,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, metavar="DIR", help="flight.npz, flight.json and figures go here")
     p.add_argument("--vehicle", choices=("crazyflie", "hummingbird"), default="crazyflie")
     p.add_argument("--profile", choices=PROFILES, help="timing profile (default: the plan's own, else smooth)")
-    p.add_argument("--seed", type=int, default=0, help="seed of start offsets and mass errors")
-    g = p.add_argument_group("disturbances (defaults: calm air, exact hardware)")
+    p.add_argument("--seed", type=int, default=0, help="seed of start offsets and mass errors (and of the --level draw)")
+    p.add_argument("--controller", choices=("plain", "feedforward", "integral"), default="integral",
+                   help="RotorPy's SE3Control as it is (plain), fed drag, jerk and snap (feedforward), "
+                        "and with integral action (integral, default)")
+    p.add_argument("--level", choices=LEVEL_NAMES, help=LEVEL_HELP + "; one draw, seeded by --seed")
+    g = p.add_argument_group("disturbances, expert (instead of --level; defaults: calm air, exact hardware)")
     g.add_argument("--wind", type=_pair, default=(0.0, 0.0), metavar="WX,WY", help="constant wind, m/s (speed <= 10)")
     g.add_argument("--gust", type=_pair, default=(0.0, 0.0), metavar="AX,AY", help="sinusoidal gust amplitudes, m/s (<= 5)")
     g.add_argument("--gust-frequency", type=float, default=0.2, help="gust frequency, Hz (0.01 to 2; 0.2)")
@@ -474,8 +495,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--plans", type=int, default=1, help="planner seeds per map (1)")
     p.add_argument("--profiles", default="constant,stop,blend", help="timing profiles, comma-separated")
     p.add_argument("--vehicle", choices=("crazyflie", "hummingbird"), default="crazyflie")
-    p.add_argument("--severity", type=float, default=1.0,
-                   help="disturbance severity in [0, 1]: at 1 wind up to 6 m/s, gusts up to 2 m/s, 0.2 m start "
+    p.add_argument("--level", choices=LEVEL_NAMES, help=LEVEL_HELP + " (default: strong, as severity 1)")
+    p.add_argument("--controller", choices=("plain", "feedforward", "integral"), default="integral",
+                   help="flight controller (see simulate --help; integral)")
+    p.add_argument("--severity", type=float,
+                   help="expert: disturbance severity in [0, 1] instead of a level: at 1 wind up to 6 m/s, gusts up to 2 m/s, 0.2 m start "
                         "errors, +-20 %% mass error")
     p.add_argument("--chunk", type=int, default=25, help="flights simulated together per task (25)")
     _batch_options(p)

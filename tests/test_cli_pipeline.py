@@ -87,3 +87,12 @@ def test_reliability_batch_and_report(tmp_path):
     assert (tmp_path / "rep" / "reliability.md").exists() and (tmp_path / "rep" / "reliability-separation.png").exists()
     bad = swarmpath("reliability", "forest", "--runs", "0", "--db", db)
     assert bad.returncode == 2 and "--runs must be >= 1" in bad.stderr
+
+
+def test_level_is_exclusive_of_the_expert_options(tmp_path):
+    out = swarmpath("simulate", "corridor", EXAMPLE, "--out", tmp_path, "--level", "light", "--wind", "1,0")
+    assert out.returncode == 2 and "give --level or the disturbance fields" in out.stderr
+    out = swarmpath("reliability", "forest", "--level", "moderate", "--severity", "0.5", "--db", tmp_path / "r.sqlite")
+    assert out.returncode == 2 and "give --level or --severity, not both" in out.stderr
+    out = swarmpath("simulate", "corridor", EXAMPLE, "--out", tmp_path, "--level", "breezy")
+    assert out.returncode == 2 and "invalid choice" in out.stderr

@@ -32,13 +32,19 @@ class Reliability:
     profiles: tuple[str, ...] = ("constant", "stop", "blend")
     vehicle: str = "crazyflie"
     severity: float = 1.0
+    #: a named disturbance level (calm, light, moderate, strong); when set, replaces severity
+    level: str | None = None
+    #: the flight controller (swarmpath.simulation.control): plain, feedforward, integral
+    controller: str = "integral"
     seed: int = 0
     chunk: int = 25
     planner_options: dict = field(default_factory=dict)
 
     @property
     def config(self) -> dict:
-        return {"seed": self.seed, "vehicle": self.vehicle, "severity": self.severity, "planner": self.planner_options}
+        draws = {"level": self.level} if self.level else {"severity": self.severity}
+        return {"seed": self.seed, "vehicle": self.vehicle, **draws, "controller": self.controller,
+                "planner": self.planner_options}
 
     @property
     def key(self) -> str:
@@ -66,16 +72,19 @@ def final_path_task(scenario_text: str, label: str, seed: int, planner_options: 
             "coverage": metrics.coverage(scenario, final[-1]), "coverage_value": metrics.coverage_value(scenario, final[-1])}
 
 
-def flight_task(scenario_text: str, label: str, final_path: str, profile: str, vehicle: str, severity: float,
-                seeds: list[int]) -> list[dict]:
-    """Worker: fly one timed plan under the disturbances drawn from ``seeds``; ``flights`` rows."""
+def flight_task(scenario_text: str, label: str, final_path: str, profile: str, vehicle: str, severity: float | str,
+                seeds: list[int], controller: str = "integral") -> list[dict]:
+    """Worker: fly one timed plan under the disturbances drawn from ``seeds`` at ``severity``
+    (a number in [0, 1], or a level's name); ``flights`` rows."""
     from swarmpath.scenario.io import scenario_from_text
     from swarmpath.simulation import Disturbance, fly_batch
 
     scenario = scenario_from_text(scenario_text, label)
     W = np.array(json.loads(final_path), dtype=float)
-    draws = [Disturbance.draw(np.random.default_rng(s), severity) for s in seeds]
-    results = fly_batch(scenario, W, profile=profile, vehicle=vehicle, disturbances=draws, seeds=seeds)
+    draws = [Disturbance.draw_level(np.random.default_rng(s), severity) if isinstance(severity, str)
+             else Disturbance.draw(np.random.default_rng(s), severity) for s in seeds]
+    results = fly_batch(scenario, W, profile=profile, vehicle=vehicle, disturbances=draws, seeds=seeds,
+                        controller=controller)
     rows = []
     for result in results:
         first = result["violations"][0]["text"] if result["violations"] else None
@@ -103,8 +112,8 @@ def run_reliability(batches: list[Reliability], store: Store, executor: Executor
             todo = [j for j in range(b.runs) if (t, profile, j) not in done]
             for start in range(0, len(todo), b.chunk):
                 part = todo[start:start + b.chunk]
-                f = executor.submit(flight_task, b.scenario_text, b.label, final_path, profile, b.vehicle, b.severity,
-                                    [b.sim_seed(t, j) for j in part])
+                f = executor.submit(flight_task, b.scenario_text, b.label, final_path, profile, b.vehicle, b.level or b.severity,
+                                    [b.sim_seed(t, j) for j in part], b.controller)
                 pending[f] = ("flights", b, eid, t, (profile, part))
 
     for b in batches:

@@ -36,6 +36,11 @@ spatially varying gust, one RotorPy ``SinusoidWind`` per MAV with its own phase)
 against each other and threaten separation. Start offsets, per-MAV mass errors and gust
 phases are drawn from the ``rng`` given to the simulation, so a disturbance plus a seed
 is a reproducible flight.
+
+Monte Carlo draws come from named levels (:data:`LEVELS`, ``--level``): ``calm``; ``light``
+(wind up to 1.5 m/s, gusts 0.5 m/s, start errors 3 cm, mass +-5 %); ``moderate`` (3 m/s,
+1 m/s, 5 cm, +-10 %); ``strong`` (severity 1: 6 m/s, 2 m/s, 20 cm, +-20 %). The expert
+``severity`` s in [0, 1] scales the strong level linearly.
 """
 
 from __future__ import annotations
@@ -68,6 +73,19 @@ DRAW_AT_SEVERITY_1 = {
     "start_offset": 0.2,  # m
     "mass_error": 0.2,  # drawn uniformly in [-0.2, 0.2]
     "mass_spread": 0.1,
+}
+
+#: Named disturbance levels for :meth:`Disturbance.draw_level` (``--level``): the bounds of
+#: each draw, as :data:`DRAW_AT_SEVERITY_1`. Wind speed up to ``wind`` m/s, gust amplitude up
+#: to ``gust`` m/s, start errors of std ``start_offset`` m, a systematic mass error up to
+#: +-``mass_error`` plus a per-MAV one up to +-``mass_spread``; gust phases spread by
+#: ``gust_spread`` of a period. ``strong`` is severity 1; ``calm`` is still air and exact
+#: hardware (every draw the same).
+LEVELS = {
+    "calm": None,
+    "light": {"wind": 1.5, "gust": 0.5, "gust_spread": 0.25, "start_offset": 0.03, "mass_error": 0.05, "mass_spread": 0.025},
+    "moderate": {"wind": 3.0, "gust": 1.0, "gust_spread": 0.5, "start_offset": 0.05, "mass_error": 0.1, "mass_spread": 0.05},
+    "strong": DRAW_AT_SEVERITY_1,
 }
 
 
@@ -157,19 +175,38 @@ class Disturbance:
         """
         if not 0.0 <= severity <= 1.0:
             raise SwarmpathError(f"severity must be in [0, 1] (got {severity:g})")
-        top = DRAW_AT_SEVERITY_1
+        return cls._draw(rng, {k: v * severity for k, v in DRAW_AT_SEVERITY_1.items()})
+
+    @classmethod
+    def draw_level(cls, rng: np.random.Generator, level: str) -> "Disturbance":
+        """A random disturbance of a named level (:data:`LEVELS`): calm, light, moderate, strong.
+
+        >>> d = Disturbance.draw_level(np.random.default_rng(0), "light")
+        >>> d.wind_speed <= 1.5 and d.start_offset == 0.03
+        True
+        >>> Disturbance.draw_level(np.random.default_rng(0), "calm") == Disturbance()
+        True
+        """
+        if level not in LEVELS:
+            raise SwarmpathError(f"level must be one of {', '.join(LEVELS)} (got {level!r})")
+        top = LEVELS[level]
+        return cls() if top is None else cls._draw(rng, top)
+
+    @classmethod
+    def _draw(cls, rng: np.random.Generator, top: Mapping[str, float]) -> "Disturbance":
+        """Each field uniform within the bounds ``top`` (keys of :data:`DRAW_AT_SEVERITY_1`)."""
         heading, gust_heading = rng.uniform(0.0, 2 * np.pi, 2)
-        speed = rng.uniform(0.0, top["wind"] * severity)
-        amplitude = rng.uniform(0.0, top["gust"] * severity)
+        speed = rng.uniform(0.0, top["wind"])
+        amplitude = rng.uniform(0.0, top["gust"])
         frequency = float(np.exp(rng.uniform(np.log(0.05), np.log(1.0))))
         return cls(
             wind=(speed * np.cos(heading), speed * np.sin(heading)),
             gust=(amplitude * np.cos(gust_heading), amplitude * np.sin(gust_heading)),
             gust_frequency=frequency,
-            gust_spread=top["gust_spread"] * severity,
-            start_offset=top["start_offset"] * severity,
-            mass_error=rng.uniform(-1.0, 1.0) * top["mass_error"] * severity,
-            mass_spread=top["mass_spread"] * severity,
+            gust_spread=top["gust_spread"],
+            start_offset=top["start_offset"],
+            mass_error=rng.uniform(-1.0, 1.0) * top["mass_error"],
+            mass_spread=top["mass_spread"],
         )
 
     def to_dict(self) -> dict[str, Any]:

@@ -1,4 +1,4 @@
-"""The only module that imports RotorPy (and torch): vehicles, winds and the two engines.
+"""The module that imports RotorPy (and torch; with control.py, which it imports lazily): vehicles, winds, engines.
 
 Both engines fly RotorPy's quadrotor model (``Multirotor``: rigid body, first-order motor
 lag, rotor drag and induced inflow, aerodynamic drag) with RotorPy's geometric SE(3)

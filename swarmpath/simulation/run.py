@@ -136,7 +136,8 @@ def simulate_teams(scenario, timed_path, disturbances: Sequence[Disturbance], *,
 
 def fly(scenario, waypoints, *, profile: str = "smooth", vehicle: str = "crazyflie",
         disturbance: Disturbance | None = None, seed: int = 0, dt: float = DEFAULT_DT,
-        t_extra: float = DEFAULT_T_EXTRA, engine: str = "auto", workers: int = 1, out=None) -> dict:
+        t_extra: float = DEFAULT_T_EXTRA, engine: str = "auto", workers: int = 1, out=None,
+        controller: str = adapter.DEFAULT_CONTROLLER) -> dict:
     """Time, fly and judge a plan for one disturbance draw; a plain dict of the results.
 
     Parameters
@@ -156,13 +157,14 @@ def fly(scenario, waypoints, *, profile: str = "smooth", vehicle: str = "crazyfl
     (dict), sim_time_s and wall_time_s; JSON-able.
     """
     return fly_batch(scenario, waypoints, profile=profile, vehicle=vehicle, disturbances=[disturbance or Disturbance()],
-                     seeds=[seed], dt=dt, t_extra=t_extra, engine=engine, workers=workers, out=out)[0]
+                     seeds=[seed], dt=dt, t_extra=t_extra, engine=engine, workers=workers, out=out,
+                     controller=controller)[0]
 
 
 def fly_batch(scenario, waypoints, *, profile: str = "smooth", vehicle: str = "crazyflie",
               disturbances: Sequence[Disturbance], seeds: Sequence[int], dt: float = DEFAULT_DT,
               t_extra: float = DEFAULT_T_EXTRA, engine: str = "auto", workers: int = 1,
-              threads: int | None = None, out=None) -> list[dict]:
+              threads: int | None = None, out=None, controller: str = adapter.DEFAULT_CONTROLLER) -> list[dict]:
     """:func:`fly` for many (disturbance, seed) draws of one plan, simulated together.
 
     Each result equals what :func:`fly` returns for that draw alone (same seed, same
@@ -179,7 +181,7 @@ def fly_batch(scenario, waypoints, *, profile: str = "smooth", vehicle: str = "c
     timing = parametrise(np.asarray(waypoints, dtype=float), checker, profile=profile)
     flights = simulate_teams(scenario, timing.path, disturbances, vehicle=vehicle,
                              rngs=[np.random.default_rng(s) for s in seeds], dt=dt, t_extra=t_extra,
-                             engine=engine, workers=workers, threads=threads)
+                             engine=engine, workers=workers, threads=threads, controller=controller)
     results = [summarise(judge(flight, checker, scenario), flight, scenario, profile=profile, seed=seed)
                for flight, seed in zip(flights, seeds)]
     for result in results:  # timing, simulation and judging, shared out over the draws
@@ -198,6 +200,7 @@ def summarise(report: FlightReport, flight: Flight, scenario, *, profile: str | 
     meta = flight.meta
     out = report.to_dict()
     out.update(scenario=scenario.name, mavs=flight.n, profile=profile, seed=seed, vehicle=meta.get("vehicle"),
+               controller=meta.get("controller"),
                engine=meta.get("engine"), dt=flight.dt, plan_duration=meta.get("plan_duration"),
                disturbance=meta.get("disturbance"), min_separation_limit=scenario.constraints.min_separation,
                max_range=scenario.constraints.max_range, sim_time_s=float(flight.t[-1]),

@@ -70,3 +70,23 @@ def test_per_mav_realisations():
     assert np.all((phases >= 0) & (phases <= 0.5 / 0.5))
     w = d.wind_at(np.array([0.0, 0.5, 1.0]))  # 0.5 Hz: sin(0), sin(pi / 2), sin(pi)
     assert np.allclose(w, [[0, 0, 0], [1, 0, 0], [0, 0, 0]], atol=1e-12)
+
+
+def test_named_levels_stay_within_their_bounds():
+    from swarmpath.simulation.disturbance import LEVELS
+
+    rng = np.random.default_rng(4)
+    assert Disturbance.draw_level(rng, "calm") == Disturbance()
+    for level in ("light", "moderate", "strong"):
+        top = LEVELS[level]
+        draws = [Disturbance.draw_level(rng, level) for _ in range(300)]
+        assert max(d.wind_speed for d in draws) <= top["wind"] + 1e-12
+        assert max(d.wind_speed for d in draws) > 0.9 * top["wind"]
+        assert max(np.hypot(*d.gust) for d in draws) <= top["gust"] + 1e-12
+        assert max(abs(d.mass_error) for d in draws) <= top["mass_error"] + 1e-12
+        assert all(d.start_offset == top["start_offset"] and d.mass_spread == top["mass_spread"] for d in draws)
+    assert LEVELS["light"]["wind"] == 1.5 and LEVELS["moderate"]["start_offset"] == 0.05
+    # strong is severity 1, draw for draw
+    assert Disturbance.draw_level(np.random.default_rng(9), "strong") == Disturbance.draw(np.random.default_rng(9), 1.0)
+    with pytest.raises(SwarmpathError, match="level must be one of"):
+        Disturbance.draw_level(rng, "hurricane")

@@ -112,7 +112,8 @@ class _Scene:
         return self.fm.Color(r=float(rgb[0]), g=float(rgb[1]), b=float(rgb[2]), a=a)
 
     def _points(self, xyz) -> list:
-        return [self.fm.Point3(x=float(x), y=float(y), z=float(z)) for x, y, z in xyz]
+        Point3 = self.fm.Point3
+        return [Point3(x=x, y=y, z=z) for x, y, z in np.asarray(xyz, dtype=float).tolist()]
 
     def _entity(self, id: str, frame: str = "map", **kw):
         return self.fm.SceneEntity(id=id, frame_id=frame, timestamp=self.fm.Timestamp(0, 0), **kw)
@@ -188,10 +189,11 @@ class _Scene:
         fm = self.fm
         stamp = fm.Timestamp.from_epoch_secs(float(tr.t[k]))
         identity = fm.Quaternion(w=1.0)
+        FrameTransform, Vector3 = fm.FrameTransform, fm.Vector3
         return fm.FrameTransforms(transforms=[
-            fm.FrameTransform(timestamp=stamp, parent_frame_id="map", child_frame_id=frames[i], rotation=identity,
-                              translation=fm.Vector3(x=float(x), y=float(y), z=float(z)))
-            for i, (x, y, z) in enumerate(tr.positions[k])])
+            FrameTransform(timestamp=stamp, parent_frame_id="map", child_frame_id=frame, rotation=identity,
+                           translation=Vector3(x=x, y=y, z=z))
+            for frame, (x, y, z) in zip(frames, tr.positions[k].tolist())])
 
     def edges(self, tr: Track, k: int):
         """The edges at frame k: a line list over the MAV centres (``indices`` name the pairs)."""

@@ -58,7 +58,8 @@ def _run(args: argparse.Namespace) -> int:
                                 optimizer=args.optimizer)
     planner_options = {k: getattr(args, k) for k in PLANNER_OPTIONS}
     checker = planning_checker(scenario)  # the rules tightened by the safety margins
-    result = run(scenario, seed=args.seed, planner_options=planner_options, smoothing=smoothing, checker=checker)
+    result = run(scenario, seed=args.seed, planner_options=planner_options, smoothing=smoothing, checker=checker,
+                 planner=args.planner, routes=args.routes)
     final = result.final.W
     stages = {s.name: {"configurations": s.configurations, "length": s.length, "time_s": s.time_s, **s.info}
               for s in result.stages}
@@ -114,9 +115,13 @@ def _experiment(args: argparse.Namespace) -> int:
     smoothing = SmoothingConfig(min_points=args.min_points, shortcut_iterations=args.shortcut_iterations,
                                 optimizer=args.optimizer)
     planner_options = {k: getattr(args, k) for k in PLANNER_OPTIONS if getattr(args, k) is not None}
+    planners = [p.strip() for p in args.planner.split(",") if p.strip()]
+    unknown = [p for p in planners if p not in ("rrt", "deploy")]
+    if unknown or not planners:
+        raise SwarmpathError(f"--planner: unknown planner {(unknown or [args.planner])[0]!r} (known: rrt, deploy)")
     experiments = [Experiment(label=label, scenario_text=text, trajectories=args.trajectories, repeats=args.repeats,
-                              seed=args.seed, planner_options=planner_options, smoothing=smoothing)
-                   for label, text in _scenario_texts(args.scenarios)]
+                              seed=args.seed, planner_options=planner_options, smoothing=smoothing, planner=planner)
+                   for label, text in _scenario_texts(args.scenarios) for planner in dict.fromkeys(planners)]
     counts = _run_batches(args, run_batch, experiments)
     print(f"{args.db}: {counts['runs']} runs done, {counts['skipped']} already there, {counts['failed']} failed")
     return 0
@@ -440,6 +445,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, metavar="DIR", help="output folder")
     from swarmpath.simulation.disturbance import LEVELS
     p.add_argument("--seed", type=int, default=0, help="random seed (same seed, same plan)")
+    p.add_argument("--planner", choices=("rrt", "deploy"), default="rrt",
+                   help="rrt (the thesis's) or deploy (a formation of ideal coverage reached along shortest "
+                        "paths; falls back to rrt where it finds no path)")
+    p.add_argument("--routes", type=int, default=2,
+                   help="candidate routes: the planner's, then RRT paths of derived seeds, each shortcut and "
+                        "minimised; the best certified one is kept (2)")
     _planner_options(p)
     LEVEL_NAMES = tuple(LEVELS)
     LEVEL_HELP = ("named disturbances: calm; light (wind up to 1.5 m/s, gusts 0.5 m/s, start errors 3 cm, mass "
@@ -484,6 +495,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("scenarios", nargs="+", metavar="SCENARIO", help="scenario files or bundled names")
     p.add_argument("--trajectories", type=int, default=20, help="planner seeds per map (20)")
     p.add_argument("--repeats", type=int, default=10, help="shortcut + minimise repeats per trajectory (10)")
+    p.add_argument("--planner", default="rrt", metavar="NAMES",
+                   help="planners to compare, comma-separated: rrt (default), deploy; one experiment each")
     _batch_options(p)
     _smoothing_options(p)
     _planner_options(p)

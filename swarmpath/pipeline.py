@@ -71,12 +71,32 @@ class RunResult:
         return next(s for s in self.stages if s.name == name)
 
 
-def plan_stage(scenario: Scenario, checker: FeasibilityChecker, *, seed: int, planner_options: dict | None = None):
-    """The raw RRT path (a :class:`~swarmpath.planning.PlanResult`)."""
-    from swarmpath.planning import PlannerConfig, plan
+PLANNERS = ("rrt", "deploy")
 
+
+def plan_stage(scenario: Scenario, checker: FeasibilityChecker, *, seed: int, planner_options: dict | None = None,
+               planner: str = "rrt"):
+    """The raw path (a :class:`~swarmpath.planning.PlanResult`) of ``planner``: ``rrt`` (the
+    thesis's RRT) or ``deploy`` (:mod:`swarmpath.planning.deploy`); where the deploy planner
+    finds no path the RRT plans instead (its result says so: ``planner`` and ``message``)."""
+    from dataclasses import replace
+
+    from swarmpath.planning import PlannerConfig, plan
+    from swarmpath.planning.deploy import deploy
+
+    if planner not in PLANNERS:
+        raise SwarmpathError(f"--planner must be one of {', '.join(PLANNERS)} (got {planner!r})")
     config = PlannerConfig.from_scenario(scenario, **(planner_options or {}))
-    result = plan(scenario, checker, rng=np.random.default_rng(seed), config=config)
+    result = None
+    if planner == "deploy":
+        try:
+            result = deploy(scenario, checker, rng=np.random.default_rng(seed))
+        except SwarmpathError as exc:
+            refused = str(exc)
+    if result is None:
+        result = plan(scenario, checker, rng=np.random.default_rng(seed), config=config)
+        if planner == "deploy":
+            result = replace(result, message=f"deploy refused ({refused}); rrt: {result.message}")
     _certify(checker, result.W, "planner")
     return result
 
@@ -116,21 +136,55 @@ def planning_checker(scenario: Scenario) -> FeasibilityChecker:
 
 
 def run(scenario: Scenario, *, seed: int = 0, planner_options: dict | None = None,
-        smoothing: SmoothingConfig = SmoothingConfig(), checker: FeasibilityChecker | None = None) -> RunResult:
-    """Plan, shortcut and minimise with one seed (the shortcut stage draws from ``seed + 1``).
+        smoothing: SmoothingConfig = SmoothingConfig(), checker: FeasibilityChecker | None = None,
+        planner: str = "rrt", routes: int = 1) -> RunResult:
+    """Plan, shortcut and minimise ``routes`` candidate routes; keep the best certified one.
 
-    Every stage keeps the rules tightened by the safety margins (:func:`planning_checker`,
-    unless a checker is given); the lower bound is of the rules as written."""
+    Candidate 0 is ``planner`` with ``seed`` (the shortcut stage draws from ``seed + 1``);
+    the others are RRT paths from the seeds :func:`candidate_seeds` derives, so they may
+    take other ways round the obstacles (homotopies) than the first. The kept route has
+    the highest coverage value, then the least length (each candidate certified as every
+    run is). A candidate whose planner fails is skipped; if all fail, the first error is
+    raised. Every stage keeps the rules tightened by the safety margins
+    (:func:`planning_checker`, unless a checker is given); the lower bounds are of the
+    rules as written.
+    """
+    if routes < 1:
+        raise SwarmpathError(f"--routes must be >= 1 (got {routes})")
     checker = checker or planning_checker(scenario)
-    planned = plan_stage(scenario, checker, seed=seed, planner_options=planner_options)
-    raw = Stage("raw", planned.W, metrics.length(planned.W), planned.time_s,
-                {"iterations": planned.iterations, "nodes": planned.nodes, "checks": planned.checks,
-                 "status": planned.status.name})
-    stages = (raw, *smooth_stages(planned.W, checker, seed=seed + 1, config=smoothing))
+    best, error, trials = None, None, []
+    for k, (name, plan_seed) in enumerate(candidates(planner, seed, routes)):
+        try:
+            planned = plan_stage(scenario, checker, seed=plan_seed, planner_options=planner_options, planner=name)
+        except SwarmpathError as exc:
+            error = error or exc
+            continue
+        raw = Stage("raw", planned.W, metrics.length(planned.W), planned.time_s,
+                    {"iterations": planned.iterations, "nodes": planned.nodes, "checks": planned.checks,
+                     "status": planned.status.name, "planner": planned.planner, "seed": plan_seed,
+                     "message": planned.message})
+        stages = (raw, *smooth_stages(planned.W, checker, seed=plan_seed + 1, config=smoothing))
+        value = metrics.coverage_value(scenario, stages[-1].W[-1])
+        key = (-round(value, 6), stages[-1].length)
+        if best is None or key < best[0]:
+            best = (key, stages, planned, len(trials))
+        trials.append({"planner": planned.planner, "seed": plan_seed, "length": stages[-1].length,
+                       "coverage_value": value, "time_s": sum(s.time_s for s in stages)})
+    if best is None:
+        raise error
+    _, stages, planned, kept = best
+    stages[0].info.update(routes_tried=len(trials), route_kept=kept, trials=trials)
     paths = ShortestPaths(scenario)
     bound = metrics.lower_bound(scenario, stages[-1].W, paths=paths)
     ideal = metrics.lower_bound_ideal_end(scenario, stages[-1].W, paths=paths)
     return RunResult(stages, bound, (planned.tree_nodes, planned.tree_parent), ideal)
+
+
+def candidates(planner: str, seed: int, routes: int) -> list[tuple[str, int]]:
+    """(planner, seed) of each candidate route: ``planner`` with ``seed`` first, then RRT seeds
+    derived from ``seed`` and the candidate's index (``numpy.random.SeedSequence``)."""
+    extra = [int(np.random.SeedSequence([seed, k]).generate_state(1)[0] % 2**31) for k in range(1, routes)]
+    return [(planner, seed)] + [("rrt", s) for s in extra]
 
 
 def _certify(checker: FeasibilityChecker, W: np.ndarray, stage: str) -> None:
@@ -157,4 +211,11 @@ def summary_table(result: RunResult) -> str:
                      f"{ratio(s.length, lb)} {ratio(s.length, ideal)} {s.time_s:8.3f}")
     lines.append(f"{'bound':10s} {'':7s} {lb:10.2f}")
     lines.append(f"{'ideal end':10s} {'':7s} " + (f"{ideal:10.2f}" if ideal is not None else f"{'none':>10s}"))
+    raw_info = result.stages[0].info
+    if "routes_tried" in raw_info:
+        kept = raw_info["trials"][raw_info["route_kept"]]
+        lines.append(f"routes: {raw_info['routes_tried']} tried, kept {raw_info['route_kept'] + 1} "
+                     f"({kept['planner']}, seed {kept['seed']})")
+        if raw_info.get("message", "").startswith("deploy refused"):
+            lines.append(raw_info["message"].split("; rrt:")[0])
     return "\n".join(lines)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import io
+import json
 from pathlib import Path
 
 import numpy as np
@@ -44,13 +45,18 @@ def smoothing_experiments(store: Store) -> list:
     return store.rows("SELECT * FROM experiments WHERE kind = 'smoothing' ORDER BY id")
 
 
+def planner_of(experiment) -> str:
+    """The experiment's planner (``rrt`` unless its config names another)."""
+    return json.loads(experiment["config"]).get("planner_name", "rrt")
+
+
 def runs_of(store: Store, eid: int) -> list:
     return store.rows("SELECT * FROM runs WHERE experiment_id = ? AND status = 'ok' ORDER BY trajectory, repeat", (eid,))
 
 
 def summary(store: Store) -> tuple[list[str], list[list]]:
     """Per experiment: counts and median [IQR] of the thesis's figures."""
-    header = ["scenario", "experiment", "trajectories", "runs", "failed", "feasible",
+    header = ["scenario", "planner", "experiment", "trajectories", "runs", "failed", "feasible",
               "minimised / original", "length / lower bound", "length / ideal-end bound", "configurations after shortcut",
               "minimising time s"]
     rows = []
@@ -60,7 +66,7 @@ def summary(store: Store) -> tuple[list[str], list[list]]:
         failed += store.rows("SELECT COUNT(*) FROM trajectories WHERE experiment_id = ? AND status != 'ok'", (e["id"],))[0][0]
         trajectories = store.rows("SELECT COUNT(*) FROM trajectories WHERE experiment_id = ? AND status = 'ok'", (e["id"],))[0][0]
         rows.append([
-            e["scenario"], e["key"][:8], trajectories, len(runs), failed,
+            e["scenario"], planner_of(e), e["key"][:8], trajectories, len(runs), failed,
             f"{sum(r['feasible'] for r in runs)}/{len(runs)}",
             _median_iqr(r["minimised_length"] / r["original_length"] for r in runs),
             _median_iqr(r["minimised_length"] / r["lower_bound"] if r["lower_bound"] else None for r in runs),

@@ -35,10 +35,14 @@ class Experiment:
     seed: int = 0
     planner_options: dict = field(default_factory=dict)
     smoothing: SmoothingConfig = SmoothingConfig()
+    planner: str = "rrt"
 
     @property
     def config(self) -> dict:
-        return {"seed": self.seed, "planner": self.planner_options, "smoothing": asdict(self.smoothing)}
+        config = {"seed": self.seed, "planner": self.planner_options, "smoothing": asdict(self.smoothing)}
+        if self.planner != "rrt":  # the thesis's planner keeps the keys experiments had before
+            config["planner_name"] = self.planner
+        return config
 
     @property
     def key(self) -> str:
@@ -53,8 +57,8 @@ class Experiment:
         return int(np.random.SeedSequence([self.seed, t, r]).generate_state(1)[0])
 
 
-def plan_task(scenario_text: str, label: str, seed: int, planner_options: dict) -> dict:
-    """Worker: plan one raw path; a row of the ``trajectories`` table (without keys)."""
+def plan_task(scenario_text: str, label: str, seed: int, planner_options: dict, planner: str = "rrt") -> dict:
+    """Worker: plan one raw path with ``planner``; a row of the ``trajectories`` table (without keys)."""
     from swarmpath import metrics
     from swarmpath.pipeline import plan_stage, planning_checker
     from swarmpath.scenario.io import scenario_from_text
@@ -62,12 +66,13 @@ def plan_task(scenario_text: str, label: str, seed: int, planner_options: dict) 
     scenario = scenario_from_text(scenario_text, label)
     checker = planning_checker(scenario)
     try:
-        result = plan_stage(scenario, checker, seed=seed, planner_options=planner_options)
+        result = plan_stage(scenario, checker, seed=seed, planner_options=planner_options, planner=planner)
     except SwarmpathError as exc:
         return {"status": "failed", "message": str(exc)}
     W = result.W
     return {
         "status": "ok",
+        "message": result.message,
         "raw_path": json.dumps(W.tolist()),
         "original_length": metrics.length(W),
         "raw_configurations": int(W.shape[0]),
@@ -151,7 +156,7 @@ def run_batch(experiments: list[Experiment], store: Store, executor: Executor, *
             if t in planned:
                 submit_runs(e, eid, t, planned[t]["raw_path"], planned[t]["plan_time"], runs_done)
             else:
-                f = executor.submit(plan_task, e.scenario_text, e.label, e.plan_seed(t), e.planner_options)
+                f = executor.submit(plan_task, e.scenario_text, e.label, e.plan_seed(t), e.planner_options, e.planner)
                 pending[f] = ("plan", e, eid, t, None, None)
 
     try:

@@ -75,8 +75,9 @@ class ShortestPaths:
     5.0
     """
 
-    def __init__(self, scenario: Scenario):
-        self.space = free_space(scenario)
+    def __init__(self, scenario: Scenario, *, space: shapely.Geometry | None = None):
+        # ``space`` replaces free space (a planner's routes may keep a clearance from it).
+        self.space = free_space(scenario) if space is None else space
         shapely.prepare(self.space)
         self.nodes = _reflex_vertices(self.space)
         self._node_graph = self._visibility(self.nodes, self.nodes)
@@ -165,12 +166,36 @@ class ShortestPaths:
             shapely.prepare(self._grown)
         return self._grown
 
-    def _search(self, src: np.ndarray, legs: np.ndarray) -> np.ndarray:
-        """Dijkstra from ``src`` over the node graph to targets reached by ``legs``.
+    def routes(self, sources: np.ndarray, targets: np.ndarray) -> list[np.ndarray | None]:
+        """The shortest free-space path from ``sources[i]`` to ``targets[i]``, for each i.
 
-        ``legs`` (nodes + sources, t) are the final straight legs' lengths (inf if none),
-        rows in the order nodes, then sources. Returns (len(src), t) path lengths.
+        Returns polylines (m_i, 2), both ends included (as given, not snapped), bending
+        only at reflex vertices of free space; None where there is no such path.
         """
+        sources = np.asarray(sources, dtype=float).reshape(-1, 2)
+        targets = np.asarray(targets, dtype=float).reshape(-1, 2)
+        src, src_free = self.snap(sources)
+        dst, dst_free = self.snap(targets)
+        legs = np.vstack([self._visibility(self.nodes, dst), self._visibility(src, dst)])
+        k, s = len(self.nodes), len(src)
+        dist, pred = dijkstra(self._graph(src, legs), directed=True, indices=np.arange(k, k + s),
+                              return_predecessors=True)
+        out: list[np.ndarray | None] = []
+        for i in range(s):
+            end = k + s + i
+            if not (src_free[i] and dst_free[i] and np.isfinite(dist[i, end])):
+                out.append(None)
+                continue
+            chain = []
+            v = pred[i, end]
+            while v != k + i:  # back to the source, through graph nodes only
+                chain.append(self.nodes[v])
+                v = pred[i, v]
+            out.append(np.vstack([sources[i], *chain[::-1], targets[i]]))
+        return out
+
+    def _graph(self, src: np.ndarray, legs: np.ndarray):
+        """The search graph: nodes, then sources, then targets (reached by ``legs``), CSR."""
         k, s, t = len(self.nodes), len(src), legs.shape[1]
         # Node order: graph nodes, sources, targets; edges only where a path may use them.
         size = k + s + t
@@ -181,6 +206,14 @@ class ShortestPaths:
         rows, cols = np.nonzero(np.isfinite(dense))
         # Zero-length edges would vanish in a sparse matrix: keep them as tiny weights.
         weights = np.maximum(dense[rows, cols], 1e-300)
-        graph = coo_matrix((weights, (rows, cols)), shape=(size, size)).tocsr()
-        dist = dijkstra(graph, directed=True, indices=np.arange(k, k + s))[:, k + s:]
+        return coo_matrix((weights, (rows, cols)), shape=(size, size)).tocsr()
+
+    def _search(self, src: np.ndarray, legs: np.ndarray) -> np.ndarray:
+        """Dijkstra from ``src`` over the node graph to targets reached by ``legs``.
+
+        ``legs`` (nodes + sources, t) are the final straight legs' lengths (inf if none),
+        rows in the order nodes, then sources. Returns (len(src), t) path lengths.
+        """
+        k, s = len(self.nodes), len(src)
+        dist = dijkstra(self._graph(src, legs), directed=True, indices=np.arange(k, k + s))[:, k + s:]
         return np.where(dist < 1e-200, 0.0, dist)  # sums of the stand-ins are 0

@@ -66,6 +66,8 @@ class PlanResult:
         how the coverage phase ended.
     message : str
         one human-readable line about the outcome.
+    planner : str
+        which planner made the path (``rrt``, ``deploy``).
     """
 
     W: np.ndarray
@@ -80,6 +82,7 @@ class PlanResult:
     reached_goal: bool
     status: PlanStatus
     message: str
+    planner: str = "rrt"
 
     @property
     def success(self) -> bool:

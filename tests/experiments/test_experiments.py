@@ -119,7 +119,9 @@ def test_report_on_a_small_database(tmp_path):
         header, table = summary(store)
         files = write_report(store, tmp_path / "report", trajectory=1)
     assert [r[0] for r in table] == ["forest", "rooms"]
-    assert all(r[2] == 2 and r[3] == 6 and r[5] == "6/6" for r in table)
+    col = {name: header.index(name) for name in ("trajectories", "runs", "feasible", "planner")}
+    assert all(r[col["trajectories"]] == 2 and r[col["runs"]] == 6 and r[col["feasible"]] == "6/6" for r in table)
+    assert all(r[col["planner"]] == "rrt" for r in table)
     names = sorted(f.name for f in files)
     assert "summary.md" in names and "fig51-forest-" in " ".join(names) and "length-over-bound.png" in names
     md = (tmp_path / "report" / names[[n.startswith("table51-forest") and n.endswith(".md") for n in names].index(True)]).read_text()

@@ -1,0 +1,376 @@
+"""The deployment planner: choose where the team ends, then fly there along shortest paths.
+
+The RRT (:mod:`swarmpath.planning.rrt`) ends where its tree happened to reach the best
+coverage value: often deep inside the goal, or crowded at one corner of a large one.
+This planner decides the end first and plans the way to it after:
+
+1. *Formation.* Centres on a lattice of footprint-sized cells (``w x h``, at least
+   ``min_separation`` apart) whose footprints lie inside a goal area and whose centres
+   lie in free space: n disjoint footprints there have the ideal coverage value. One
+   lattice per goal area and corner it is aligned with; on each, cells are taken
+   cheapest first (mean shortest-path length from the starts), each next to one taken
+   (within ``max_range``, in sight where the rules ask for it), so the team's graph at
+   the end is connected and it ends at the near edge of the goal, where it arrives.
+   For large teams the cells fill the goal from that edge inwards.
+2. *Assignment.* MAVs go to cells by optimal assignment on their shortest-path lengths
+   (``scipy.optimize.linear_sum_assignment``); the lattice of least total is kept.
+3. *Coordinated motion.* Every MAV flies its own shortest path (rules 1 and 2,
+   :meth:`~swarmpath.geometry.visibility.ShortestPaths.routes`, with a millimetre of
+   clearance); all advance at one pace, each the same share of its own route, so the
+   team keeps its shape and arrives together. Each joint step is checked by the
+   checker with a batch of proposals (everyone at full or half stride; MAVs in
+   conflicting pairs held; the MAVs ahead held; random waits) and the feasible one that
+   moves the team furthest is kept: MAVs wait where separation or localization binds.
+   A MAV's step ends at the next bend of its route, so every MAV flies straight
+   pieces of its route and the length flown is the sum of the assigned shortest paths.
+
+The path is then shortcut and minimised as every planner's is (:mod:`swarmpath.pipeline`).
+Raises :class:`~swarmpath.errors.SwarmpathError` (one line) when the goals hold too few
+cells, no connected formation keeps the rules, or the team stalls on the way; the
+pipeline then falls back to the RRT.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import replace
+
+import numpy as np
+import shapely
+from scipy.optimize import linear_sum_assignment
+
+from swarmpath import metrics
+from swarmpath.errors import SwarmpathError
+from swarmpath.geometry.visibility import ShortestPaths, obstacle_union
+from swarmpath.planning.base import PlanResult, PlanStatus
+
+#: Distance the routes keep from obstacles and bounds beyond the planning radius, m: the
+#: checker's slack is 1e-6 m, so routes touching corners exactly would be refused by rounding.
+ROUTE_CLEARANCE = 1e-3
+#: Longest step of any MAV per joint configuration, m.
+STRIDE = 1.0
+#: Joint steps without progress, each letting the leaders run a pace further ahead, before giving up.
+PATIENCE = 40
+#: Clock leads tried in one checker call per joint step (see :func:`coordinate`).
+LEADS = 3
+#: Random waiting proposals per joint step and lead.
+RANDOM_PROPOSALS = 6
+
+
+class DeployPlanner:
+    """:class:`~swarmpath.planning.base.Planner`: formation, assignment, coordinated motion."""
+
+    def plan(self, scenario, checker, *, rng=None, config=None) -> PlanResult:
+        """See :func:`deploy`."""
+        return deploy(scenario, checker, rng=rng)
+
+
+def route_space(checker) -> ShortestPaths:
+    """Shortest paths in the planning free space shrunk by :data:`ROUTE_CLEARANCE`.
+
+    Obstacles are grown with mitred corners: a superset of the rounded growth (so routes
+    keep the planning radius) with one vertex per corner, where an arc's many short
+    chords would make many bends.
+    """
+    s = checker.scenario
+    r = s.team.mav_radius + ROUTE_CLEARANCE
+    xmin, ymin, xmax, ymax = s.world.bounds
+    space = shapely.box(xmin + r, ymin + r, xmax - r, ymax - r)
+    union = obstacle_union(s)
+    if union is not None:
+        space = shapely.normalize(space.difference(union.buffer(r, join_style="mitre", mitre_limit=10.0)))
+    return ShortestPaths(s, space=space)
+
+
+def lattices(scenario, space: shapely.Geometry) -> list[np.ndarray]:
+    """Candidate cell centres (m, 2), one lattice per goal area and corner it is aligned with.
+
+    Cells are ``max(w, min_separation)`` by ``max(h, min_separation)`` apart, so their
+    footprints are disjoint and their centres keep separation; each footprint lies inside
+    the union of the goal areas and each centre in ``space``.
+    """
+    w, h = scenario.camera.footprint
+    sep = scenario.constraints.min_separation
+    sx, sy = max(w, sep), max(h, sep)
+    goal = metrics.goal_region(scenario)
+    shapely.prepare(goal)
+    out = []
+    for area in scenario.world.goal_areas:
+        x0, y0 = np.min(area, axis=0)
+        x1, y1 = np.max(area, axis=0)
+        nx, ny = int(np.floor((x1 - x0 - w) / sx + 1e-9)) + 1, int(np.floor((y1 - y0 - h) / sy + 1e-9)) + 1
+        if nx < 1 or ny < 1:
+            continue
+        for xs in (x0 + w / 2 + sx * np.arange(nx), x1 - w / 2 - sx * np.arange(nx)):
+            for ys in (y0 + h / 2 + sy * np.arange(ny), y1 - h / 2 - sy * np.arange(ny)):
+                P = np.stack(np.meshgrid(xs, ys, indexing="ij"), axis=-1).reshape(-1, 2)
+                e = 1e-9  # footprints exactly on the goal's edge count as inside
+                boxes = shapely.box(P[:, 0] - w / 2 + e, P[:, 1] - h / 2 + e, P[:, 0] + w / 2 - e, P[:, 1] + h / 2 - e)
+                keep = shapely.covers(goal, boxes) & shapely.covers(space, shapely.points(P))
+                P = P[keep][np.lexsort(P[keep].T)]
+                # A goal a whole number of cells wide gives one lattice from every corner.
+                if len(P) and not any(len(Q) == len(P) and np.allclose(Q, P) for Q in out):
+                    out.append(P)
+    return out
+
+
+def grow_formation(cells: np.ndarray, score: np.ndarray, n: int, checker) -> np.ndarray | None:
+    """Indices of n cells, cheapest first, each next to one already taken; None if too few.
+
+    "Next to" is the localization rule's edge: within ``max_range`` (and in sight when
+    the rules ask for it); for ``all`` a cell must be next to every cell taken.
+    """
+    if len(cells) < n:
+        return None
+    d = np.linalg.norm(cells[:, None] - cells[None], axis=-1)
+    near = d <= checker.max_range - 1e-9
+    if checker.line_of_sight:
+        I, J = np.nonzero(np.triu(near, 1))
+        clear = checker.sight_clear(shapely.linestrings(np.stack([cells[I], cells[J]], axis=1)))
+        near[I[~clear], J[~clear]] = near[J[~clear], I[~clear]] = False
+    taken = [int(np.argmin(score))]
+    every = checker.mode == "all"
+    linked = near[taken[0]].copy()
+    free = np.ones(len(cells), dtype=bool)
+    free[taken[0]] = False
+    while len(taken) < n:
+        options = np.flatnonzero(free & linked)
+        if options.size == 0:
+            return None
+        k = int(options[np.argmin(score[options])])
+        taken.append(k)
+        free[k] = False
+        linked = (linked & near[k]) if every else (linked | near[k])
+    return np.array(taken)
+
+
+def choose_end(scenario, checker, paths: ShortestPaths) -> np.ndarray:
+    """The formation (n, 2), row i MAV i's end: least total shortest-path length (see module)."""
+    start = np.asarray(scenario.team.start, dtype=float)
+    n = len(start)
+    best, best_cost = None, np.inf
+    for cells in lattices(scenario, paths.space):
+        D = paths.distances(start, cells)
+        reach = np.isfinite(D).all(axis=0)
+        cells, D = cells[reach], D[:, reach]
+        taken = grow_formation(cells, D.mean(axis=0), n, checker)
+        if taken is None:
+            continue
+        rows, cols = linear_sum_assignment(D[:, taken])
+        cost = D[rows, taken[cols]].sum()
+        if cost < best_cost:
+            end = cells[taken[cols]]
+            if checker.is_valid_config(end):
+                best, best_cost = end, cost
+    if best is None:
+        raise SwarmpathError(f"{scenario.source}: deploy planner: the goal areas hold no connected formation of "
+                             f"{n} disjoint footprints that keeps the rules")
+    return best
+
+
+class _Routes:
+    """Polylines (one per MAV) and positions at arc-length progress along them, vectorised."""
+
+    def __init__(self, routes: list[np.ndarray]):
+        m = max(len(R) for R in routes)
+        self.pts = np.stack([np.vstack([R, np.repeat(R[-1:], m - len(R), axis=0)]) for R in routes])  # (n, m, 2)
+        seg = np.linalg.norm(np.diff(self.pts, axis=1), axis=-1)
+        self.cum = np.concatenate([np.zeros((len(routes), 1)), np.cumsum(seg, axis=1)], axis=1)  # (n, m)
+        self.bends = [np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(R, axis=0), axis=1))]) for R in routes]
+        self.length = self.cum[:, -1]
+        self._rows = np.arange(len(routes))
+
+    def at(self, s: np.ndarray) -> np.ndarray:
+        """Positions (..., n, 2) at progress s (..., n), m along each route."""
+        k = np.clip(np.sum(self.cum <= s[..., None], axis=-1) - 1, 0, self.cum.shape[1] - 2)
+        a, b = self.cum[self._rows, k], self.cum[self._rows, k + 1]
+        t = np.clip((s - a) / np.where(b > a, b - a, 1.0), 0.0, 1.0)[..., None]
+        return (1 - t) * self.pts[self._rows, k] + t * self.pts[self._rows, k + 1]
+
+    def next_bend(self, s: np.ndarray) -> np.ndarray:
+        """Arc length of each route's next vertex beyond s (its length at the end)."""
+        return np.array([c[min(np.searchsorted(c, si + 1e-9), len(c) - 1)] for si, c in zip(s, self.bends)])
+
+
+def coordinate(routes: list[np.ndarray], checker, paths: ShortestPaths, *, rng: np.random.Generator,
+               stride: float = STRIDE, patience: int = PATIENCE) -> tuple[np.ndarray, int, int]:
+    """A feasible joint path along the routes (see module, step 3).
+
+    Returns W (r, n, 2), the joint steps tried and the places swapped. A MAV that stands
+    at its place in the way of another's route there trades places with it (the standing
+    MAV flies on to the other's place, the other to the freed one; as in goal swapping for
+    multi-agent paths), since no waiting lets the other pass.
+    """
+    routes = list(routes)
+    R = _Routes(routes)
+    n = len(routes)
+    s = np.zeros(n)
+    # A shared clock paces the team: MAV i is due at s = (tau - t0_i) v_i on its route; the
+    # first routes take the clock from 0 to 1 (all arrive together), a traded route starts
+    # at the present time at the fastest speed. Each step takes the clock `lead` paces past
+    # the MAV furthest behind its due, so the team keeps its shape; stuck, it lets more.
+    t0, v = np.zeros(n), np.maximum(R.length, 1e-12)
+    W = [R.at(s)]
+    rounds, stuck, lead, swaps = 0, 0, 1, 0
+    I, J = np.triu_indices(n, 1)
+    budget = 50 * (int(R.length.max() / stride) + n) + 1000
+    while np.any(s < R.length - 1e-12):
+        rounds += 1
+        L = R.length
+        if rounds > budget:
+            raise SwarmpathError(f"deploy planner: no formation reached within {budget} joint steps")
+        done = s >= L - 1e-12
+        due = np.where(done, np.inf, t0 + s / v)  # each MAV's time on the clock
+        clock, pace = due.min(), stride / v.max()
+        q0 = W[-1]
+        # Pairs that may meet within one step (each MAV moves at most `stride`).
+        near = np.linalg.norm(q0[I] - q0[J], axis=1) < checker.min_separation + 2 * stride
+        # Proposals for LEADS clock leads at once; the least lead that moves anyone wins.
+        bend = R.next_bend(s)
+        targets = [np.maximum(np.minimum(np.minimum(np.minimum(
+            L, np.maximum(clock + (lead + extra) * pace - t0, 0.0) * v), s + stride), bend), s) for extra in range(LEADS)]
+        # Everyone at full stride moves furthest; most steps need nothing else.
+        q1 = R.at(targets[0])
+        if np.any(targets[0] > s + 1e-12) and checker.is_valid_motion(q0, q1):
+            s = targets[0]
+            W.append(q1)
+            stuck, lead = 0, 1
+            continue
+        proposals, leads = [], []
+        for extra, target in enumerate(targets):
+            batch = _proposals(s, target, due, R, checker, I[near], J[near], rng)
+            proposals += batch
+            leads += [extra] * len(batch)
+        Q1 = R.at(np.stack(proposals))
+        ok = checker.is_valid_motions(np.broadcast_to(q0, Q1.shape), Q1)
+        gain = np.array([np.sum(p - s) for p in proposals])
+        moved = ok & (gain > 1e-12)
+        if moved.any():
+            first = min(np.array(leads)[moved])
+            k = int(np.argmax(np.where(moved & (np.array(leads) == first), gain, -1.0)))
+            stuck, lead = 0, 1
+            s = proposals[k]
+            W.append(Q1[k])
+            continue
+        stuck += 1
+        lead += LEADS  # let the leaders run further ahead of the last
+        traded = _swap_blocking(routes, s, R, q0, checker, paths) if stuck > 1 else None
+        if traded is not None:
+            swaps += 1
+            traded = list(traded)
+            R = _Routes(routes)
+            s[traded] = 0.0  # their new routes start where they are
+            t0[traded], v[traded] = clock, v.max()
+            stuck, lead = 0, 1
+            continue
+        if stuck > patience:
+            raise SwarmpathError(
+                f"deploy planner: the team stalled {np.count_nonzero(s < L - 1e-12)} MAVs short of the formation")
+    return np.array(W), rounds, swaps
+
+
+def _swap_blocking(routes, s, R, q, checker, paths) -> tuple[int, int] | None:
+    """Trade places between a MAV standing at its end in the way of another's route and that other.
+
+    Rewrites ``routes`` in place (both new routes start where the two MAVs are now);
+    returns the pair that traded, or None.
+    """
+    done = s >= R.length - 1e-12
+    sep = checker.min_separation
+    for j in np.flatnonzero(~done):
+        rest = np.vstack([q[j], R.pts[j][R.cum[j] > s[j]]])
+        line = shapely.linestrings(rest) if len(rest) > 1 else shapely.points(rest[0])
+        near = shapely.distance(line, shapely.points(q[done])) < sep + 1e-6
+        if near.any():
+            i = np.flatnonzero(done)[np.argmax(near)]
+            new = paths.routes(np.stack([q[i], q[j]]), np.stack([routes[j][-1], routes[i][-1]]))
+            if any(r is None for r in new):
+                continue
+            routes[i], routes[j] = new
+            return int(i), int(j)
+    return None
+
+
+def _proposals(s, target, due, R, checker, I, J, rng) -> list[np.ndarray]:
+    """Candidate progress vectors for one joint step (see module, step 3).
+
+    ``due`` (n,) is each MAV's time on the team's clock; ``I, J`` the pairs near enough
+    to meet in one step.
+    """
+    A0 = R.at(s)
+    half = s + 0.5 * (target - s)
+    apart = [_held_apart(s, target, A0, R, checker, I, J, ahead=ahead) for ahead in (True, False)]
+    out = [target, half, *apart]
+    # The MAVs furthest ahead wait as well (localization: the tail catches up).
+    order = np.argsort(due)  # behind first
+    for p0 in (target, *apart):
+        movers = order[(p0 > s + 1e-12)[order]]
+        for f in (0.75, 0.5, 0.25, 0.0):
+            keep = movers[: max(1, int(np.ceil(f * movers.size)))]
+            p = s.copy()
+            p[keep] = p0[keep]
+            out.append(p)
+    for k in range(RANDOM_PROPOSALS):
+        wait = rng.random(len(s)) < rng.uniform(0.2, 0.6)
+        out.append(np.where(wait, s, apart[k % 2]))
+    return out
+
+
+def _held_apart(s, target, A0, R, checker, I, J, *, ahead: bool, rounds: int = 12) -> np.ndarray:
+    """Progress with MAVs held until no pair's motions break separation (as far as ``rounds`` go).
+
+    Of a pair of movers that collide, the one ahead (less of its route to go: in a file
+    along one route, the one in front) waits (``ahead``) or the one behind; a mover that
+    collides with a waiting MAV waits too.
+    """
+    togo = R.length - s
+    p = target.copy()
+    for _ in range(rounds):
+        A1 = R.at(p)
+        bad = ~checker.pair_motions_valid(A0[I], A1[I], A0[J], A1[J])
+        if not bad.any():
+            break
+        held = p <= s
+        new = np.zeros_like(held)
+        for a, b in zip(I[bad], J[bad]):
+            if (held[a] and held[b]) or new[a] or new[b]:
+                continue  # a pair with a MAV held just now is judged again next round
+            if held[a] or held[b]:
+                new[b if held[a] else a] = True
+            else:
+                new[a if (togo[a] < togo[b]) == ahead else b] = True
+        p = np.where(held | new, s, p)
+    return p
+
+
+def deploy(scenario, checker, *, rng: np.random.Generator | None = None) -> PlanResult:
+    """Plan a feasible path to a formation of ideal coverage value (see module).
+
+    Raises
+    ------
+    SwarmpathError
+        one line: the start is infeasible, the goals hold no connected formation of n
+        disjoint footprints that keeps the rules, some MAV has no route, or the team stalls.
+    """
+    t0 = time.perf_counter()
+    rng = rng if rng is not None else np.random.default_rng(0)
+    checks0 = checker.n_motion_checks
+    start = np.asarray(scenario.team.start, dtype=float)
+    if not checker.is_valid_config(start):
+        v = checker.config_violations(start)[0]
+        raise SwarmpathError(f"{scenario.source}: team.start is infeasible: {v.describe(with_index=False)}")
+    paths = route_space(checker)
+    end = choose_end(scenario, checker, paths)
+    routes = paths.routes(start, end)
+    if any(r is None for r in routes):
+        raise SwarmpathError(f"{scenario.source}: deploy planner: some MAV has no free path to its place")
+    W, rounds, swaps = coordinate(routes, checker, paths, rng=rng)
+    w, h = scenario.camera.footprint
+    value = metrics.coverage_value(scenario, W[-1])
+    return PlanResult(
+        W=W, tree_nodes=W.copy(), tree_parent=np.arange(len(W)) - 1, iterations=rounds, nodes=len(W),
+        checks=checker.n_motion_checks - checks0, time_s=time.perf_counter() - t0, coverage_value=value,
+        ideal_value=scenario.n * w * h, reached_goal=True, status=PlanStatus.IDEAL,
+        message=f"deployed {scenario.n} MAVs to a formation of ideal coverage in {rounds} joint steps "
+                f"({swaps} places traded)", planner="deploy",
+    )

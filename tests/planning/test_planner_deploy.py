@@ -1,0 +1,115 @@
+"""The deployment planner: its formation is coverage-ideal and feasible, its path certified,
+and the ideal-end bound holds for every feasible plan that ends with the ideal coverage value."""
+
+import numpy as np
+import pytest
+
+from planning_cases import bundled, variant
+from swarmpath import metrics
+from swarmpath.errors import SwarmpathError
+from swarmpath.geometry.feasibility import FeasibilityChecker
+from swarmpath.geometry.visibility import ShortestPaths
+from swarmpath.planning import DeployPlanner, Planner
+from swarmpath.planning.deploy import choose_end, coordinate, deploy, route_space
+
+
+def footprints_disjoint(scenario, q) -> bool:
+    w, h = scenario.camera.footprint
+    d = np.abs(q[:, None] - q[None])
+    overlap = (d[..., 0] < w - 1e-9) & (d[..., 1] < h - 1e-9)
+    return not overlap[~np.eye(len(q), dtype=bool)].any()
+
+
+@pytest.mark.parametrize("scenario", [
+    bundled("corridor"), bundled("rooms"), bundled("forest-10"), bundled("plaza-20"),
+    variant("forest", constraints={"line_of_sight": True, "max_range": 2.5}),
+    variant("rooms", constraints={"localization": "all"}, camera={"footprint": [1.5, 0.8]}),
+], ids=["corridor", "rooms", "forest-10", "plaza-20", "forest-sight", "rooms-all-wide"])
+def test_formation_is_coverage_ideal_and_feasible(scenario):
+    checker = FeasibilityChecker(scenario)
+    paths = route_space(checker)
+    end = choose_end(scenario, checker, paths)
+    assert end.shape == (scenario.n, 2)
+    assert metrics.is_ideal_end(scenario, end) and footprints_disjoint(scenario, end)
+    assert checker.is_valid_config(end)  # separation and localization (sight) where the team stands
+    # ends at the goal's near side: no cheaper lattice cell is left unused beyond the team's need
+    ideal = metrics.lower_bound_ideal_end(scenario, np.stack([end]), paths=ShortestPaths(scenario))
+    own = metrics.lower_bound(scenario, np.stack([end]))
+    assert ideal <= own <= ideal * 1.1
+
+
+@pytest.mark.parametrize("name", ["corridor", "forest", "rooms"])
+def test_deploy_path_is_certified_and_ends_ideal(name):
+    scenario = bundled(name)
+    checker = FeasibilityChecker(scenario)
+    result = deploy(scenario, checker, rng=np.random.default_rng(0))
+    assert isinstance(DeployPlanner(), Planner)
+    W = result.W
+    assert np.array_equal(W[0], scenario.team.start)
+    assert FeasibilityChecker(scenario).is_valid_path(W)
+    assert result.coverage_value == pytest.approx(result.ideal_value) and metrics.is_ideal_end(scenario, W[-1])
+    # every MAV flies its own shortest route: the plan is as long as the lower bound of its end
+    assert metrics.length(W) == pytest.approx(metrics.lower_bound(scenario, W), rel=2e-3)
+
+
+def test_deploy_refuses_a_goal_too_small_in_one_line():
+    scenario = variant("corridor", world={"goal_areas": [[[24, 14], [25.5, 14], [25.5, 15.5], [24, 15.5]]]})
+    with pytest.raises(SwarmpathError, match="no connected formation of 3 disjoint footprints"):
+        deploy(scenario, FeasibilityChecker(scenario))
+
+
+def test_coordinated_motion_waits_where_routes_meet():
+    # Three MAVs whose routes all pass one corner: they must file past it, one after another.
+    scenario = bundled("corridor")
+    checker = FeasibilityChecker(scenario)
+    paths = route_space(checker)
+    end = choose_end(scenario, checker, paths)
+    routes = paths.routes(scenario.team.start, end)
+    W, rounds, _ = coordinate(routes, checker, paths, rng=np.random.default_rng(1))
+    assert checker.is_valid_path(W) and np.allclose(W[-1], end)
+    still = np.all(np.linalg.norm(np.diff(W, axis=0), axis=-1) < 1e-12, axis=0)
+    assert rounds >= len(W) - 1 and not still.all()
+
+
+def random_plans(scenario, rng, count):
+    """Feasible plans that end with the ideal coverage value, by many routes: straight
+    segments through random detours (kept where the checker accepts them), and the deploy
+    planner's path to random ideal formations."""
+    checker = FeasibilityChecker(scenario)
+    paths = route_space(checker)
+    end = choose_end(scenario, checker, paths)
+    plans = []
+    while len(plans) < count:
+        # a random ideal end: the formation shifted inside the goal, in a random MAV order
+        shift = rng.uniform(-0.5, 0.5, 2)
+        q = end[rng.permutation(scenario.n)] + shift
+        if not (metrics.is_ideal_end(scenario, q) and checker.is_valid_config(q)):
+            continue
+        routes = paths.routes(scenario.team.start, q)
+        if any(r is None for r in routes):
+            continue
+        try:
+            W, _, _ = coordinate(routes, checker, paths, rng=rng)
+        except SwarmpathError:
+            continue
+        # random detours: push inner configurations off the routes where still feasible
+        for k in rng.permutation(np.arange(1, len(W) - 1))[: len(W) // 2]:
+            trial = W.copy()
+            trial[k] = W[k] + rng.normal(0, 0.5, W[k].shape)
+            if checker.is_valid_path(trial[k - 1:k + 2]):
+                W = trial
+        plans.append(W)
+    return plans
+
+
+@pytest.mark.parametrize("name", ["corridor", "rooms"])
+def test_ideal_end_bound_holds_on_random_feasible_plans(name):
+    scenario = bundled(name)
+    rng = np.random.default_rng(7)
+    sp = ShortestPaths(scenario)
+    for W in random_plans(scenario, rng, 4):
+        assert FeasibilityChecker(scenario).is_valid_path(W)
+        ideal = metrics.lower_bound_ideal_end(scenario, W, paths=sp)
+        assert ideal is not None
+        assert metrics.length(W) >= ideal - 1e-9
+        assert metrics.lower_bound(scenario, W, paths=sp) >= ideal - 1e-9

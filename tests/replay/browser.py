@@ -59,6 +59,7 @@ class Browser:
         for domain in ("Page", "Runtime", "Log", "Network"):
             self.call(f"{domain}.enable")
         self.call("Emulation.setDeviceMetricsOverride", width=width, height=height, deviceScaleFactor=1, mobile=False)
+        self.call("Page.bringToFront")  # a page in the background gets no animation frames
 
     # ---------------------------------------------------------------- protocol
 

@@ -55,7 +55,7 @@ def _run(args: argparse.Namespace) -> int:
     out = Path(args.out)
     _make_folder(out)
     smoothing = SmoothingConfig(min_points=args.min_points, shortcut_iterations=args.shortcut_iterations,
-                                optimizer=args.optimizer)
+                                optimizer=args.optimizer, fixed_end=args.fixed_end)
     planner_options = {k: getattr(args, k) for k in PLANNER_OPTIONS}
     checker = planning_checker(scenario)  # the rules tightened by the safety margins
     result = run(scenario, seed=args.seed, planner_options=planner_options, smoothing=smoothing, checker=checker,
@@ -113,7 +113,7 @@ def _experiment(args: argparse.Namespace) -> int:
     if args.repeats < 1:
         raise SwarmpathError(f"--repeats must be >= 1 (got {args.repeats})")
     smoothing = SmoothingConfig(min_points=args.min_points, shortcut_iterations=args.shortcut_iterations,
-                                optimizer=args.optimizer)
+                                optimizer=args.optimizer, fixed_end=args.fixed_end)
     planner_options = {k: getattr(args, k) for k in PLANNER_OPTIONS if getattr(args, k) is not None}
     planners = [p.strip() for p in args.planner.split(",") if p.strip()]
     unknown = [p for p in planners if p not in ("rrt", "deploy")]
@@ -423,6 +423,9 @@ def _smoothing_options(p: argparse.ArgumentParser) -> None:
     g.add_argument("--shortcut-iterations", type=int, default=1000, help="shortcut attempts (1000)")
     g.add_argument("--optimizer", choices=("fast", "nelder-mead"), default="fast",
                    help="length minimiser: fast (constrained, certified) or the thesis's nelder-mead")
+    g.add_argument("--fixed-end", action="store_true",
+                   help="keep the planner's final configuration (the thesis); by default the end moves back "
+                        "as far as its coverage value and the rules allow")
 
 
 def _scenario_and_plan(p: argparse.ArgumentParser, plan_help: str) -> None:

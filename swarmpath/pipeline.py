@@ -7,7 +7,8 @@ a stage surfaces here as an error rather than as an infeasible plan.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import time
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -18,17 +19,25 @@ from swarmpath.geometry.visibility import ShortestPaths
 from swarmpath.scenario.model import Scenario
 
 
+#: Rounds of moving the free end and minimising again, at most (each usually gains less).
+FREE_END_ROUNDS = 3
+
+
 @dataclass(frozen=True)
 class SmoothingConfig:
     """Options of the shortcut and minimise stages (Hobza 2015, sections 4.2 and 4.3).
 
     min_points, the thesis's NumPoints: shortcutting stops at this many configurations;
-    shortcut_iterations, its attempt budget; optimizer, 'fast' or 'nelder-mead'.
+    shortcut_iterations, its attempt budget; optimizer, 'fast' or 'nelder-mead';
+    fixed_end, the thesis's minimiser that keeps the planner's final configuration (else
+    the end moves back as far as its coverage value and the rules allow,
+    :mod:`swarmpath.optimisation.free_end`, and the minimiser runs again).
     """
 
     min_points: int = 3
     shortcut_iterations: int = 1000
     optimizer: str = "fast"
+    fixed_end: bool = False
 
     def __post_init__(self):
         if self.min_points < 2:
@@ -105,6 +114,7 @@ def smooth_stages(W: np.ndarray, checker: FeasibilityChecker, *, seed: int, conf
     """Shortcut then minimise the raw path W; both results certified."""
     from swarmpath.optimisation import optimise_length
     from swarmpath.optimisation.fast import warm_up
+    from swarmpath.optimisation.free_end import relax_end
     from swarmpath.smoothing import shortcut
 
     if config.optimizer == "fast":
@@ -114,12 +124,25 @@ def smooth_stages(W: np.ndarray, checker: FeasibilityChecker, *, seed: int, conf
     _certify(checker, short.W, "shortcut")
     best = optimise_length(short.W, checker, method=config.optimizer)
     _certify(checker, best.W, "minimise")
+    spent, moves = best.time_s, 0
+    for _ in range(0 if config.fixed_end else FREE_END_ROUNDS):
+        t0 = time.perf_counter()
+        free = relax_end(best.W, checker)
+        if metrics.length(free) > metrics.length(best.W) - 1e-6:
+            spent += time.perf_counter() - t0
+            break
+        _certify(checker, free, "free end")
+        again = optimise_length(free, checker, method=config.optimizer)
+        _certify(checker, again.W, "minimise")
+        best, moves = again, moves + 1
+        spent += time.perf_counter() - t0
+    best = replace(best, time_s=spent) if moves else best
     return (
         Stage("shortcut", short.W, metrics.length(short.W), short.time_s,
               {"accepted": short.n_accepted, "permuted": short.n_permuted, "checks": short.n_motion_checks}),
         Stage("minimised", best.W, metrics.length(best.W), best.time_s,
               {"optimizer": config.optimizer, "status": best.status.name, "iterations": best.n_iter,
-               "checks": best.n_motion_checks}),
+               "checks": best.n_motion_checks, "end_moves": moves}),
     )
 
 

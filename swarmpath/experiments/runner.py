@@ -39,7 +39,10 @@ class Experiment:
 
     @property
     def config(self) -> dict:
-        config = {"seed": self.seed, "planner": self.planner_options, "smoothing": asdict(self.smoothing)}
+        smoothing = asdict(self.smoothing)
+        if not smoothing.pop("fixed_end"):  # absent: the thesis's fixed end, keyed as before the free end
+            smoothing["free_end"] = True
+        config = {"seed": self.seed, "planner": self.planner_options, "smoothing": smoothing}
         if self.planner != "rrt":  # the thesis's planner keeps the keys experiments had before
             config["planner_name"] = self.planner
         return config

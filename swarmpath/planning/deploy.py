@@ -316,8 +316,8 @@ def _proposals(s, target, due, R, checker, I, J, rng) -> list[np.ndarray]:
     return out
 
 
-def _held_apart(s, target, A0, R, checker, I, J, *, ahead: bool, rounds: int = 12) -> np.ndarray:
-    """Progress with MAVs held until no pair's motions break separation (as far as ``rounds`` go).
+def _held_apart(s, target, A0, R, checker, I, J, *, ahead: bool) -> np.ndarray:
+    """Progress with MAVs held until no pair's motions break separation.
 
     Of a pair of movers that collide, the one ahead (less of its route to go: in a file
     along one route, the one in front) waits (``ahead``) or the one behind; a mover that
@@ -325,7 +325,7 @@ def _held_apart(s, target, A0, R, checker, I, J, *, ahead: bool, rounds: int = 1
     """
     togo = R.length - s
     p = target.copy()
-    for _ in range(rounds):
+    for _ in range(len(s)):  # each round holds one more MAV at least: a pair both held is still, valid
         A1 = R.at(p)
         bad = ~checker.pair_motions_valid(A0[I], A1[I], A0[J], A1[J])
         if not bad.any():

@@ -15,8 +15,12 @@ that no MAV position moves more than ``step_cap``, and refused where the model's
 objects (:meth:`~swarmpath.optimisation.model.LengthModel.trial`).
 
 Variables are ordered configuration by configuration, so the Hessian is banded (a
-configuration couples with its neighbours only): it is assembled in band storage and
-factorised by a banded Cholesky. The loop runs compiled (:func:`.kernels.solve`).
+configuration couples with its neighbours only). For small teams it is assembled in
+band storage and factorised by a banded Cholesky. For large teams most of the band is
+empty (a MAV couples only with the MAVs and obstacle corners near it, half-bandwidth
+about ``4 n`` variables), so the Hessian is kept sparse, reordered by minimum degree
+and factorised by a sparse LDL^T (:func:`newton_system`); see docs/architecture.md for
+the solvers compared. The loop runs compiled (:func:`.kernels.solve`).
 """
 
 from __future__ import annotations
@@ -24,9 +28,15 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.sparse
+import scipy.sparse.linalg
 
 from swarmpath.optimisation import kernels
 from swarmpath.optimisation.model import LengthModel
+
+#: Banded Cholesky work (variables times half-bandwidth squared) beyond which the sparse
+#: factorisation is used: about where the two take equal time on the bundled teams.
+SPARSE_FROM = 2e6
 
 
 @dataclass(frozen=True)
@@ -53,6 +63,7 @@ def solve_barrier(
     mu_factor: float = 0.1,
     max_newton: int = 200,
     step_cap: float = 1.0,
+    sparse: bool | None = None,
 ) -> BarrierResult:
     """Follow the central path of the model from its strictly feasible start ``model.x0``.
 
@@ -68,11 +79,75 @@ def solve_barrier(
         most Newton systems solved.
     step_cap : float
         most any MAV position moves in one step, m.
+    sparse : bool, optional
+        factorise the Newton systems sparse (True) or banded (False); default: sparse
+        when the band's work ``nv u^2`` exceeds :data:`SPARSE_FROM`. Both give the same
+        steps up to rounding.
     """
     P = np.ascontiguousarray(model.W.reshape(-1, 2), dtype=float)
+    if sparse is None:
+        sparse = model.nv * model.band**2 > SPARSE_FROM
+    system = newton_system(model) if sparse else _BANDED
     x, steps, mu, converged, guarded, z = kernels.solve(
         P, model.x0, model.lower, model.upper, model.n, model.r, model.eps, model.scale,
-        model._cons, model._guard, model._jac_cols, model._hess_cols, model.band,
+        model._cons, model._guard, model._jac_cols, model._hess_cols, model.band, system,
         float(mu0), float(mu_final), float(mu_factor), int(max_newton), float(step_cap),
     )
     return BarrierResult(x, int(steps), float(mu), bool(converged), bool(guarded), z)
+
+
+_NONE = np.zeros(0, dtype=np.int64)
+#: The ``system`` of a banded solve: empty arrays of the sparse one's types.
+_BANDED = (_NONE, _NONE, _NONE, _NONE, _NONE, _NONE, np.zeros((0, 8, 8), dtype=np.int64), np.zeros((0, 4, 4), dtype=np.int64))
+
+
+def newton_system(model: LengthModel) -> tuple:
+    """The sparse pattern of the model's Newton systems, in a fill-reducing order.
+
+    Returns ``(Ap, Ai, perm_inv, diag, etree, Lp, jac_slots, hess_slots)``: the upper
+    triangle in CSC form of the reordered matrix (variable ``j`` is at ``perm_inv[j]``),
+    the slot of each diagonal entry, the symbolic LDL^T (:func:`.kernels.ldl_symbolic`)
+    and the slots of every coupling of the constraint rows and of the segments'
+    objective blocks (:func:`.kernels.sparse_slots`).
+
+    The order is a minimum-degree one (SuperLU's MMD on ``A^T + A``, computed on the
+    pattern of the MAV positions, whose two coordinates stay together).
+    """
+    nv, npt = model.nv, model.nv // 2
+    jac, hess = model._jac_cols, model._hess_cols
+    # Point pairs that couple: every two points of a row, and a segment's two ends.
+    pts = [jac[:, 0::2] // 2, hess[:, 0::2] // 2]
+    pairs = []
+    for P in pts:
+        P = np.where(P >= 0, P, -1)
+        for a in range(P.shape[1]):
+            for b in range(a, P.shape[1]):
+                ok = (P[:, a] >= 0) & (P[:, b] >= 0)
+                pairs.append(np.stack([P[ok, a], P[ok, b]], axis=1))
+    pairs.append(np.stack([np.arange(npt)] * 2, axis=1))
+    pairs = np.concatenate(pairs)
+    key = np.unique(np.minimum(pairs[:, 0], pairs[:, 1]) * npt + np.maximum(pairs[:, 0], pairs[:, 1]))
+    i, j = key // npt, key % npt
+    # A matrix with the pattern, diagonally dominant so that SuperLU keeps the diagonal.
+    off = i != j
+    deg = np.bincount(np.r_[i[off], j[off]], minlength=npt)
+    A = scipy.sparse.csc_matrix((np.r_[np.ones(2 * off.sum()), deg + 1.0], (np.r_[i[off], j[off], np.arange(npt)],
+                                np.r_[j[off], i[off], np.arange(npt)])), shape=(npt, npt))
+    # perm_c[p] is the place of column p in SuperLU's order.
+    inv_pt = scipy.sparse.linalg.splu(A, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
+                                      options={"SymmetricMode": True}).perm_c.astype(np.int64)
+    perm_inv = (2 * inv_pt[:, None] + np.arange(2)).reshape(-1)
+    # The variables' upper pattern: each point pair is a 2 x 2 block.
+    a, b = inv_pt[i], inv_pt[j]
+    rows = (2 * a[:, None, None] + np.arange(2)[None, :, None] + 0 * np.arange(2)[None, None, :]).reshape(-1)
+    cols = (2 * b[:, None, None] + 0 * np.arange(2)[None, :, None] + np.arange(2)[None, None, :]).reshape(-1)
+    lo, hi = np.minimum(rows, cols), np.maximum(rows, cols)
+    key = np.unique(hi * nv + lo)
+    Ai = np.ascontiguousarray(key % nv, dtype=np.int64)
+    Ap = np.zeros(nv + 1, dtype=np.int64)
+    np.cumsum(np.bincount(key // nv, minlength=nv), out=Ap[1:])
+    etree, Lp = kernels.ldl_symbolic(Ap, Ai)
+    diag = kernels.sparse_slots(Ap, Ai, perm_inv, np.arange(nv, dtype=np.int64)[:, None])[:, 0, 0]
+    jac_slots = kernels.sparse_slots(Ap, Ai, perm_inv, jac)
+    hess_slots = kernels.sparse_slots(Ap, Ai, perm_inv, hess)
+    return (Ap, Ai, perm_inv, np.ascontiguousarray(diag), etree, Lp, jac_slots, hess_slots)

@@ -346,6 +346,165 @@ def _damped_solve(H, u, rhs, damping):
     return rhs / diag_max
 
 
+# Sparse LDL^T (the up-looking factorisation of QDLDL, Stellato, Banjac et al. 2020, after
+# Davis 2005): for teams whose band is mostly empty. The pattern is fixed for a round:
+# the symbolic part (elimination tree, column counts, the rows' slots) runs once per
+# solve, the numeric part once per Newton system. Matrices are the upper triangle of a
+# symmetric matrix in CSC form (``Ap``, ``Ai`` sorted), already in the fill-reducing order.
+
+
+@_jit
+def ldl_symbolic(Ap, Ai):
+    """Elimination tree and nonzeros per column of L for the upper CSC pattern (Ap, Ai):
+    returns ``(etree, Lp)`` (-1 for a root; ``Lp`` the column pointers of L)."""
+    nv = Ap.shape[0] - 1
+    etree = np.full(nv, -1, dtype=np.int64)
+    lnz = np.zeros(nv, dtype=np.int64)
+    mark = np.full(nv, -1, dtype=np.int64)
+    for j in range(nv):
+        mark[j] = j
+        for p in range(Ap[j], Ap[j + 1]):
+            i = Ai[p]
+            while i < j and mark[i] != j:
+                if etree[i] == -1:
+                    etree[i] = j
+                lnz[i] += 1
+                mark[i] = j
+                i = etree[i]
+    Lp = np.zeros(nv + 1, dtype=np.int64)
+    for j in range(nv):
+        Lp[j + 1] = Lp[j] + lnz[j]
+    return etree, Lp
+
+
+@_jit
+def _ldl_factor(Ap, Ai, Ax, etree, Lp, Li, Lx, D):
+    """Numeric LDL^T into (Lp, Li, Lx) and D; False unless every pivot is positive
+    (then the matrix is positive definite)."""
+    nv = Ap.shape[0] - 1
+    y = np.zeros(nv)
+    used = np.zeros(nv, dtype=np.bool_)
+    nxt = Lp[:-1].copy()
+    stack = np.empty(nv, dtype=np.int64)
+    pattern = np.empty(nv, dtype=np.int64)
+    for k in range(nv):
+        # The pattern of row k of L: the etree paths from the column's entries.
+        top = 0
+        d = 0.0
+        for p in range(Ap[k], Ap[k + 1]):
+            i = Ai[p]
+            if i == k:
+                d = Ax[p]
+                continue
+            y[i] = Ax[p]
+            depth = 0
+            while i != -1 and i < k and not used[i]:
+                used[i] = True
+                stack[depth] = i
+                depth += 1
+                i = etree[i]
+            while depth > 0:
+                depth -= 1
+                pattern[top] = stack[depth]
+                top += 1
+        for t in range(top - 1, -1, -1):
+            c = pattern[t]
+            yc = y[c]
+            for q in range(Lp[c], nxt[c]):
+                y[Li[q]] -= Lx[q] * yc
+            lc = yc / D[c]
+            Li[nxt[c]] = k
+            Lx[nxt[c]] = lc
+            nxt[c] += 1
+            d -= yc * lc
+            y[c] = 0.0
+            used[c] = False
+        if not d > 0.0:
+            return False
+        D[k] = d
+    return True
+
+
+@_jit
+def _ldl_solve(Lp, Li, Lx, D, b):
+    """Solve ``L D L^T x = b``."""
+    x = b.copy()
+    nv = x.shape[0]
+    for j in range(nv):
+        for q in range(Lp[j], Lp[j + 1]):
+            x[Li[q]] -= Lx[q] * x[j]
+    for j in range(nv):
+        x[j] /= D[j]
+    for j in range(nv - 1, -1, -1):
+        s = x[j]
+        for q in range(Lp[j], Lp[j + 1]):
+            s -= Lx[q] * x[Li[q]]
+        x[j] = s
+    return x
+
+
+@_jit
+def _slot(Ap, Ai, row, col):
+    """Position of entry (row, col), row <= col, in the CSC arrays (binary search)."""
+    lo, hi = Ap[col], Ap[col + 1] - 1
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if Ai[mid] < row:
+            lo = mid + 1
+        else:
+            hi = mid
+    return lo
+
+
+@_jit
+def sparse_slots(Ap, Ai, perm_inv, cols):
+    """Positions in the values array of every (a, b) coupling of the rows' columns
+    ``cols`` (R, c): (R, c, c) int64, -1 where a column is fixed or padding; the
+    variables map to the factorisation's order through ``perm_inv``."""
+    R, c = cols.shape
+    out = np.full((R, c, c), -1, dtype=np.int64)
+    for q in range(R):
+        for a in range(c):
+            ca = cols[q, a]
+            if ca < 0:
+                continue
+            for b in range(c):
+                cb = cols[q, b]
+                if cb < 0:
+                    continue
+                i, j = perm_inv[ca], perm_inv[cb]
+                out[q, a, b] = _slot(Ap, Ai, min(i, j), max(i, j))
+    return out
+
+
+@_jit
+def _damped_sparse(system, Hx, rhs, damping):
+    """:func:`_damped_solve` for the sparse system (``system`` from
+    :func:`swarmpath.optimisation.barrier.newton_system`)."""
+    Ap, Ai, perm_inv, diag, etree, Lp = system[0], system[1], system[2], system[3], system[4], system[5]
+    nv = rhs.shape[0]
+    diag_max = 1e-12
+    for j in range(nv):
+        diag_max = max(diag_max, Hx[diag[j]])
+    tau = max(damping, 1e-12 * diag_max)
+    Li, Lx, D = np.empty(Lp[-1], dtype=np.int64), np.empty(Lp[-1]), np.empty(nv)
+    b = np.empty(nv)
+    for j in range(nv):
+        b[perm_inv[j]] = rhs[j]
+    for _ in range(8):
+        ab = Hx.copy()
+        for j in range(nv):
+            ab[diag[j]] += tau
+        if _ldl_factor(Ap, Ai, ab, etree, Lp, Li, Lx, D):
+            x = _ldl_solve(Lp, Li, Lx, D, b)
+            out = np.empty(nv)
+            for j in range(nv):
+                out[j] = x[perm_inv[j]]
+            return out
+        tau *= 100.0
+    return rhs / diag_max
+
+
 @_jit
 def _jacobian_times(cols, coef, dx):
     out = np.zeros(cols.shape[0])
@@ -392,11 +551,16 @@ def _evaluate(P, y, n, r, eps, scale, cons, guard, g, coef, curv, grad_f, blocks
 
 
 @_jit
-def _assemble(H, grad, u, x, lo, hi, mu, z, zl, zu, g, coef, curv, cols, grad_f, blocks, hess_cols):
+def _assemble(H, Hx, system, grad, u, x, lo, hi, mu, z, zl, zu, g, coef, curv, cols, grad_f, blocks, hess_cols):
     """The primal-dual Hessian ``J^T diag(z / g) J + z curv curv^T`` + the objective's +
-    the box terms, in band storage, and the barrier gradient (``coef``, ``curv`` as
-    (m, 8) rows on ``cols``)."""
-    H[:] = 0.0
+    the box terms, in band storage ``H`` or, for a sparse ``system``, in its values
+    ``Hx``; and the barrier gradient (``coef``, ``curv`` as (m, 8) rows on ``cols``)."""
+    sparse = Hx.shape[0] > 0
+    diag_at, jac_slots, hess_slots = system[3], system[6], system[7]
+    if sparse:
+        Hx[:] = 0.0
+    else:
+        H[:] = 0.0
     for s in range(hess_cols.shape[0]):
         # [[B, -B], [-B, B]] on the segment's ends.
         B = blocks[s]
@@ -407,8 +571,11 @@ def _assemble(H, grad, u, x, lo, hi, mu, z, zl, zu, g, coef, curv, cols, grad_f,
             for b in range(4):
                 cb = hess_cols[s, b]
                 if cb >= ca:
-                    sign = 1.0 if (a < 2) == (b < 2) else -1.0
-                    H[cb, u + ca - cb] += sign * B[a % 2, b % 2]
+                    v = B[a % 2, b % 2] if (a < 2) == (b < 2) else -B[a % 2, b % 2]
+                    if sparse:
+                        Hx[hess_slots[s, a, b]] += v
+                    else:
+                        H[cb, u + ca - cb] += v
     grad[:] = grad_f
     idx = np.empty(8, dtype=np.int64)
     for q in range(cols.shape[0]):
@@ -427,16 +594,25 @@ def _assemble(H, grad, u, x, lo, hi, mu, z, zl, zu, g, coef, curv, cols, grad_f,
                 b = idx[j]
                 cb = cols[q, b]
                 if cb >= ca:
-                    H[cb, u + ca - cb] += w1 * coef[q, a] * coef[q, b] + w2 * curv[q, a] * curv[q, b]
+                    v = w1 * coef[q, a] * coef[q, b] + w2 * curv[q, a] * curv[q, b]
+                    if sparse:
+                        Hx[jac_slots[q, a, b]] += v
+                    else:
+                        H[cb, u + ca - cb] += v
+    diag = np.empty(x.shape[0])
     for j in range(x.shape[0]):
         s_lo, s_hi = x[j] - lo[j], hi[j] - x[j]
-        H[j, u] += zl[j] / s_lo + zu[j] / s_hi
+        if sparse:
+            Hx[diag_at[j]] += zl[j] / s_lo + zu[j] / s_hi
+            diag[j] = Hx[diag_at[j]]
+        else:
+            H[j, u] += zl[j] / s_lo + zu[j] / s_hi
+            diag[j] = H[j, u]
         grad[j] += mu / s_hi - mu / s_lo
     # The damping's scale: the mean curvature, with the huge ones of constraints hugging
     # their limits capped so that they do not stiffen every direction.
     if x.shape[0] == 0:
         return 1.0
-    diag = H[:, u].copy()
     return np.mean(np.minimum(diag, 100.0 * np.median(diag)))
 
 
@@ -462,18 +638,23 @@ def _step_limit(x, dx, lo, hi, step_cap, g, change):
 
 
 @_jit
-def solve(P, x0, lo, hi, n, r, eps, scale, cons, guard, cols, hess_cols, u, mu0, mu_final, mu_factor, max_newton, step_cap):
+def solve(P, x0, lo, hi, n, r, eps, scale, cons, guard, cols, hess_cols, u, system, mu0, mu_final, mu_factor, max_newton, step_cap):
     """The barrier loop of :func:`swarmpath.optimisation.barrier.solve_barrier`.
 
     Returns ``(x, n_newton, mu, converged, guarded, z)``. ``P`` (r n, 2) holds the fixed
-    ends and is used as the work buffer of the interior points.
+    ends and is used as the work buffer of the interior points. Newton systems are
+    banded (half-bandwidth ``u``) unless ``system`` holds a sparse pattern
+    (:func:`swarmpath.optimisation.barrier.newton_system`).
     """
     nv, m = x0.shape[0], cols.shape[0]
     g, gt = np.empty(m), np.empty(m)
     coef, curv = np.zeros((m, 4, 2)), np.zeros((m, 4, 2))
     coef8, curv8 = coef.reshape(m, 8), curv.reshape(m, 8)  # views: rows on cols
     grad_f, blocks = np.zeros(nv), np.zeros((hess_cols.shape[0], 2, 2))
-    H, grad = np.zeros((nv, u + 1)), np.zeros(nv)
+    sparse = system[0].shape[0] > 0
+    H = np.zeros((0, 1)) if sparse else np.zeros((nv, u + 1))
+    Hx = np.zeros(system[1].shape[0] if sparse else 0)
+    grad = np.zeros(nv)
     x = x0.copy()
     mu = mu0
     f, _ = _evaluate(P, x, n, r, eps, scale, cons, guard, gt, coef, curv, grad_f, blocks, False)
@@ -489,9 +670,9 @@ def solve(P, x0, lo, hi, n, r, eps, scale, cons, guard, cols, hess_cols, u, mu0,
             f_d, _ = _evaluate(P, x, n, r, eps, scale, cons, guard, g, coef, curv, grad_f, blocks, True)
             have_d, have_H = True, False
         if not have_H:
-            kappa = _assemble(H, grad, u, x, lo, hi, mu, z, zl, zu, g, coef8, curv8, cols, grad_f, blocks, hess_cols)
+            kappa = _assemble(H, Hx, system, grad, u, x, lo, hi, mu, z, zl, zu, g, coef8, curv8, cols, grad_f, blocks, hess_cols)
             have_H = True
-        dx = _damped_solve(H, u, -grad, lam * kappa)
+        dx = _damped_sparse(system, Hx, -grad, lam * kappa) if sparse else _damped_solve(H, u, -grad, lam * kappa)
         steps += 1
         lin = grad @ dx
         quad = -lin - lam * kappa * (dx @ dx)  # dx^T H dx, from (H + lam I) dx = -grad

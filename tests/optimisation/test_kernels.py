@@ -5,15 +5,17 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import scipy.sparse
 import shapely
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "smoothing"))
 
-from detour_paths import ROUTES, bundled, detour_path  # noqa: E402
+from detour_paths import FOREST10_ROUTE, ROUTES, bundled, detour_path  # noqa: E402
 from swarmpath.geometry.primitives import min_sq_distance  # noqa: E402
 from swarmpath.optimisation import kernels  # noqa: E402
+from swarmpath.optimisation.barrier import solve_barrier  # noqa: E402
 from swarmpath.optimisation.features import convex_pieces  # noqa: E402
 from swarmpath.optimisation.model import LengthModel, localization_edges  # noqa: E402
 
@@ -54,6 +56,41 @@ def test_band_solve_survives_a_singular_matrix():
     ab = np.zeros((4, 2))  # H = 0: the damping is raised until it factorises
     x = kernels._damped_solve(ab, 1, np.ones(4), 0.0)
     assert np.isfinite(x).all()
+
+
+@settings(max_examples=60, deadline=None)
+@given(nv=st.integers(1, 40), density=st.floats(0.0, 0.5), seed=st.integers(0, 2**31 - 1))
+def test_sparse_ldl_matches_dense_solve(nv, density, seed):
+    """The sparse LDL^T of random positive definite matrices (any pattern, any order)
+    against NumPy; an indefinite matrix is refused."""
+    rng = np.random.default_rng(seed)
+    M = rng.normal(size=(nv, nv)) * (rng.random((nv, nv)) < density)
+    H = M @ M.T + 1e-2 * np.eye(nv)
+    U = scipy.sparse.csc_matrix(np.triu(H))
+    U.sort_indices()
+    Ap, Ai = U.indptr.astype(np.int64), U.indices.astype(np.int64)
+    etree, Lp = kernels.ldl_symbolic(Ap, Ai)
+    Li, Lx, D = np.empty(Lp[-1], dtype=np.int64), np.empty(Lp[-1]), np.empty(nv)
+    assert kernels._ldl_factor(Ap, Ai, U.data.copy(), etree, Lp, Li, Lx, D)
+    rhs = rng.normal(size=nv)
+    np.testing.assert_allclose(H @ kernels._ldl_solve(Lp, Li, Lx, D, rhs), rhs, atol=1e-8 * np.linalg.cond(H))
+    U2 = scipy.sparse.csc_matrix(np.triu(H - 2 * np.abs(np.linalg.eigvalsh(H)).max() * np.eye(nv)))
+    U2.sort_indices()
+    e2, L2 = kernels.ldl_symbolic(U2.indptr.astype(np.int64), U2.indices.astype(np.int64))
+    assert not kernels._ldl_factor(U2.indptr.astype(np.int64), U2.indices.astype(np.int64), U2.data.copy(), e2, L2,
+                                   np.empty(L2[-1], dtype=np.int64), np.empty(L2[-1]), np.empty(nv))
+
+
+@pytest.mark.parametrize("name", ["forest-10", "corridor"])
+def test_sparse_and_banded_newton_systems_take_the_same_steps(name):
+    """One round's barrier solve with the sparse and the banded factorisation."""
+    scenario, checker = bundled(name)
+    W = detour_path(checker, FOREST10_ROUTE if name == "forest-10" else ROUTES[name], rng=np.random.default_rng(4), step=3.0)
+    model = LengthModel(W, checker, convex_pieces(checker), localization_edges(W, checker), trust=2.0, margin=1e-4)
+    banded = solve_barrier(model, mu0=1e-3, max_newton=30, sparse=False)
+    sparse = solve_barrier(model, mu0=1e-3, max_newton=30, sparse=True)
+    assert sparse.n_newton == banded.n_newton
+    np.testing.assert_allclose(sparse.x, banded.x, atol=1e-6)
 
 
 @pytest.mark.parametrize("name", ["corridor", "rooms"])

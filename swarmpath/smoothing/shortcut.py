@@ -69,6 +69,7 @@ def shortcut(
     max_iters: int = 1000,
     exhaustive_up_to: int = 4,
     max_repairs: int = 8,
+    greedy: bool = True,
 ) -> ShortcutResult:
     """Shorten a feasible joint path by random interchangeable shortcuts.
 
@@ -97,6 +98,11 @@ def shortcut(
         teams up to this size try every assignment.
     max_repairs : int
         rounds of pair swaps for larger teams.
+    greedy : bool
+        first join each kept configuration to the farthest later one the checker
+        passes as it is (:func:`_greedy_jumps`): the long easy shortcuts in one batched
+        check per kept configuration, where random pairs would need many attempts each
+        (a long raw path of a large team has thousands of pairs, most of them refused).
 
     Returns
     -------
@@ -126,6 +132,8 @@ def shortcut(
         raise ValueError(f"min_points must be >= 2, got {min_points}")
     checks0 = checker.n_motion_checks
     n_iter = n_accepted = n_permuted = 0
+    if greedy:
+        W, n_accepted = _greedy_jumps(W, checker, min_points)
     tried = np.zeros((W.shape[0], W.shape[0]), dtype=bool)
     current_length = metrics.length(W)
     while n_iter < max_iters and W.shape[0] > min_points:
@@ -155,6 +163,37 @@ def shortcut(
         n_motion_checks=checker.n_motion_checks - checks0,
         time_s=time.perf_counter() - t0,
     )
+
+
+def _greedy_jumps(W: np.ndarray, checker: FeasibilityChecker, min_points: int, *, batch: int = 16) -> tuple[np.ndarray, int]:
+    """The path through the configurations kept by greedy jumps, and how many jumps.
+
+    From configuration 0, the farthest later configuration whose straight segment the
+    checker passes (the identity assignment) is kept next, and so on; the farthest
+    ones are asked first, ``batch`` segments per call. A jump never lengthens the path
+    (each MAV's straight segment is no longer than its way through the configurations
+    left out), and the path keeps ``min_points`` configurations.
+    """
+    r = W.shape[0]
+    keep, jumps, i = [0], 0, 0
+    room = r - min_points  # configurations that may still be left out
+    while i < r - 1:
+        j = i + 1
+        far = min(r - 1, i + 1 + room)
+        for hi in range(far, i + 1, -batch):
+            js = np.arange(hi, max(i + 1, hi - batch), -1)
+            ok = checker.is_valid_motions(np.broadcast_to(W[i], (js.size,) + W[i].shape), W[js])
+            if ok.any():
+                j = int(js[int(np.argmax(ok))])
+                break
+        if j > i + 1 and metrics.length(W[[i, j]]) <= metrics.length(W[i : j + 1]):
+            room -= j - i - 1
+            jumps += 1
+        else:
+            j = i + 1
+        keep.append(j)
+        i = j
+    return W[keep], jumps
 
 
 def _pick_pair(r: int, min_points: int, tried: np.ndarray, rng: np.random.Generator) -> tuple[int, int] | None:

@@ -176,8 +176,12 @@ class ShortestPaths:
         targets = np.asarray(targets, dtype=float).reshape(-1, 2)
         src, src_free = self.snap(sources)
         dst, dst_free = self.snap(targets)
-        legs = np.vstack([self._visibility(self.nodes, dst), self._visibility(src, dst)])
         k, s = len(self.nodes), len(src)
+        direct = np.full((s, s), np.inf)  # each source's own target only
+        lines = shapely.linestrings(np.stack([src, dst], axis=1))
+        seen = shapely.covers(self.space, lines) | np.all(np.abs(src - dst) < SLACK, axis=1)
+        direct[np.arange(s), np.arange(s)] = np.where(seen, np.hypot(*(src - dst).T), np.inf)
+        legs = np.vstack([self._visibility(self.nodes, dst), direct])
         dist, pred = dijkstra(self._graph(src, legs), directed=True, indices=np.arange(k, k + s),
                               return_predecessors=True)
         out: list[np.ndarray | None] = []

@@ -343,6 +343,55 @@ def _held_apart(s, target, A0, R, checker, I, J, *, ahead: bool) -> np.ndarray:
     return p
 
 
+def merge_steps(W: np.ndarray, tol: float = 1e-9) -> np.ndarray:
+    """W without configurations that lie on the joint segment between their neighbours.
+
+    A configuration ``W[k] = (1 - t) W[k-1] + t W[k+1]`` with one t for every MAV is
+    passed by the joint segment ``W[k-1] -> W[k+1]`` at the same instant anyway: dropping
+    it changes neither the motion nor its feasibility, only the count the later stages
+    have to work through (a team in free flight takes many equal steps).
+    """
+    keep = [W[0]]
+    for k in range(1, len(W) - 1):
+        a, b, c = keep[-1], W[k], W[k + 1]
+        d = c - a
+        dd = np.einsum("ij,ij->", d, d)
+        t = np.einsum("ij,ij->", b - a, d) / dd if dd > 0 else 0.0
+        if not (0 < t < 1 and np.abs((1 - t) * a + t * c - b).max() <= tol):
+            keep.append(b)
+    keep.append(W[-1])
+    return np.array(keep)
+
+
+def one_way(routes: list[np.ndarray], start: np.ndarray, end: np.ndarray, checker, paths: ShortestPaths) -> list[np.ndarray]:
+    """Routes that pass wide obstacles on the same side as the team's middle MAV's route.
+
+    Shortest routes from a wide team split around an obstacle in its way, and halves
+    more than ``max_range`` apart cannot keep the team's graph connected. A route that
+    encloses with the middle MAV's route (the spine) obstacle wider than half the range
+    is replaced by shortest paths from its start through the spine's bends to its end.
+    """
+    union = checker.union
+    c = int(np.argmin(np.linalg.norm(start - start.mean(axis=0), axis=1)))
+    spine = routes[c]
+    bends = spine[1:-1]
+    if union is None or len(bends) == 0:
+        return routes
+    out = list(routes)
+    for i, route in enumerate(routes):
+        loop = shapely.make_valid(shapely.Polygon(np.vstack([route, spine[::-1]])))
+        between = shapely.intersection(loop, union)
+        x0, y0, x1, y1 = between.bounds if not between.is_empty else (0, 0, 0, 0)
+        if max(x1 - x0, y1 - y0) <= checker.max_range / 2:
+            continue
+        legs = paths.routes(np.vstack([start[i], bends]), np.vstack([bends, end[i]]))
+        if all(leg is not None for leg in legs):
+            joined = np.vstack([legs[0]] + [leg[1:] for leg in legs[1:]])
+            keep = np.concatenate([[True], np.linalg.norm(np.diff(joined, axis=0), axis=1) > 1e-9])
+            out[i] = joined[keep]
+    return out
+
+
 def deploy(scenario, checker, *, rng: np.random.Generator | None = None) -> PlanResult:
     """Plan a feasible path to a formation of ideal coverage value (see module).
 
@@ -364,7 +413,9 @@ def deploy(scenario, checker, *, rng: np.random.Generator | None = None) -> Plan
     routes = paths.routes(start, end)
     if any(r is None for r in routes):
         raise SwarmpathError(f"{scenario.source}: deploy planner: some MAV has no free path to its place")
+    routes = one_way(routes, start, end, checker, paths)
     W, rounds, swaps = coordinate(routes, checker, paths, rng=rng)
+    W = merge_steps(W)
     w, h = scenario.camera.footprint
     value = metrics.coverage_value(scenario, W[-1])
     return PlanResult(

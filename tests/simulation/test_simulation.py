@@ -20,9 +20,10 @@ pytest.importorskip("rotorpy")
 
 ROOT = Path(__file__).resolve().parents[2]
 #: Calm-air tracking of an 8 m smooth segment (2 m/s, 1 m/s^2 limits): worst horizontal
-#: error by vehicle, and the error left after the 2 s hover at the end. The SE(3)
-#: controller has no integral term, so rotor drag at cruise speed shows as a lag
-#: (measured 4.4 cm for the crazyflie, 13.3 cm for the hummingbird, < 1 mm at the end).
+#: error by vehicle, and the error left after the 2 s hover at the end. RotorPy's SE(3)
+#: controller as it is (``controller="plain"``) does not know the rotor drag, which at
+#: cruise speed shows as a lag (measured 4.4 cm for the crazyflie, 13.3 cm for the
+#: hummingbird, < 1 mm at the end); the default controller is fed it (bounds kept loose).
 STRAIGHT_MAX_ERROR = {"crazyflie": 0.06, "hummingbird": 0.15}
 STRAIGHT_FINAL_ERROR = 0.005
 

@@ -152,5 +152,5 @@ def write_report(store: Store, out: Path, *, trajectory: int = 0) -> list[Path]:
                               title=f"{e['scenario']}: trajectory {trajectory} (Table 5.1 layout)")
     from swarmpath.plots.stats import experiment_figures
 
-    files += experiment_figures(store, experiments, out)
+    files += experiment_figures({e["id"]: runs_of(store, e["id"]) for e in experiments}, experiments, out)
     return files

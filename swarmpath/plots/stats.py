@@ -9,12 +9,12 @@ import numpy as np
 from swarmpath.plots.common import pyplot, save
 
 
-def experiment_figures(store, experiments, out: Path) -> list[Path]:
-    from swarmpath.experiments.report import runs_of
-
+def experiment_figures(runs: dict, experiments, out: Path) -> list[Path]:
+    """Figures 5.1 and 5.2 of each experiment from its rows ``runs[id]`` (plain data: the
+    report reads the store, plots import nothing of the experiments layer)."""
     plt = pyplot()
     files = []
-    data = {e["id"]: runs_of(store, e["id"]) for e in experiments}
+    data = runs
     label = {e["id"]: f"{e['scenario']}" + (f" ({e['key'][:6]})" if sum(x["scenario"] == e["scenario"] for x in experiments) > 1 else "")
              for e in experiments}
 

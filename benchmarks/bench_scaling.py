@@ -1,0 +1,168 @@
+"""How each stage grows with the team: 3 to 200 MAVs on fields-like maps, one command.
+
+Run from the project root::
+
+    .venv/bin/python benchmarks/bench_scaling.py [--sizes 3,10,20,50,100,200] [--seed 1]
+        [--figure docs/figures/scaling.png] [--json FILE]
+
+Every size flies the fields-50 map (80 x 80 m, twelve obstacles, the goal in the far
+corner): a start grid 1.2 m apart from (1.5, 1.5) and a square goal area of about
+3.24 m^2 per MAV centred at (70, 70) (the 18 x 18 m of fields-100); 50, 100 and 200
+MAVs use the scenario files (``swarmpath/scenarios/fields-50.yaml``,
+``benchmarks/scenarios/fields-100.yaml``, ``fields-200.yaml``; the 200-MAV goal is
+25 x 22 m, clear of an obstacle). Each size runs in its own process, as
+``swarmpath run SCENARIO --seed S --profile blend`` does: plan, shortcut, minimise
+(every stage certified by the checker), then the blend timing. Printed as a Markdown
+table: per-stage time (s), the whole run, peak memory (the process's maximum resident
+set), configurations, length / lower bound, coverage; then the growth exponent of
+each stage, the slope of log time against log n fitted over n >= 10 (least squares).
+The log-log figure is saved where ``--figure`` says.
+
+Times are wall-clock on a shared machine; each size's stages run one after the other
+in one process, so their ratios are side by side.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import resource
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+FILES = {50: ROOT / "swarmpath" / "scenarios" / "fields-50.yaml",
+         100: ROOT / "benchmarks" / "scenarios" / "fields-100.yaml",
+         200: ROOT / "benchmarks" / "scenarios" / "fields-200.yaml"}
+STAGES = ("plan", "shortcut", "minimise", "timing")
+#: Sizes the exponents are fitted over (the smallest teams measure fixed costs).
+FIT_FROM = 10
+
+
+def fields_mapping(n: int) -> dict:
+    """The fields-50 map with n MAVs on a grid 1.2 m apart and a goal of 3.24 m^2 per MAV."""
+    import yaml
+
+    base = yaml.safe_load(FILES[50].read_text())
+    cols = math.ceil(math.sqrt(n))
+    start = [[round(1.5 + 1.2 * (k % cols), 3), round(1.5 + 1.2 * (k // cols), 3)] for k in range(n)]
+    half = round(0.9 * math.sqrt(n), 3)
+    goal = [[70 - half, 70 - half], [70 + half, 70 - half], [70 + half, 70 + half], [70 - half, 70 + half]]
+    return base | {"name": f"fields-{n}", "world": base["world"] | {"goal_areas": [goal]},
+                   "team": base["team"] | {"start": start}}
+
+
+def measure(n: int, seed: int) -> dict:
+    """One size, in this process: the stages' times and the final path's figures."""
+    from swarmpath import metrics
+    from swarmpath.pipeline import planning_checker, run
+    from swarmpath.scenario.io import Plan, load_scenario, scenario_from_mapping
+    from swarmpath.timing.schedule import schedule
+
+    scenario = load_scenario(FILES[n]) if n in FILES else scenario_from_mapping(fields_mapping(n))
+    checker = planning_checker(scenario)
+    t0 = time.perf_counter()
+    result = run(scenario, seed=seed, checker=checker)
+    t1 = time.perf_counter()
+    plan, timing, _ = schedule(Plan(scenario=scenario.name, waypoints=result.final.W, meta={}), checker, profile="blend")
+    t2 = time.perf_counter()
+    by_name = {s.name: s for s in result.stages}
+    final = result.final.W
+    return {
+        "n": n,
+        "plan": by_name["raw"].time_s,
+        "shortcut": by_name["shortcut"].time_s,
+        # Everything after the shortcut up to the final path (minimise, and a free end
+        # where the pipeline runs one).
+        "minimise": sum(s.time_s for s in result.stages if s.name not in ("raw", "shortcut")),
+        "timing": t2 - t1,
+        "total": t2 - t0,
+        "peak_gb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20,
+        "configurations": [s.configurations for s in result.stages],
+        "ratio": float(metrics.length(final) / result.lower_bound),
+        "coverage": float(metrics.coverage(scenario, final[-1])),
+        "timing_fallback": plan.meta.get("timing", {}).get("fallback"),
+        "mission_s": float(timing.duration),
+    }
+
+
+def exponents(rows: list[dict]) -> dict[str, float]:
+    """Slope of log time against log n per stage, over the sizes from FIT_FROM."""
+    use = [r for r in rows if r["n"] >= FIT_FROM]
+    if len(use) < 2:
+        return {}
+    x = np.log([r["n"] for r in use])
+    return {k: float(np.polyfit(x, np.log([max(r[k], 1e-6) for r in use]), 1)[0]) for k in (*STAGES, "total")}
+
+
+def table(rows: list[dict], slopes: dict[str, float]) -> str:
+    head = ("| MAVs | plan s | shortcut s | minimise s | timing s | total s | peak GB | configurations "
+            "(raw, shortcut, final) | length / LB | coverage |")
+    out = [head, "|" + "---:|" * 6 + "---:|---|---:|---:|"]
+    for r in rows:
+        out.append(f"| {r['n']} | {r['plan']:.2f} | {r['shortcut']:.2f} | {r['minimise']:.2f} | {r['timing']:.2f} "
+                   f"| {r['total']:.1f} | {r['peak_gb']:.2f} | {', '.join(map(str, r['configurations']))} "
+                   f"| {r['ratio']:.3f} | {r['coverage']:.3f} |")
+    if slopes:
+        out.append("")
+        out.append(f"Growth exponent (time ~ n^k, fitted over n >= {FIT_FROM}): "
+                   + ", ".join(f"{k} {v:.2f}" for k, v in slopes.items()))
+    return "\n".join(out)
+
+
+def figure(rows: list[dict], slopes: dict[str, float], path: Path) -> Path:
+    from swarmpath.plots.common import pyplot, save
+
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(6.4, 4.4))
+    n = np.array([r["n"] for r in rows], dtype=float)
+    for key, marker in zip((*STAGES, "total"), "os^vD"):
+        t = np.array([max(r[key], 1e-3) for r in rows])
+        label = f"{key} (n^{slopes[key]:.2f})" if key in slopes else key
+        ax.loglog(n, t, marker=marker, lw=2.2 if key == "total" else 1.3, label=label)
+    ax.axhline(60, color="0.6", ls=":", lw=1)
+    ax.axhline(300, color="0.6", ls=":", lw=1)
+    ax.set_xlabel("MAVs n")
+    ax.set_ylabel("wall-clock time, s")
+    ax.set_title("swarmpath run --profile blend, fields maps, per stage")
+    ax.set_xticks(n, [str(int(v)) for v in n])
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    return save(fig, path)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--sizes", default="3,10,20,50,100,200", help="team sizes, comma-separated")
+    parser.add_argument("--seed", type=int, default=1, help="seed of every run (as swarmpath run --seed)")
+    parser.add_argument("--figure", default=str(ROOT / "docs" / "figures" / "scaling.png"), help="log-log figure (PNG)")
+    parser.add_argument("--json", help="also write the rows as JSON here")
+    parser.add_argument("--one", type=int, help=argparse.SUPPRESS)  # a child process: one size, JSON out
+    args = parser.parse_args()
+    if args.one is not None:
+        print(json.dumps(measure(args.one, args.seed)))
+        return
+    rows = []
+    for n in (int(v) for v in args.sizes.split(",")):
+        done = subprocess.run([sys.executable, __file__, "--one", str(n), "--seed", str(args.seed)],
+                              capture_output=True, text=True, cwd=ROOT)
+        if done.returncode:
+            raise SystemExit(f"{n} MAVs failed:\n{done.stderr}")
+        rows.append(json.loads(done.stdout.strip().splitlines()[-1]))
+        print(f"{n} MAVs: {rows[-1]['total']:.1f} s", file=sys.stderr, flush=True)
+    slopes = exponents(rows)
+    print(table(rows, slopes))
+    if args.json:
+        Path(args.json).write_text(json.dumps(rows, indent=1))
+    if args.figure:
+        print(f"figure: {figure(rows, slopes, Path(args.figure))}")
+
+
+if __name__ == "__main__":
+    main()

@@ -99,9 +99,12 @@
 
     resize() {
       const [xmin, ymin, xmax, ymax] = this.data.bounds;
-      const width = Math.max(320, Math.min(this.mapCanvas.parentElement.clientWidth - 340, 1000));
-      const scale = width / (xmax - xmin + 1);
-      const height = Math.max(200, Math.round(scale * (ymax - ymin + 1)));
+      // The whole map in view: as wide as the page allows, no taller than the window.
+      const across = Math.max(320, Math.min(this.mapCanvas.parentElement.clientWidth - 340, 1000));
+      const down = Math.max(300, window.innerHeight - 150);
+      const scale = Math.min(across / (xmax - xmin + 1), down / (ymax - ymin + 1));
+      const width = Math.round(scale * (xmax - xmin + 1));
+      const height = Math.round(scale * (ymax - ymin + 1));
       this.setup(this.mapCanvas, width, height);
       this.setup(this.plotCanvas, 320, 240);
       this.scale = scale;

@@ -11,7 +11,8 @@ candidates, default 1 so that each row is one planner's). Prints a Markdown tabl
 and planner: median and largest ``length / lower_bound_ideal_end`` (the bound of every plan
 that ends with the ideal coverage value, FORMATS.md), median ``length / lower_bound`` (the
 plan's own end), coverage value over its ideal (median, least), seeds whose end is ideal,
-and the median time of the run's stages, s. The issue's targets are printed beside:
+and the median wall-clock and CPU time of the whole run, s (on a shared machine the CPU
+time is the steadier figure). The issue's targets are printed beside:
 median ideal-end ratio <= 1.05 (corridor, forest, rooms) or <= 1.10 (forest-10, plaza-20),
 none above 1.15; coverage >= 95 % of ideal for 100 MAVs on the fields map, ideal on
 fields-50 and plaza-20. ``fields-100`` is the fields-50 map with a 10 x 10 start grid 1.2 m
@@ -68,22 +69,22 @@ def bench(name: str, planner: str, seeds: range, routes: int) -> dict:
     ideal_value = scn.n * w * h
     rows, failed, infeasible, fallbacks = [], 0, 0, 0
     for seed in seeds:
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         try:
             result = run(scn, seed=seed, planner=planner, routes=routes, smoothing=SmoothingConfig())
         except SwarmpathError as exc:
             print(f"  {name} {planner} seed {seed}: {exc}", file=sys.stderr)
             failed += 1
             continue
-        wall = time.perf_counter() - t0
+        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
         W = result.final.W
         infeasible += not judge.is_valid_path(W)
         fallbacks += result.stages[0].info.get("message", "").startswith("deploy refused")
         ideal = result.lower_bound_ideal_end
         length = result.final.length
         rows.append((length / ideal if ideal else np.nan, length / result.lower_bound,
-                     metrics.coverage_value(scn, W[-1]) / ideal_value, wall))
-    a = np.array(rows, dtype=float).reshape(-1, 4)
+                     metrics.coverage_value(scn, W[-1]) / ideal_value, wall, cpu))
+    a = np.array(rows, dtype=float).reshape(-1, 5)
     finite = a[np.isfinite(a[:, 0]), 0]
     return {
         "name": name, "planner": planner, "n": scn.n, "runs": len(rows), "failed": failed,
@@ -95,6 +96,7 @@ def bench(name: str, planner: str, seeds: range, routes: int) -> dict:
         "coverage_min": float(a[:, 2].min()) if len(a) else np.nan,
         "ideal_ends": int(finite.size),
         "time_median": float(np.median(a[:, 3])) if len(a) else np.nan,
+        "cpu_median": float(np.median(a[:, 4])) if len(a) else np.nan,
     }
 
 
@@ -122,7 +124,8 @@ def main(argv=None) -> int:
     print(f"swarmpath {__version__}, {platform.python_version()}, {os.cpu_count()} cores, seeds "
           f"{seeds.start}-{seeds.stop - 1}, routes {args.routes}\n")
     header = ["map", "planner", "n", "runs", "length / ideal-end bound: median", "max", "length / own bound: median",
-              "coverage / ideal: median", "least", "ideal ends", "run time s: median", "fallbacks", "target"]
+              "coverage / ideal: median", "least", "ideal ends", "run time s: median", "cpu s: median", "fallbacks",
+              "target"]
     print("| " + " | ".join(header) + " |")
     print("|" + "---|" * len(header))
     for name in args.scenarios:
@@ -132,7 +135,7 @@ def main(argv=None) -> int:
                   + (f" ({r['infeasible']} INFEASIBLE)" if r["infeasible"] else "")
                   + f" | {r['ideal_median']:.3f} | {r['ideal_max']:.3f} | {r['own_median']:.3f}"
                   f" | {r['coverage_median']:.3f} | {r['coverage_min']:.3f} | {r['ideal_ends']}/{r['runs']}"
-                  f" | {r['time_median']:.2f} | {r['fallbacks']} | {verdict(r)} |", flush=True)
+                  f" | {r['time_median']:.2f} | {r['cpu_median']:.2f} | {r['fallbacks']} | {verdict(r)} |", flush=True)
     return 0
 
 

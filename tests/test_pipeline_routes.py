@@ -1,0 +1,39 @@
+"""Route choice in the pipeline: candidates tried, the best certified kept; the deploy planner's fallback."""
+
+import numpy as np
+
+from conftest import ROOT
+from swarmpath.geometry.feasibility import FeasibilityChecker
+from swarmpath.pipeline import candidates, run, summary_table
+from swarmpath.scenario.io import load_scenario, scenario_from_mapping
+
+import yaml
+
+
+def test_candidates_start_with_the_planner_and_seed():
+    assert candidates("deploy", 5, 1) == [("deploy", 5)]
+    more = candidates("rrt", 5, 3)
+    assert more[0] == ("rrt", 5) and len({s for _, s in more}) == 3 and all(p == "rrt" for p, _ in more)
+
+
+def test_best_of_two_routes_is_kept_and_reported():
+    scn = load_scenario(ROOT / "swarmpath" / "scenarios" / "corridor.yaml")
+    result = run(scn, seed=2, routes=2)
+    info = result.stages[0].info
+    assert info["routes_tried"] == 2 and len(info["trials"]) == 2
+    lengths = [t["length"] for t in info["trials"]]
+    assert result.final.length == min(lengths)
+    assert info["trials"][info["route_kept"]]["length"] == result.final.length
+    assert FeasibilityChecker(scn).is_valid_path(result.final.W)
+    assert "routes: 2 tried, kept" in summary_table(result)
+
+
+def test_deploy_falls_back_to_the_rrt_where_the_goal_is_too_small():
+    d = yaml.safe_load((ROOT / "swarmpath" / "scenarios" / "forest.yaml").read_text())
+    d["world"]["goal_areas"] = [[[22, 22], [23.5, 22], [23.5, 23.5], [22, 23.5]]]  # room for 1 footprint, not 3
+    scn = scenario_from_mapping(d, label="small-goal.yaml")
+    result = run(scn, seed=1, planner="deploy", routes=1)
+    raw = result.stages[0].info
+    assert raw["planner"] == "rrt" and raw["message"].startswith("deploy refused")
+    assert "no connected formation" in summary_table(result)
+    assert FeasibilityChecker(scn).is_valid_path(result.final.W) and np.isfinite(result.lower_bound)

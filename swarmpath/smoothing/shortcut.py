@@ -69,7 +69,7 @@ def shortcut(
     max_iters: int = 1000,
     exhaustive_up_to: int = 4,
     max_repairs: int = 8,
-    greedy: bool = True,
+    greedy: bool | None = None,
 ) -> ShortcutResult:
     """Shorten a feasible joint path by random interchangeable shortcuts.
 
@@ -98,11 +98,13 @@ def shortcut(
         teams up to this size try every assignment.
     max_repairs : int
         rounds of pair swaps for larger teams.
-    greedy : bool
+    greedy : bool, optional
         first join each kept configuration to the farthest later one the checker
         passes as it is (:func:`_greedy_jumps`): the long easy shortcuts in one batched
         check per kept configuration, where random pairs would need many attempts each
         (a long raw path of a large team has thousands of pairs, most of them refused).
+        Default: for teams larger than ``exhaustive_up_to`` (small teams keep the
+        thesis's random order, which ends a little shorter on the corridor).
 
     Returns
     -------
@@ -132,7 +134,7 @@ def shortcut(
         raise ValueError(f"min_points must be >= 2, got {min_points}")
     checks0 = checker.n_motion_checks
     n_iter = n_accepted = n_permuted = 0
-    if greedy:
+    if greedy if greedy is not None else checker.n > exhaustive_up_to:
         W, n_accepted = _greedy_jumps(W, checker, min_points)
     tried = np.zeros((W.shape[0], W.shape[0]), dtype=bool)
     current_length = metrics.length(W)

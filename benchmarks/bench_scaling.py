@@ -13,7 +13,7 @@ MAVs use the scenario files (``swarmpath/scenarios/fields-50.yaml``,
 25 x 22 m, clear of an obstacle). Each size runs in its own process, as
 ``swarmpath run SCENARIO --seed S --profile blend`` does: plan, shortcut, minimise
 (every stage certified by the checker), then the blend timing. Printed as a Markdown
-table: per-stage time (s), the whole run, peak memory (the process's maximum resident
+table: per-stage time (s), the whole run (wall-clock and CPU), peak memory (the process's maximum resident
 set), configurations, length / lower bound, coverage; then the growth exponent of
 each stage, the slope of log time against log n fitted over n >= 10 (least squares).
 The log-log figure is saved where ``--figure`` says.
@@ -83,6 +83,8 @@ def measure(n: int, seed: int) -> dict:
         "timing": t2 - t1,
         "total": t2 - t0,
         "peak_gb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20,
+        # CPU seconds of the whole process: on a shared machine, the figure others' load does not inflate.
+        "cpu_s": resource.getrusage(resource.RUSAGE_SELF).ru_utime + resource.getrusage(resource.RUSAGE_SELF).ru_stime,
         "configurations": [s.configurations for s in result.stages],
         "ratio": float(metrics.length(final) / result.lower_bound),
         "coverage": float(metrics.coverage(scenario, final[-1])),
@@ -101,12 +103,12 @@ def exponents(rows: list[dict]) -> dict[str, float]:
 
 
 def table(rows: list[dict], slopes: dict[str, float]) -> str:
-    head = ("| MAVs | plan s | shortcut s | minimise s | timing s | total s | peak GB | configurations "
+    head = ("| MAVs | plan s | shortcut s | minimise s | timing s | total s | CPU s | peak GB | configurations "
             "(raw, shortcut, final) | length / LB | coverage |")
-    out = [head, "|" + "---:|" * 6 + "---:|---|---:|---:|"]
+    out = [head, "|" + "---:|" * 7 + "---:|---|---:|---:|"]
     for r in rows:
         out.append(f"| {r['n']} | {r['plan']:.2f} | {r['shortcut']:.2f} | {r['minimise']:.2f} | {r['timing']:.2f} "
-                   f"| {r['total']:.1f} | {r['peak_gb']:.2f} | {', '.join(map(str, r['configurations']))} "
+                   f"| {r['total']:.1f} | {r['cpu_s']:.1f} | {r['peak_gb']:.2f} | {', '.join(map(str, r['configurations']))} "
                    f"| {r['ratio']:.3f} | {r['coverage']:.3f} |")
     if slopes:
         out.append("")
@@ -125,12 +127,14 @@ def figure(rows: list[dict], slopes: dict[str, float], path: Path) -> Path:
         t = np.array([max(r[key], 1e-3) for r in rows])
         label = f"{key} (n^{slopes[key]:.2f})" if key in slopes else key
         ax.loglog(n, t, marker=marker, lw=2.2 if key == "total" else 1.3, label=label)
-    ax.axhline(60, color="0.6", ls=":", lw=1)
-    ax.axhline(300, color="0.6", ls=":", lw=1)
+    for target, text in ((60, "60 s (100 MAVs target)"), (300, "300 s (200 MAVs target)")):
+        ax.axhline(target, color="0.6", ls=":", lw=1)
+        ax.text(n[0], target * 1.08, text, fontsize=7, color="0.4")
     ax.set_xlabel("MAVs n")
     ax.set_ylabel("wall-clock time, s")
     ax.set_title("swarmpath run --profile blend, fields maps, per stage")
     ax.set_xticks(n, [str(int(v)) for v in n])
+    ax.xaxis.set_minor_formatter(plt.NullFormatter())
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
     path.parent.mkdir(parents=True, exist_ok=True)

@@ -368,7 +368,7 @@ def one_way(routes: list[np.ndarray], start: np.ndarray, end: np.ndarray, checke
 
     Shortest routes from a wide team split around an obstacle in its way, and halves
     more than ``max_range`` apart cannot keep the team's graph connected. A route that
-    encloses with the middle MAV's route (the spine) obstacle wider than half the range
+    encloses with the middle MAV's route (the spine) obstacle wider than the range
     is replaced by shortest paths from its start through the spine's bends to its end.
     """
     union = checker.union
@@ -382,7 +382,7 @@ def one_way(routes: list[np.ndarray], start: np.ndarray, end: np.ndarray, checke
         loop = shapely.make_valid(shapely.Polygon(np.vstack([route, spine[::-1]])))
         between = shapely.intersection(loop, union)
         x0, y0, x1, y1 = between.bounds if not between.is_empty else (0, 0, 0, 0)
-        if max(x1 - x0, y1 - y0) <= checker.max_range / 2:
+        if max(x1 - x0, y1 - y0) <= checker.max_range:
             continue
         legs = paths.routes(np.vstack([start[i], bends]), np.vstack([bends, end[i]]))
         if all(leg is not None for leg in legs):
@@ -413,8 +413,16 @@ def deploy(scenario, checker, *, rng: np.random.Generator | None = None) -> Plan
     routes = paths.routes(start, end)
     if any(r is None for r in routes):
         raise SwarmpathError(f"{scenario.source}: deploy planner: some MAV has no free path to its place")
-    routes = one_way(routes, start, end, checker, paths)
-    W, rounds, swaps = coordinate(routes, checker, paths, rng=rng)
+    # Routes round wide obstacles on one side first (where they differ), else the shortest.
+    spine = one_way(routes, start, end, checker, paths)
+    tries = [spine, routes] if any(a is not b for a, b in zip(spine, routes)) else [routes]
+    for k, chosen in enumerate(tries):
+        try:
+            W, rounds, swaps = coordinate(chosen, checker, paths, rng=rng)
+            break
+        except SwarmpathError:
+            if k == len(tries) - 1:
+                raise
     W = merge_steps(W)
     w, h = scenario.camera.footprint
     value = metrics.coverage_value(scenario, W[-1])

@@ -53,7 +53,10 @@ def test_importing_the_package_does_not_import_rotorpy():
 def test_missing_rotorpy_is_a_clear_error(monkeypatch):
     from swarmpath.simulation import rotorpy_adapter
 
-    monkeypatch.setitem(sys.modules, "rotorpy", None)
+    # Earlier tests may have imported RotorPy's submodules, which ``import`` finds by their
+    # full names before it looks at the package: hide all of them, not only the package.
+    for name in [m for m in sys.modules if m == "rotorpy" or m.startswith("rotorpy.")] + ["rotorpy"]:
+        monkeypatch.setitem(sys.modules, name, None)
     with pytest.raises(SwarmpathError, match="simulation needs RotorPy.*pip install"):
         rotorpy_adapter.require_rotorpy()
 

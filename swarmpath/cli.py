@@ -219,17 +219,17 @@ def _simulate(args: argparse.Namespace) -> int:
     disturbance = Disturbance(wind=args.wind, gust=args.gust, gust_frequency=args.gust_frequency,
                               gust_spread=args.gust_spread, start_offset=args.start_offset,
                               mass_error=args.mass_error, mass_spread=args.mass_spread)
-    profile = args.profile or plan.meta.get("timing", {}).get("profile", "smooth")
-    import os
-
-    # Per-MAV stepping splits the team over processes: a 3-MAV minute flies in about 7 s on 2 cores.
-    workers = args.workers or min(os.cpu_count() or 1, scenario.n)
     if args.level is not None:
         import numpy as np
 
         if disturbance != Disturbance():
             raise SwarmpathError("give --level or the disturbance fields (--wind, --gust, ...), not both")
         disturbance = Disturbance.draw_level(np.random.default_rng([args.seed, 1]), args.level)
+    profile = args.profile or plan.meta.get("timing", {}).get("profile", "smooth")
+    import os
+
+    # Per-MAV stepping splits the team over processes: a 3-MAV minute flies in about 7 s on 2 cores.
+    workers = args.workers or min(os.cpu_count() or 1, scenario.n)
     result = fly(scenario, plan.waypoints, profile=profile, vehicle=args.vehicle, disturbance=disturbance,
                  seed=args.seed, engine=args.engine, workers=workers, out=out, controller=args.controller)
     state = "no violation" if result["feasible"] else f"{result['n_violations']} violations"
@@ -441,12 +441,16 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"swarmpath {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
+    from swarmpath.simulation.disturbance import LEVELS
     from swarmpath.timing.parametrise import PROFILES
+
+    LEVEL_NAMES = tuple(LEVELS)
+    LEVEL_HELP = ("named disturbances: calm; light (wind up to 1.5 m/s, gusts 0.5 m/s, start errors 3 cm, mass "
+                  "+-5 %%); moderate (3 m/s, 1 m/s, 5 cm, +-10 %%); strong (6 m/s, 2 m/s, 20 cm, +-20 %%)")
 
     p = sub.add_parser("run", help="plan, shortcut and minimise; write DIR/plan.json and DIR/plan.png")
     p.add_argument("scenario", help="scenario file (YAML or JSON) or bundled scenario name")
     p.add_argument("--out", required=True, metavar="DIR", help="output folder")
-    from swarmpath.simulation.disturbance import LEVELS
     p.add_argument("--seed", type=int, default=0, help="random seed (same seed, same plan)")
     p.add_argument("--planner", choices=("rrt", "deploy"), default="rrt",
                    help="rrt (the thesis's) or deploy (a formation of ideal coverage reached along shortest "
@@ -455,10 +459,6 @@ def build_parser() -> argparse.ArgumentParser:
                    help="candidate routes: the planner's, then RRT paths of derived seeds, each shortcut and "
                         "minimised; the best certified one is kept (2)")
     _planner_options(p)
-    LEVEL_NAMES = tuple(LEVELS)
-    LEVEL_HELP = ("named disturbances: calm; light (wind up to 1.5 m/s, gusts 0.5 m/s, start errors 3 cm, mass "
-                  "+-5 %%); moderate (3 m/s, 1 m/s, 5 cm, +-10 %%); strong (6 m/s, 2 m/s, 20 cm, +-20 %%)")
-
     _smoothing_options(p)
     g = p.add_argument_group("safety (override the scenario's safety: section), m")
     for key in SAFETY_KEYS:

@@ -54,8 +54,9 @@ import yaml
 from swarmpath import __version__
 from swarmpath.errors import SwarmpathError
 from swarmpath.scenario.generate import FAMILIES, random_scenario
+from swarmpath.timing.parametrise import PROFILES as TIMING_PROFILES
 
-PROFILES = ("constant", "stop", "smooth", "blend")
+PROFILES = TIMING_PROFILES  # every profile `swarmpath run --profile` takes
 #: (reason, pattern) for clean errors, first match wins.
 REASONS = (
     ("budget", r"planner\.iterations"),

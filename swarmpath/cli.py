@@ -106,7 +106,7 @@ def _run(args: argparse.Namespace) -> int:
 
 def _experiment(args: argparse.Namespace) -> int:
     from swarmpath.experiments.runner import Experiment, run_batch
-    from swarmpath.pipeline import SmoothingConfig
+    from swarmpath.pipeline import PLANNERS, SmoothingConfig
 
     if args.trajectories < 1:
         raise SwarmpathError(f"--trajectories must be >= 1 (got {args.trajectories})")
@@ -116,9 +116,9 @@ def _experiment(args: argparse.Namespace) -> int:
                                 optimizer=args.optimizer, fixed_end=args.fixed_end)
     planner_options = {k: getattr(args, k) for k in PLANNER_OPTIONS if getattr(args, k) is not None}
     planners = [p.strip() for p in args.planner.split(",") if p.strip()]
-    unknown = [p for p in planners if p not in ("rrt", "deploy")]
+    unknown = [p for p in planners if p not in PLANNERS]
     if unknown or not planners:
-        raise SwarmpathError(f"--planner: unknown planner {(unknown or [args.planner])[0]!r} (known: rrt, deploy)")
+        raise SwarmpathError(f"--planner: unknown planner {(unknown or [args.planner])[0]!r} (known: {', '.join(PLANNERS)})")
     experiments = [Experiment(label=label, scenario_text=text, trajectories=args.trajectories, repeats=args.repeats,
                               seed=args.seed, planner_options=planner_options, smoothing=smoothing, planner=planner)
                    for label, text in _scenario_texts(args.scenarios) for planner in dict.fromkeys(planners)]
@@ -442,6 +442,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     from swarmpath.simulation.disturbance import LEVELS
+    from swarmpath.simulation.rotorpy_adapter import CONTROLLERS
     from swarmpath.timing.parametrise import PROFILES
 
     LEVEL_NAMES = tuple(LEVELS)
@@ -475,7 +476,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--vehicle", choices=("crazyflie", "hummingbird"), default="crazyflie")
     p.add_argument("--profile", choices=PROFILES, help="timing profile (default: the plan's own, else smooth)")
     p.add_argument("--seed", type=int, default=0, help="seed of start offsets and mass errors (and of the --level draw)")
-    p.add_argument("--controller", choices=("plain", "feedforward", "integral"), default="integral",
+    p.add_argument("--controller", choices=CONTROLLERS, default="integral",
                    help="RotorPy's SE3Control as it is (plain), fed drag, jerk and snap (feedforward), "
                         "and with integral action (integral, default)")
     p.add_argument("--level", choices=LEVEL_NAMES, help=LEVEL_HELP + "; one draw, seeded by --seed")
@@ -512,7 +513,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--profiles", default="constant,stop,blend", help="timing profiles, comma-separated")
     p.add_argument("--vehicle", choices=("crazyflie", "hummingbird"), default="crazyflie")
     p.add_argument("--level", choices=LEVEL_NAMES, help=LEVEL_HELP + " (default: strong, as severity 1)")
-    p.add_argument("--controller", choices=("plain", "feedforward", "integral"), default="integral",
+    p.add_argument("--controller", choices=CONTROLLERS, default="integral",
                    help="flight controller (see simulate --help; integral)")
     p.add_argument("--severity", type=float,
                    help="expert: disturbance severity in [0, 1] instead of a level: at 1 wind up to 6 m/s, gusts up to 2 m/s, 0.2 m start "

@@ -88,8 +88,6 @@ def plan_stage(scenario: Scenario, checker: FeasibilityChecker, *, seed: int, pl
     """The raw path (a :class:`~swarmpath.planning.PlanResult`) of ``planner``: ``rrt`` (the
     thesis's RRT) or ``deploy`` (:mod:`swarmpath.planning.deploy`); where the deploy planner
     finds no path the RRT plans instead (its result says so: ``planner`` and ``message``)."""
-    from dataclasses import replace
-
     from swarmpath.planning import PlannerConfig, plan
     from swarmpath.planning.deploy import deploy
 
@@ -164,7 +162,7 @@ def run(scenario: Scenario, *, seed: int = 0, planner_options: dict | None = Non
     """Plan, shortcut and minimise ``routes`` candidate routes; keep the best certified one.
 
     Candidate 0 is ``planner`` with ``seed`` (the shortcut stage draws from ``seed + 1``);
-    the others are RRT paths from the seeds :func:`candidate_seeds` derives, so they may
+    the others are RRT paths from the seeds :func:`candidates` derives, so they may
     take other ways round the obstacles (homotopies) than the first. The kept route has
     the highest coverage value, then the least length (each candidate certified as every
     run is). A candidate whose planner fails is skipped; if all fail, the first error is

@@ -126,15 +126,16 @@ def smooth_stages(W: np.ndarray, checker: FeasibilityChecker, *, seed: int, conf
     for _ in range(0 if config.fixed_end else FREE_END_ROUNDS):
         t0 = time.perf_counter()
         free = relax_end(best.W, checker)
-        if metrics.length(free) > metrics.length(best.W) - 1e-6:
-            spent += time.perf_counter() - t0
-            break
-        _certify(checker, free, "free end")
-        again = optimise_length(free, checker, method=config.optimizer)
-        _certify(checker, again.W, "minimise")
-        best, moves = again, moves + 1
+        moved = metrics.length(free) <= metrics.length(best.W) - 1e-6
+        if moved:
+            _certify(checker, free, "free end")
+            best = optimise_length(free, checker, method=config.optimizer)
+            _certify(checker, best.W, "minimise")
+            moves += 1
         spent += time.perf_counter() - t0
-    best = replace(best, time_s=spent) if moves else best
+        if not moved:
+            break
+    best = replace(best, time_s=spent)  # the free end's tries count, moved or not
     return (
         Stage("shortcut", short.W, metrics.length(short.W), short.time_s,
               {"accepted": short.n_accepted, "permuted": short.n_permuted, "checks": short.n_motion_checks}),

@@ -314,7 +314,8 @@ def fly_batched(mission: Mission, *, threads: int | None = None) -> Flown:
     previous = torch.get_num_threads()
     torch.set_num_threads(threads or BATCH_THREADS)
     try:
-        return _fly_batched(mission, torch, BatchedMultirotor, BatchedMultirotorParams, BatchedSE3Control)
+        with torch.inference_mode():  # no autograd bookkeeping per operation (same numbers)
+            return _fly_batched(mission, torch, BatchedMultirotor, BatchedMultirotorParams, BatchedSE3Control)
     finally:
         torch.set_num_threads(previous)
 
@@ -342,6 +343,10 @@ def _fly_batched(mission, torch, BatchedMultirotor, BatchedMultirotorParams, Bat
         controller = batched_controller(nominal_params, B, device,
                                         integral=Integral() if mission.controller == "integral" else None)
     mav_of = np.tile(np.arange(n), B // n)
+    # RotorPy indexes every parameter with ``idxs`` many times per step; given none it makes
+    # a Python list of all B, which torch converts to a tensor at each use. One index tensor
+    # selects the same rows (same numbers) at half the cost per step for 100 flights.
+    every = torch.arange(B)
     wind = torch.from_numpy(np.ascontiguousarray(mission.wind))  # (m, B, 3)
     zeros = torch.zeros(B, dtype=torch.double)
     substeps = SUBSTEPS[mission.vehicle]
@@ -354,10 +359,10 @@ def _fly_batched(mission, torch, BatchedMultirotor, BatchedMultirotorParams, Bat
     for k in range(m - 1):
         flat = {key: torch.from_numpy(a[k][mav_of]) for key, a in zip(FLAT_KEYS, flats)}
         flat.update(yaw=zeros, yaw_dot=zeros, yaw_ddot=zeros)
-        control = controller.update(t[k], state, flat)
+        control = controller.update(t[k], state, flat, every)
         state["wind"] = wind[k]
         for _ in range(substeps):
-            state = vehicle.step(state, control, h)
+            state = vehicle.step(state, control, h, every)
         X[k + 1], V[k + 1] = state["x"].numpy(), state["v"].numpy()
     return _hold_lost(X, V, t, flats[0][:, mav_of])
 

@@ -240,6 +240,49 @@ def range_slack(
     return float(c.max_range - top) if np.isfinite(top) else None
 
 
+SLACK_NAMES = ("clearance", "separation_slack", "range_slack")
+
+
+def signed_distance(region: shapely.Geometry, points: np.ndarray) -> np.ndarray:
+    """Distance of each point (k, 2) to ``region``, negative inside it by the depth (to its boundary), m."""
+    shapely.prepare(region)
+    geoms = shapely.points(points)
+    d = shapely.distance(region, geoms)
+    inside = np.flatnonzero(d == 0.0)
+    if inside.size:
+        d[inside] = -shapely.distance(region.boundary, geoms[inside])
+    return d
+
+
+def slacks_at(scenario: Scenario, P: np.ndarray, *, checker: FeasibilityChecker | None = None) -> np.ndarray:
+    """The three margins of :data:`SLACK_NAMES` at each configuration of P (m, n, 2): (m, 3), m.
+
+    Per configuration, as the plan-wide metrics above but signed for motion that breaks a
+    rule (flown samples): ``clearance``, the least distance of a centre to the bounds or an
+    obstacle minus mav_radius, negative outside the bounds or inside an obstacle (by the
+    depth); ``separation_slack``, the least pair distance minus min_separation;
+    ``range_slack``, max_range minus the longest edge of the best edge set keeping rule 4
+    (negative when only longer edges would keep it, -inf when none can, line of sight).
+    """
+    P = np.asarray(P, dtype=float)
+    m, n = P.shape[:2]
+    r = scenario.team.mav_radius
+    xmin, ymin, xmax, ymax = scenario.world.bounds
+    x, y = P[..., 0], P[..., 1]
+    clear = np.minimum.reduce([x - xmin, xmax - x, y - ymin, ymax - y]).min(axis=1)
+    union = obstacle_union(scenario)
+    if union is not None:
+        clear = np.minimum(clear, signed_distance(union, P.reshape(-1, 2)).reshape(m, n).min(axis=1))
+    c = scenario.constraints
+    d = pair_distances(P)
+    if c.line_of_sight and union is not None:
+        checker = checker or FeasibilityChecker(scenario)
+        I, J = pair_indices(n)
+        sight = checker.sight_clear(shapely.linestrings(np.stack([P[:, I], P[:, J]], axis=2).reshape(-1, 2, 2)))
+        d = np.where(sight.reshape(d.shape), d, np.inf)
+    return np.stack([clear - r, d.min(axis=1) - c.min_separation, c.max_range - _best_edge_set(d, n, c)], axis=1)
+
+
 def _sight_filtered(checker, A, B, da, db, du):
     """Pair distances with pairs out of sight set to inf: at the instants A and B, and,
     conservatively, over the interval between (hull of the two sub-segments)."""

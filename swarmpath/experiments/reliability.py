@@ -55,13 +55,16 @@ class Reliability:
         return int(np.random.SeedSequence([self.seed, t, j, 7]).generate_state(1)[0])
 
 
-def final_path_task(scenario_text: str, label: str, seed: int, planner_options: dict) -> dict:
-    """Worker: plan, shortcut and minimise with ``seed``; a ``trajectories`` row."""
+def final_path_task(scenario_text: str, label: str, seed: int, planner_options: dict,
+                    margins: dict | None = None) -> dict:
+    """Worker: plan, shortcut and minimise with ``seed`` (keeping the safety ``margins``,
+    default the scenario's own); a ``trajectories`` row."""
     from swarmpath import metrics, pipeline
-    from swarmpath.scenario.io import scenario_from_text
+    from swarmpath.scenario.io import scenario_from_text, with_safety
 
     scenario = scenario_from_text(scenario_text, label)
     try:
+        scenario = with_safety(scenario, margins or {})
         result = pipeline.run(scenario, seed=seed, planner_options=planner_options)
     except SwarmpathError as exc:
         return {"status": "failed", "message": str(exc)}
@@ -73,18 +76,21 @@ def final_path_task(scenario_text: str, label: str, seed: int, planner_options: 
 
 
 def flight_task(scenario_text: str, label: str, final_path: str, profile: str, vehicle: str, severity: float | str,
-                seeds: list[int], controller: str = "integral") -> list[dict]:
+                seeds: list[int], controller: str = "integral", timing_margins: dict | None = None) -> list[dict]:
     """Worker: fly one timed plan under the disturbances drawn from ``seeds`` at ``severity``
-    (a number in [0, 1], or a level's name); ``flights`` rows."""
-    from swarmpath.scenario.io import scenario_from_text
+    (a number in [0, 1], or a level's name); ``flights`` rows. The plan is timed keeping the
+    safety margins ``timing_margins`` (default none: the rules as written, which judge the flights)."""
+    from swarmpath.pipeline import planning_checker
+    from swarmpath.scenario.io import scenario_from_text, with_safety
     from swarmpath.simulation import Disturbance, fly_batch
 
     scenario = scenario_from_text(scenario_text, label)
+    timing_checker = planning_checker(with_safety(scenario, timing_margins)) if timing_margins else None
     W = np.array(json.loads(final_path), dtype=float)
     draws = [Disturbance.draw_level(np.random.default_rng(s), severity) if isinstance(severity, str)
              else Disturbance.draw(np.random.default_rng(s), severity) for s in seeds]
     results = fly_batch(scenario, W, profile=profile, vehicle=vehicle, disturbances=draws, seeds=seeds,
-                        controller=controller)
+                        controller=controller, timing_checker=timing_checker)
     rows = []
     for result in results:
         first = result["violations"][0]["text"] if result["violations"] else None
@@ -94,8 +100,16 @@ def flight_task(scenario_text: str, label: str, final_path: str, profile: str, v
             "planned_min_separation": result["planned_min_separation"], "flown_min_separation": result["min_separation"],
             "localized_share": result["localized_share"], "min_clearance": result["min_clearance"],
             "max_tracking_error": result["worst_tracking_error"], "wall_time": result["wall_time_s"],
+            **result["slacks"], **{f"planned_{k}": v for k, v in result["planned_slacks"].items()},
         })
     return rows
+
+
+def flight_rows(eid: int, trajectory: int, profile: str, plan_seed: int, repeats: list[int], seeds: list[int],
+                results: list[dict]) -> list[dict]:
+    """``flights`` rows of one :func:`flight_task`'s results, keyed by trajectory, profile and repeat."""
+    return [{"experiment_id": eid, "trajectory": trajectory, "profile": profile, "repeat": j, "plan_seed": plan_seed,
+             "sim_seed": s, **row} for j, s, row in zip(repeats, seeds, results)]
 
 
 def run_reliability(batches: list[Reliability], store: Store, executor: Executor, *, progress: bool = True) -> dict:
@@ -150,8 +164,7 @@ def run_reliability(batches: list[Reliability], store: Store, executor: Executor
                         bar.update(b.runs * len(b.profiles))
                     continue
                 profile, part = extra
-                rows = [{"experiment_id": eid, "trajectory": t, "profile": profile, "repeat": j, "plan_seed": b.seed + t,
-                         "sim_seed": b.sim_seed(t, j), **row} for j, row in zip(part, result)]
+                rows = flight_rows(eid, t, profile, b.seed + t, part, [b.sim_seed(t, j) for j in part], result)
                 store.insert_many("flights", rows)
                 counts["runs"] += len(rows)
                 bar.update(len(rows))

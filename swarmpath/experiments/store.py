@@ -114,6 +114,11 @@ CREATE TABLE IF NOT EXISTS flights (
 #: before them gets them on opening (NULL in old rows), so it stays readable and writable.
 ADDED_COLUMNS = {
     "runs": (("lower_bound_ideal_end", "REAL"),),
+    # the least slack of each rule flown and planned (metrics.slacks_at), for `robust`
+    "flights": tuple((f"{kind}{name}", "REAL") for kind in ("", "planned_")
+                     for name in ("clearance", "separation_slack", "range_slack")),
+    # the safety margins a trajectory was planned with (JSON), for `robust`
+    "trajectories": (("margins", "TEXT"),),
 }
 
 BUSY_TIMEOUT_S = 60.0  # how long a batch waits for the others before giving up on the database

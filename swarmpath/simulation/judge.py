@@ -12,8 +12,8 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass
 
 import numpy as np
-import shapely
 
+from swarmpath import metrics
 from swarmpath.geometry.primitives import pair_indices
 from swarmpath.simulation.flight import Flight
 
@@ -58,7 +58,9 @@ class FlightReport:
     min_clearance_time by min_clearance_mav, None without obstacles; max_tracking_error
     and rms_tracking_error (n,) m, horizontal |flown - planned| per MAV;
     max_altitude_error m; lost, MAVs that left RotorPy's safe envelope; duration s and
-    samples, the simulated span.
+    samples, the simulated span; slacks and planned_slacks, the least ``clearance``,
+    ``separation_slack`` and ``range_slack`` over the samples flown and planned
+    (:func:`swarmpath.metrics.slacks_at`, signed: negative where a rule broke), m.
     """
 
     feasible: bool
@@ -77,6 +79,8 @@ class FlightReport:
     lost: tuple[int, ...]
     duration: float
     samples: int
+    slacks: dict
+    planned_slacks: dict
 
     def to_dict(self) -> dict:
         """Plain JSON-able values; at most MAX_RECORDS violations, all counted in n_violations."""
@@ -134,7 +138,14 @@ def judge(flight: Flight, checker, scenario=None) -> FlightReport:
         lost=tuple(int(i) for i in np.flatnonzero(np.isfinite(flight.lost_at))),
         duration=float(t[-1]),
         samples=int(t.shape[0]),
+        slacks=_least_slacks(scenario, P, checker),
+        planned_slacks=_least_slacks(scenario, np.ascontiguousarray(flight.planned[..., :2]), checker),
     )
+
+
+def _least_slacks(scenario, P: np.ndarray, checker) -> dict:
+    least = _chunked(lambda Q: metrics.slacks_at(scenario, Q, checker=checker), P).min(axis=0)
+    return {name: float(v) for name, v in zip(metrics.SLACK_NAMES, least)}
 
 
 def _episodes(checker, P: np.ndarray, t: np.ndarray) -> list[FlightViolation]:
@@ -200,11 +211,6 @@ def _clearance(checker, P: np.ndarray, t: np.ndarray):
     union = checker.union
     if union is None:
         return None, None, None
-    shapely.prepare(union)
-    points = shapely.points(P.reshape(-1, 2))
-    d = shapely.distance(union, points)
-    inside = np.flatnonzero(d == 0.0)
-    if inside.size:
-        d[inside] = -shapely.distance(union.boundary, points[inside])
+    d = metrics.signed_distance(union, P.reshape(-1, 2))
     k, i = np.unravel_index(int(np.argmin(d)), P.shape[:2])
     return float(d.min()), float(t[k]), int(i)

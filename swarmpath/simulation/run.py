@@ -164,12 +164,15 @@ def fly(scenario, waypoints, *, profile: str = "smooth", vehicle: str = "crazyfl
 def fly_batch(scenario, waypoints, *, profile: str = "smooth", vehicle: str = "crazyflie",
               disturbances: Sequence[Disturbance], seeds: Sequence[int], dt: float = DEFAULT_DT,
               t_extra: float = DEFAULT_T_EXTRA, engine: str = "auto", workers: int = 1,
-              threads: int | None = None, out=None, controller: str = adapter.DEFAULT_CONTROLLER) -> list[dict]:
+              threads: int | None = None, out=None, controller: str = adapter.DEFAULT_CONTROLLER,
+              timing_checker=None) -> list[dict]:
     """:func:`fly` for many (disturbance, seed) draws of one plan, simulated together.
 
     Each result equals what :func:`fly` returns for that draw alone (same seed, same
     numbers up to round-off between engines). With ``out``, draw j is written to
-    ``out/run-j`` (or to ``out`` itself when there is one draw).
+    ``out/run-j`` (or to ``out`` itself when there is one draw). ``timing_checker`` times
+    the waypoints (default: the rules as written, which also judge the flights), e.g. one
+    keeping safety margins so that the reference keeps them too.
     """
     from swarmpath.geometry.feasibility import FeasibilityChecker
     from swarmpath.timing.parametrise import parametrise
@@ -178,7 +181,7 @@ def fly_batch(scenario, waypoints, *, profile: str = "smooth", vehicle: str = "c
         raise ValueError("give one seed per disturbance")
     started = time.perf_counter()
     checker = FeasibilityChecker(scenario)
-    timing = parametrise(np.asarray(waypoints, dtype=float), checker, profile=profile)
+    timing = parametrise(np.asarray(waypoints, dtype=float), timing_checker or checker, profile=profile)
     flights = simulate_teams(scenario, timing.path, disturbances, vehicle=vehicle,
                              rngs=[np.random.default_rng(s) for s in seeds], dt=dt, t_extra=t_extra,
                              engine=engine, workers=workers, threads=threads, controller=controller)

@@ -1,0 +1,47 @@
+"""metrics.slacks_at, the per-configuration margins that `robust` measures flights with:
+equal to the plan-wide metrics on one configuration where those are defined, and its sign
+is the checker's verdict (one source of truth for the rules)."""
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from conftest import ROOT
+from swarmpath import metrics
+from swarmpath.geometry.feasibility import FeasibilityChecker
+from swarmpath.geometry.tolerances import SLACK
+from swarmpath.scenario.io import load_scenario
+
+FOREST = load_scenario(ROOT / "swarmpath" / "scenarios" / "forest.yaml")
+CHECKER = FeasibilityChecker(FOREST)
+
+
+def _configs(seed: int, m: int = 200) -> np.ndarray:
+    """Teams scattered near the start and over the map: some feasible, many not."""
+    rng = np.random.default_rng(seed)
+    xmin, ymin, xmax, ymax = FOREST.world.bounds
+    centre = rng.uniform([xmin - 0.5, ymin - 0.5], [xmax + 0.5, ymax + 0.5], (m, 1, 2))
+    return centre + rng.normal(0.0, rng.uniform(0.2, 2.0), (m, FOREST.n, 2))
+
+
+@settings(max_examples=15)
+@given(st.integers(0, 2**32 - 1))
+def test_sign_is_the_checkers_verdict(seed):
+    P = _configs(seed)
+    least = metrics.slacks_at(FOREST, P).min(axis=1)
+    valid = CHECKER.is_valid_configs(P)
+    decided = np.abs(least) > 2 * SLACK  # the checker's slack decides within it
+    assert np.array_equal(valid[decided], least[decided] > 0)
+
+
+@settings(max_examples=10)
+@given(st.integers(0, 2**32 - 1))
+def test_equals_the_plan_metrics_on_one_configuration(seed):
+    P = _configs(seed, 40)
+    S = metrics.slacks_at(FOREST, P)
+    for q, (clear, sep, rng) in zip(P, S):
+        W = q[None]
+        if clear > 0:  # the plan metric is 0 inside an obstacle; slacks_at says how deep
+            assert np.isclose(clear, metrics.clearance(FOREST, W), atol=1e-9)
+        assert np.isclose(sep, metrics.separation_slack(FOREST, W), atol=1e-9)
+        assert np.isclose(rng, metrics.range_slack(FOREST, W), atol=1e-7)

@@ -73,7 +73,7 @@ def newton_matrix(model: LengthModel, mu: float = 1e-3):
     z, zl, zu = mu / g, mu / (x - model.lower), mu / (model.upper - x)
     H, grad = np.zeros((nv, u + 1)), np.zeros(nv)
     none = (np.zeros(0, dtype=np.int64),) * 6 + (np.zeros((0, 8, 8), dtype=np.int64), np.zeros((0, 4, 4), dtype=np.int64))
-    kappa = kernels._assemble(H, np.zeros(0), none, grad, u, x, model.lower, model.upper, mu, z, zl, zu, g,
+    kappa = kernels._assemble(H, np.zeros(0), np.zeros((0, 1, 1)), none, grad, u, x, model.lower, model.upper, mu, z, zl, zu, g,
                               coef.reshape(m, 8), curv.reshape(m, 8), model._jac_cols, grad_f, blocks, model._hess_cols)
     j = np.repeat(np.arange(nv), u + 1)
     i = j + np.tile(np.arange(u + 1), nv) - u
@@ -198,7 +198,7 @@ def round_row(name, checker, W, model) -> dict:
     row = {"case": name}
     for label, sparse in (("barrier, banded", False), ("barrier, sparse", True)):
         t0 = time.perf_counter()
-        solved = solve_barrier(model, mu0=1e-3, max_newton=150, sparse=sparse)
+        solved = solve_barrier(model, mu0=1e-3, max_newton=150, solver="sparse" if sparse else "banded")
         elapsed = time.perf_counter() - t0
         row[label] = (elapsed, metrics.length(back_off(W, model.path(solved.x), checker)))
     try:

@@ -14,13 +14,13 @@ stretches of every MAV's path), kept 10 % inside every linearised constraint, ca
 that no MAV position moves more than ``step_cap``, and refused where the model's guard
 objects (:meth:`~swarmpath.optimisation.model.LengthModel.trial`).
 
-Variables are ordered configuration by configuration, so the Hessian is banded (a
-configuration couples with its neighbours only). For small teams it is assembled in
-band storage and factorised by a banded Cholesky. For large teams most of the band is
-empty (a MAV couples only with the MAVs and obstacle corners near it, half-bandwidth
-about ``4 n`` variables), so the Hessian is kept sparse, reordered by minimum degree
-and factorised by a sparse LDL^T (:func:`newton_system`); see docs/architecture.md for
-the solvers compared. The loop runs compiled (:func:`.kernels.solve`).
+Variables are ordered configuration by configuration, so the Hessian is banded, and
+block tridiagonal in blocks of one configuration's ``2 n`` variables (a configuration
+couples with its neighbours only). For small teams it is assembled in band storage and
+factorised by a banded Cholesky; for large teams block by block, each block operation
+a LAPACK/BLAS call. A sparse LDL^T in a minimum-degree order (:func:`newton_system`)
+is kept for comparison; see docs/architecture.md for the solvers compared. The loop
+runs compiled (:func:`.kernels.solve`).
 """
 
 from __future__ import annotations
@@ -34,9 +34,15 @@ import scipy.sparse.linalg
 from swarmpath.optimisation import kernels
 from swarmpath.optimisation.model import LengthModel
 
-#: Banded Cholesky work (variables times half-bandwidth squared) beyond which the sparse
-#: factorisation is used: about where the two take equal time on the bundled teams.
+#: Banded Cholesky work (variables times half-bandwidth squared) beyond which a sparse
+#: or block factorisation is used: about where they take equal time on the bundled teams.
 SPARSE_FROM = 2e6
+#: Teams from this size on factorise block by block: their 2 n x 2 n blocks make dense
+#: products worth it (2.6x faster than the sparse LDL^T per Newton system at 50 MAVs,
+#: equal at 20).
+BLOCKS_FROM_TEAM = 32
+#: The Newton-system solvers (:func:`solve_barrier`'s ``solver``).
+SOLVERS = ("banded", "blocks", "sparse")
 
 
 @dataclass(frozen=True)
@@ -63,7 +69,7 @@ def solve_barrier(
     mu_factor: float = 0.1,
     max_newton: int = 200,
     step_cap: float = 1.0,
-    sparse: bool | None = None,
+    solver: str | None = None,
 ) -> BarrierResult:
     """Follow the central path of the model from its strictly feasible start ``model.x0``.
 
@@ -79,19 +85,22 @@ def solve_barrier(
         most Newton systems solved.
     step_cap : float
         most any MAV position moves in one step, m.
-    sparse : bool, optional
-        factorise the Newton systems sparse (True) or banded (False); default: sparse
-        when the band's work ``nv u^2`` exceeds :data:`SPARSE_FROM`. Both give the same
-        steps up to rounding.
+    solver : {'banded', 'blocks', 'sparse'}, optional
+        how the Newton systems are factorised: banded Cholesky, block-tridiagonal
+        Cholesky or sparse LDL^T; default: banded while the band's work ``nv u^2`` is at
+        most :data:`SPARSE_FROM`, else blocks for teams of :data:`BLOCKS_FROM_TEAM` MAVs
+        or more, sparse for smaller ones. All give the same steps up to rounding.
     """
     P = np.ascontiguousarray(model.W.reshape(-1, 2), dtype=float)
-    if sparse is None:
-        sparse = model.nv * model.band**2 > SPARSE_FROM
-    system = newton_system(model) if sparse else _BANDED
+    if solver is None:
+        solver = "banded" if model.nv * model.band**2 <= SPARSE_FROM else "blocks" if model.n >= BLOCKS_FROM_TEAM else "sparse"
+    if solver not in SOLVERS:
+        raise ValueError(f"unknown solver {solver!r}; known: {', '.join(SOLVERS)}")
+    system = newton_system(model) if solver == "sparse" else _BANDED
     x, steps, mu, converged, guarded, z = kernels.solve(
         P, model.x0, model.lower, model.upper, model.n, model.r, model.eps, model.scale,
         model._cons, model._guard, model._jac_cols, model._hess_cols, model.band, system,
-        float(mu0), float(mu_final), float(mu_factor), int(max_newton), float(step_cap),
+        solver == "blocks", float(mu0), float(mu_final), float(mu_factor), int(max_newton), float(step_cap),
     )
     return BarrierResult(x, int(steps), float(mu), bool(converged), bool(guarded), z)
 

@@ -505,6 +505,118 @@ def _damped_sparse(system, Hx, rhs, damping):
     return rhs / diag_max
 
 
+# Block-tridiagonal Cholesky, for large teams. Variables are ordered configuration by
+# configuration, so the Hessian is block tridiagonal with 2n x 2n blocks (a configuration
+# couples only with its neighbours). It is factorised block by block,
+# ``S_c = D_c - M_{c-1}^T M_{c-1} = L_c L_c^T`` and ``M_c = L_c^{-1} E_c`` (``E_c`` couples
+# configurations c and c + 1), each block operation a LAPACK/BLAS call (NumPy's, through
+# Numba): about twice the flops of the sparse LDL^T on a 50-MAV round, but at the speed
+# of dense matrix products instead of scattered scalar updates. ``Hb`` (2 R - 1, b, b)
+# holds ``D_c`` at ``2 c`` (its upper triangle) and ``E_c`` at ``2 c + 1``.
+
+#: Rows of a triangular solve reduced at once by one matrix product.
+_TRSM_ROWS = 32
+
+
+@_jit
+def _block_put(Hb, ca, cb, v):
+    """Add v at (ca, cb), ca <= cb, of the block-tridiagonal matrix ``Hb``."""
+    b = Hb.shape[1]
+    ci, cj = ca // b, cb // b
+    Hb[ci + cj, ca - ci * b, cb - cj * b] += v
+
+
+@_jit
+def _lower_solve(L, B):
+    """``L^{-1} B`` for a lower triangular L, rows in groups: each group is first reduced
+    by one matrix product with the rows already solved."""
+    X = B.copy()
+    b, w = L.shape[0], B.shape[1]
+    for i0 in range(0, b, _TRSM_ROWS):
+        i1 = min(i0 + _TRSM_ROWS, b)
+        if i0 > 0:
+            X[i0:i1] -= np.ascontiguousarray(L[i0:i1, :i0]) @ X[:i0]
+        for i in range(i0, i1):
+            for k in range(i0, i):
+                lik = L[i, k]
+                for j in range(w):
+                    X[i, j] -= lik * X[k, j]
+            inv = 1.0 / L[i, i]
+            for j in range(w):
+                X[i, j] *= inv
+    return X
+
+
+@_jit
+def _block_factor(Hb, tau, L, M):
+    """The factors ``L_c``, ``M_c`` of ``Hb + tau I``; False if it is not positive definite."""
+    R, b = L.shape[0], L.shape[1]
+    S = np.empty((b, b))
+    for c in range(R):
+        D = Hb[2 * c]
+        for i in range(b):
+            for j in range(i):
+                S[i, j] = S[j, i] = D[j, i]
+            S[i, i] = D[i, i] + tau
+        if c > 0:
+            S -= M[c - 1].T @ M[c - 1]
+        try:
+            L[c] = np.linalg.cholesky(S)
+        except Exception:  # not positive definite
+            return False
+        if c < R - 1:
+            M[c] = _lower_solve(L[c], Hb[2 * c + 1])
+    return True
+
+
+@_jit
+def _block_solve(L, M, rhs):
+    """Solve with the factors of :func:`_block_factor`: forward through the blocks with
+    ``L_c`` and ``M_{c-1}^T``, then back with ``L_c^T`` and ``M_c``."""
+    R, b = L.shape[0], L.shape[1]
+    y = rhs.reshape(R, b).copy()
+    for c in range(R):
+        yc = y[c]
+        if c > 0:  # minus M_{c-1}^T y_{c-1}, along M's rows
+            Mp, yp = M[c - 1], y[c - 1]
+            for i in range(b):
+                for j in range(b):
+                    yc[j] -= Mp[i, j] * yp[i]
+        Lc = L[c]
+        for i in range(b):
+            s = yc[i]
+            for k in range(i):
+                s -= Lc[i, k] * yc[k]
+            yc[i] = s / Lc[i, i]
+    for c in range(R - 1, -1, -1):
+        yc = y[c]
+        if c < R - 1:
+            yc -= M[c] @ y[c + 1]
+        Lc = L[c]
+        for i in range(b - 1, -1, -1):  # L_c^T: row i of L_c updates the entries above
+            yc[i] /= Lc[i, i]
+            for k in range(i):
+                yc[k] -= Lc[i, k] * yc[i]
+    return y.reshape(-1)
+
+
+@_jit
+def _damped_blocks(Hb, rhs, damping):
+    """:func:`_damped_solve` for the block-tridiagonal matrix ``Hb``."""
+    R, b = (Hb.shape[0] + 1) // 2, Hb.shape[1]
+    diag_max = 1e-12
+    for c in range(R):
+        for j in range(b):
+            diag_max = max(diag_max, Hb[2 * c, j, j])
+    tau = max(damping, 1e-12 * diag_max)
+    L, M = np.empty((R, b, b)), np.empty((max(R - 1, 0), b, b))
+    for _ in range(8):
+        if _block_factor(Hb, tau, L, M):
+            return _block_solve(L, M, rhs)
+        tau *= 100.0
+    return rhs / diag_max
+
+
 @_jit
 def _jacobian_times(cols, coef, dx):
     out = np.zeros(cols.shape[0])
@@ -551,14 +663,17 @@ def _evaluate(P, y, n, r, eps, scale, cons, guard, g, coef, curv, grad_f, blocks
 
 
 @_jit
-def _assemble(H, Hx, system, grad, u, x, lo, hi, mu, z, zl, zu, g, coef, curv, cols, grad_f, blocks, hess_cols):
+def _assemble(H, Hx, Hb, system, grad, u, x, lo, hi, mu, z, zl, zu, g, coef, curv, cols, grad_f, blocks, hess_cols):
     """The primal-dual Hessian ``J^T diag(z / g) J + z curv curv^T`` + the objective's +
-    the box terms, in band storage ``H`` or, for a sparse ``system``, in its values
-    ``Hx``; and the barrier gradient (``coef``, ``curv`` as (m, 8) rows on ``cols``)."""
-    sparse = Hx.shape[0] > 0
+    the box terms, in band storage ``H``, for a sparse ``system`` in its values ``Hx``,
+    or in the blocks ``Hb`` (:func:`_damped_blocks`), whichever is not empty; and the
+    barrier gradient (``coef``, ``curv`` as (m, 8) rows on ``cols``)."""
+    sparse, blocked = Hx.shape[0] > 0, Hb.shape[0] > 0
     diag_at, jac_slots, hess_slots = system[3], system[6], system[7]
     if sparse:
         Hx[:] = 0.0
+    elif blocked:
+        Hb[:] = 0.0
     else:
         H[:] = 0.0
     for s in range(hess_cols.shape[0]):
@@ -574,6 +689,8 @@ def _assemble(H, Hx, system, grad, u, x, lo, hi, mu, z, zl, zu, g, coef, curv, c
                     v = B[a % 2, b % 2] if (a < 2) == (b < 2) else -B[a % 2, b % 2]
                     if sparse:
                         Hx[hess_slots[s, a, b]] += v
+                    elif blocked:
+                        _block_put(Hb, ca, cb, v)
                     else:
                         H[cb, u + ca - cb] += v
     grad[:] = grad_f
@@ -597,6 +714,8 @@ def _assemble(H, Hx, system, grad, u, x, lo, hi, mu, z, zl, zu, g, coef, curv, c
                     v = w1 * coef[q, a] * coef[q, b] + w2 * curv[q, a] * curv[q, b]
                     if sparse:
                         Hx[jac_slots[q, a, b]] += v
+                    elif blocked:
+                        _block_put(Hb, ca, cb, v)
                     else:
                         H[cb, u + ca - cb] += v
     diag = np.empty(x.shape[0])
@@ -605,6 +724,10 @@ def _assemble(H, Hx, system, grad, u, x, lo, hi, mu, z, zl, zu, g, coef, curv, c
         if sparse:
             Hx[diag_at[j]] += zl[j] / s_lo + zu[j] / s_hi
             diag[j] = Hx[diag_at[j]]
+        elif blocked:
+            c, i = j // Hb.shape[1], j % Hb.shape[1]
+            Hb[2 * c, i, i] += zl[j] / s_lo + zu[j] / s_hi
+            diag[j] = Hb[2 * c, i, i]
         else:
             H[j, u] += zl[j] / s_lo + zu[j] / s_hi
             diag[j] = H[j, u]
@@ -638,13 +761,13 @@ def _step_limit(x, dx, lo, hi, step_cap, g, change):
 
 
 @_jit
-def solve(P, x0, lo, hi, n, r, eps, scale, cons, guard, cols, hess_cols, u, system, mu0, mu_final, mu_factor, max_newton, step_cap):
+def solve(P, x0, lo, hi, n, r, eps, scale, cons, guard, cols, hess_cols, u, system, blocked, mu0, mu_final, mu_factor, max_newton, step_cap):
     """The barrier loop of :func:`swarmpath.optimisation.barrier.solve_barrier`.
 
     Returns ``(x, n_newton, mu, converged, guarded, z)``. ``P`` (r n, 2) holds the fixed
     ends and is used as the work buffer of the interior points. Newton systems are
-    banded (half-bandwidth ``u``) unless ``system`` holds a sparse pattern
-    (:func:`swarmpath.optimisation.barrier.newton_system`).
+    block tridiagonal with ``blocked``, else banded (half-bandwidth ``u``) unless
+    ``system`` holds a sparse pattern (:func:`swarmpath.optimisation.barrier.newton_system`).
     """
     nv, m = x0.shape[0], cols.shape[0]
     g, gt = np.empty(m), np.empty(m)
@@ -652,8 +775,10 @@ def solve(P, x0, lo, hi, n, r, eps, scale, cons, guard, cols, hess_cols, u, syst
     coef8, curv8 = coef.reshape(m, 8), curv.reshape(m, 8)  # views: rows on cols
     grad_f, blocks = np.zeros(nv), np.zeros((hess_cols.shape[0], 2, 2))
     sparse = system[0].shape[0] > 0
-    H = np.zeros((0, 1)) if sparse else np.zeros((nv, u + 1))
+    b = 2 * n  # the variables of one configuration
+    H = np.zeros((0, 1)) if sparse or blocked else np.zeros((nv, u + 1))
     Hx = np.zeros(system[1].shape[0] if sparse else 0)
+    Hb = np.zeros((2 * (nv // b) - 1, b, b)) if blocked and nv else np.zeros((0, 1, 1))
     grad = np.zeros(nv)
     x = x0.copy()
     mu = mu0
@@ -670,9 +795,14 @@ def solve(P, x0, lo, hi, n, r, eps, scale, cons, guard, cols, hess_cols, u, syst
             f_d, _ = _evaluate(P, x, n, r, eps, scale, cons, guard, g, coef, curv, grad_f, blocks, True)
             have_d, have_H = True, False
         if not have_H:
-            kappa = _assemble(H, Hx, system, grad, u, x, lo, hi, mu, z, zl, zu, g, coef8, curv8, cols, grad_f, blocks, hess_cols)
+            kappa = _assemble(H, Hx, Hb, system, grad, u, x, lo, hi, mu, z, zl, zu, g, coef8, curv8, cols, grad_f, blocks, hess_cols)
             have_H = True
-        dx = _damped_sparse(system, Hx, -grad, lam * kappa) if sparse else _damped_solve(H, u, -grad, lam * kappa)
+        if blocked:
+            dx = _damped_blocks(Hb, -grad, lam * kappa)
+        elif sparse:
+            dx = _damped_sparse(system, Hx, -grad, lam * kappa)
+        else:
+            dx = _damped_solve(H, u, -grad, lam * kappa)
         steps += 1
         lin = grad @ dx
         quad = -lin - lam * kappa * (dx @ dx)  # dx^T H dx, from (H + lam I) dx = -grad

@@ -81,16 +81,45 @@ def test_sparse_ldl_matches_dense_solve(nv, density, seed):
                                    np.empty(L2[-1], dtype=np.int64), np.empty(L2[-1]), np.empty(nv))
 
 
+@settings(max_examples=60, deadline=None)
+@given(R=st.integers(1, 6), b=st.integers(1, 12), seed=st.integers(0, 2**31 - 1), damping=st.sampled_from([0.0, 1e-6, 1.0]))
+def test_block_tridiagonal_solve_matches_dense_solve(R, b, seed, damping):
+    """Random positive semi-definite block-tridiagonal matrices, entered as the assembly
+    enters them (upper entries, ``_block_put``), against NumPy."""
+    rng = np.random.default_rng(seed)
+    nv = R * b
+    H = np.zeros((nv, nv))
+    for _ in range(2 * nv):  # outer products of vectors spanning two neighbouring blocks
+        c = rng.integers(0, R)
+        v = np.zeros(nv)
+        v[c * b:min(nv, (c + 2) * b)] = rng.normal(size=min(nv, (c + 2) * b) - c * b) * (rng.random(min(nv, (c + 2) * b) - c * b) < 0.5)
+        H += np.outer(v, v)
+    Hb = np.zeros((2 * R - 1, b, b))
+    for i in range(nv):
+        for j in range(i, nv):
+            if H[i, j] != 0.0:
+                kernels._block_put(Hb, i, j, H[i, j])
+    rhs = rng.normal(size=nv)
+    x = kernels._damped_blocks(Hb, rhs, damping)
+    tau = max(damping, 1e-12 * max(H.diagonal().max(), 1e-12))
+    A = H + tau * np.eye(nv)
+    if np.linalg.cond(A) < 1e10:
+        np.testing.assert_allclose(A @ x, rhs, atol=1e-7 * max(1.0, np.abs(rhs).max()) * np.linalg.cond(A))
+    assert np.isfinite(x).all()
+
+
 @pytest.mark.parametrize("name", ["forest-10", "corridor"])
-def test_sparse_and_banded_newton_systems_take_the_same_steps(name):
-    """One round's barrier solve with the sparse and the banded factorisation."""
+def test_the_newton_system_solvers_take_the_same_steps(name):
+    """One round's barrier solve with the banded, the block-tridiagonal and the sparse
+    factorisation."""
     scenario, checker = bundled(name)
     W = detour_path(checker, FOREST10_ROUTE if name == "forest-10" else ROUTES[name], rng=np.random.default_rng(4), step=3.0)
     model = LengthModel(W, checker, convex_pieces(checker), localization_edges(W, checker), trust=2.0, margin=1e-4)
-    banded = solve_barrier(model, mu0=1e-3, max_newton=30, sparse=False)
-    sparse = solve_barrier(model, mu0=1e-3, max_newton=30, sparse=True)
-    assert sparse.n_newton == banded.n_newton
-    np.testing.assert_allclose(sparse.x, banded.x, atol=1e-6)
+    banded = solve_barrier(model, mu0=1e-3, max_newton=30, solver="banded")
+    for solver in ("blocks", "sparse"):
+        other = solve_barrier(model, mu0=1e-3, max_newton=30, solver=solver)
+        assert other.n_newton == banded.n_newton
+        np.testing.assert_allclose(other.x, banded.x, atol=1e-6)
 
 
 @pytest.mark.parametrize("name", ["corridor", "rooms"])

@@ -5,7 +5,11 @@ path the optimiser keeps. The model of one round is built from the last certifie
 ``W`` and a trust radius (no coordinate moves further than that in the round):
 
 - objective: the team's length, each segment's length smoothed as ``sqrt(|d|^2 + eps^2)``
-  and scaled by the certified length; gradient and Hessian exact;
+  and scaled by the certified length; gradient and Hessian exact. The smoothing is a
+  centimetre: a MAV at rest along a segment sits on the kink of ``|d|`` at 0, and a
+  tiny eps's curvature there (1 / eps) makes Newton steps crawl (on plaza-20 three
+  times as many steps, on fields-50 twice, both ending longer), while a 1 m segment's
+  length changes by 0.05 mm;
 - bounds: a box on every coordinate, the shrunk world box intersected with the trust
   box; positions are linear along a segment, so the ends decide, exactly;
 - separation: per segment and pair, the closed-form minimum distance along the segment
@@ -99,7 +103,7 @@ class LengthModel:
         guarded, m; default: every pair the trust radius lets come close
         (``2 sqrt(2) trust``) for up to ``_MANY_PAIRS`` pair-segments, else 1 m.
     eps : float
-        smoothing of zero-length segments in the objective, m.
+        smoothing of zero-length segments in the objective, m (see the module docstring).
     """
 
     def __init__(
@@ -112,7 +116,7 @@ class LengthModel:
         trust: float,
         margin: float,
         sep_reach: float | None = None,
-        eps: float = 1e-6,
+        eps: float = 1e-2,
     ):
         self.W = np.array(W, dtype=float)
         r, n, _ = self.W.shape

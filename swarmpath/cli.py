@@ -179,6 +179,40 @@ def _reliability(args: argparse.Namespace) -> int:
     return 0
 
 
+def _robust(args: argparse.Namespace) -> int:
+    from swarmpath.experiments.executors import make_executor
+    from swarmpath.experiments.robust import Robust, run_robust, write_outputs
+    from swarmpath.experiments.store import open_store
+
+    (label, text), = _scenario_texts([args.scenario])
+    planner_options = {k: getattr(args, k) for k in PLANNER_OPTIONS if getattr(args, k) is not None}
+    b = Robust(label=label, scenario_text=text, level=args.level, target=args.target, vehicle=args.vehicle,
+               controller=args.controller, profile=args.profile, seed=args.seed, calibration=args.calibration,
+               max_flights=args.max_flights, rounds=args.rounds, factor=args.factor, allowance=args.allowance,
+               max_length_cost=args.max_length_cost, chunk=args.chunk, planner_options=planner_options)
+    out = Path(args.out)
+    _make_folder(out)
+    with open_store(args.db or out / "robust.sqlite") as store:
+        executor = make_executor(workers=args.workers, scheduler=args.scheduler)
+        try:
+            result = run_robust(b, store, executor, progress=not args.quiet)
+        finally:
+            executor.close()
+    files = write_outputs(b, result, out, figures=not args.no_figure)
+    m = result["margins"]
+    print(f"{result['scenario']}: {result['level']} level, {result['vehicle']}, round {result['round']} margins "
+          f"obstacle {m['obstacle_margin']:.3f} m, separation {m['separation_margin']:.3f} m, range {m['range_margin']:.3f} m")
+    print(f"  {result['successes']}/{result['flights']} confirming flights succeeded ({100 * result['success']:.1f} %, "
+          f"95 % Wilson interval {100 * result['wilson_low']:.1f}-{100 * result['wilson_high']:.1f} %); "
+          f"length cost {100 * result['length_cost']:+.1f} %, duration cost {100 * result['duration_cost']:+.1f} % "
+          f"({100 * result['duration_cost_blend']:+.1f} % against blend); {result['total_flights']} flights in "
+          f"{len(result['rounds'])} rounds, {result['wall_time_s']:.0f} s")
+    print(f"  target {args.target}: " + ("reached" if result["reached"] else f"NOT reached: {result['reason']}"))
+    for f in files:
+        print(f"wrote {f}")
+    return 0 if result["reached"] else 1
+
+
 def _report(args: argparse.Namespace) -> int:
     from swarmpath.experiments.report import reliability_summary, summary, write_report
     from swarmpath.experiments.store import open_store
@@ -522,6 +556,35 @@ def build_parser() -> argparse.ArgumentParser:
     _batch_options(p)
     _planner_options(p)
     p.set_defaults(func=_reliability)
+
+    p = sub.add_parser("robust", help="safety margins from flown deviations, re-planned until fresh flights "
+                                      "confirm a success rate (Wilson lower bound) in wind")
+    p.add_argument("scenario", help="scenario file (YAML or JSON) or bundled scenario name")
+    p.add_argument("--out", required=True, metavar="DIR",
+                   help="plan.json, robust.json, figures and the flights database (robust.sqlite) go here")
+    p.add_argument("--level", choices=LEVEL_NAMES, default="moderate", help=LEVEL_HELP + " (moderate)")
+    p.add_argument("--target", type=float, default=0.99,
+                   help="the Wilson lower bound (95 %%) of the success rate to confirm (0.99)")
+    p.add_argument("--vehicle", choices=("crazyflie", "hummingbird"), default="crazyflie")
+    p.add_argument("--controller", choices=CONTROLLERS, default="integral", help="flight controller (integral)")
+    p.add_argument("--profile", choices=PROFILES, default="snap", help="timing profile flown (snap)")
+    p.add_argument("--db", help="results database (default DIR/robust.sqlite); a re-run skips the flights stored")
+    p.add_argument("--seed", type=int, default=0, help="planner seed and base of the disturbance draws")
+    p.add_argument("--workers", type=int, help="local worker processes (default: CPU count; 0 runs inline)")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="run on an existing Dask cluster, e.g. tcp://host:8786")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--no-figure", action="store_true", help="do not draw the figures")
+    g = p.add_argument_group("stopping rule (README: robust)")
+    g.add_argument("--calibration", type=int, default=60, help="flights per round before any decision (60)")
+    g.add_argument("--max-flights", type=int, default=600, help="flights per round at most (600)")
+    g.add_argument("--rounds", type=int, default=5, help="rounds (plans) at most (5)")
+    g.add_argument("--factor", type=float, default=1.25, help="margins = factor x the deviations' quantile + allowance (1.25)")
+    g.add_argument("--allowance", type=float, default=0.02,
+                   help="m the timing may use of each margin, so snap flies corners instead of stopping (0.02)")
+    g.add_argument("--max-length-cost", type=float, default=0.25, help="give up beyond this length cost (0.25)")
+    g.add_argument("--chunk", type=int, default=100, help="flights simulated together per task, at most (100)")
+    _planner_options(p)
+    p.set_defaults(func=_robust)
 
     p = sub.add_parser("report", help="tables (Markdown, CSV) and figures from a results database")
     p.add_argument("db", help="SQLite results database")

@@ -1,0 +1,141 @@
+"""`robust` on a tiny map: margins derived from the measured deviations, confirmation by fresh
+draws, robust.json consistent with the store, resumed runs fly nothing new."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from swarmpath.experiments.executors import InlineExecutor
+from swarmpath.experiments.reliability import wilson
+from swarmpath.experiments.robust import Robust, decide, needed_flights, run_robust, write_outputs
+from swarmpath.experiments.store import open_store
+from swarmpath.geometry.feasibility import FeasibilityChecker
+from swarmpath.scenario.io import load_plan, scenario_from_text
+
+pytest.importorskip("rotorpy")
+pytest.importorskip("torch")
+pytestmark = pytest.mark.slow  # RotorPy flights: about a CPU minute in all (the stopping rule alone is quick)
+
+TINY = """
+name: tiny
+world:
+  bounds: [0, 0, 5, 3]
+  obstacles:
+    - [[2.3, 0], [2.8, 0], [2.8, 1.5], [2.3, 1.5]]
+  goal_areas:
+    - [[3.6, 0.2], [4.8, 0.2], [4.8, 1.3], [3.6, 1.3]]
+team:
+  start: [[0.7, 0.7], [1.5, 0.7]]
+constraints: {min_separation: 0.5, max_range: 2.5}
+"""
+
+RULES = (("clearance", "obstacle_margin"), ("separation_slack", "separation_margin"), ("range_slack", "range_margin"))
+
+
+@pytest.fixture(scope="module")
+def tiny_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("robust")
+    b = Robust(label="tiny.yaml", scenario_text=TINY, level="moderate", target=0.6, profile="blend", seed=3,
+               calibration=8, max_flights=16, rounds=3, chunk=16)
+    with open_store(out / "robust.sqlite") as store:
+        result = run_robust(b, store, InlineExecutor(), progress=False)
+        flights = [dict(r) for r in store.rows("SELECT * FROM flights ORDER BY trajectory, repeat")]
+        plans = [dict(r) for r in store.rows("SELECT trajectory, margins FROM trajectories ORDER BY trajectory")]
+    kept = dict(result)
+    write_outputs(b, result, out, figures=False)
+    return b, kept, flights, plans, out
+
+
+def test_margins_are_derived_from_the_measured_deviations(tiny_run):
+    b, result, flights, plans, out = tiny_run
+    rounds = result["rounds"]
+    assert len(rounds) >= 2 and rounds[0]["decision"] == "grow", "the unmargined plan should fail in moderate wind"
+    assert rounds[0]["margins"] == {"obstacle_margin": 0.0, "separation_margin": 0.0, "range_margin": 0.0}
+    for before, after in zip(rounds, rounds[1:]):
+        mine = [f for f in flights if f["trajectory"] == before["round"]]
+        assert len(mine) == before["flights"]
+        for slack, key in RULES:
+            dev = np.array([f[f"planned_{slack}"] - f[slack] for f in mine])
+            want = max(before["margins"][key], b.factor * np.quantile(dev, 1 - (1 - b.target) / 3) + b.allowance)
+            assert after["margins"][key] >= want - 1e-12
+            assert after["margins"][key] <= max(math.ceil(want * 1000) / 1000, before["margins"][key] + b.allowance) + 1e-12
+    stored = [json.loads(p["margins"]) for p in plans]
+    assert stored == [r["margins"] for r in rounds]
+    plan = load_plan(out / "plan.json", scenario_from_text(TINY, "tiny.yaml"))
+    assert plan.meta["safety"] == result["margins"] == rounds[-1]["margins"]
+    assert plan.meta["timing_margins"] == {k: round(max(0.0, v - b.allowance), 9) for k, v in result["margins"].items()}
+
+
+def test_confirmation_flights_are_fresh_draws_and_match_the_store(tiny_run):
+    b, result, flights, plans, out = tiny_run
+    assert result["reached"] and result["reason"] is None
+    last = result["round"]
+    confirming = [f for f in flights if f["trajectory"] == last]
+    earlier = [f for f in flights if f["trajectory"] < last]
+    assert {f["sim_seed"] for f in confirming}.isdisjoint(f["sim_seed"] for f in earlier)
+    assert {f["disturbance"] for f in confirming}.isdisjoint(f["disturbance"] for f in earlier)
+    assert [f["repeat"] for f in confirming] == list(range(result["flights"]))
+    successes = sum(f["success"] for f in confirming)
+    assert result["successes"] == successes and result["success"] == successes / len(confirming)
+    assert (result["wilson_low"], result["wilson_high"]) == wilson(successes, len(confirming))
+    assert result["wilson_low"] >= b.target
+    assert result["total_flights"] == len(flights)
+    report = json.loads((out / "robust.json").read_text())
+    assert report["margins"] == result["margins"] and report["flights"] == result["flights"]
+    assert set(report) >= {"success", "flights", "wilson_low", "wilson_high", "margins", "length_cost",
+                           "duration_cost", "rounds"}
+    assert report["length_cost"] == pytest.approx(report["length"] / report["baseline"]["length"] - 1)
+
+
+def test_slacks_agree_with_the_judge(tiny_run):
+    _, _, flights, _, _ = tiny_run
+    for f in flights:
+        least = min(f["clearance"], f["separation_slack"], f["range_slack"])
+        if f["success"]:
+            assert least >= -1e-6
+        elif not str(f["first_violation"]).startswith("control"):
+            assert least < 1e-6, f["first_violation"]
+    assert any(not f["success"] for f in flights) and any(f["success"] for f in flights)
+
+
+def test_a_resumed_run_flies_nothing_new(tiny_run):
+    b, result, flights, _, out = tiny_run
+    with open_store(out / "robust.sqlite") as store:
+        again = run_robust(b, store, InlineExecutor(), progress=False)
+        assert len(store.rows("SELECT id FROM flights")) == len(flights)
+    for key in ("margins", "flights", "successes", "wilson_low", "round", "length"):
+        assert again[key] == result[key]
+
+
+def test_written_plan_keeps_the_rules(tiny_run):
+    _, result, _, _, out = tiny_run
+    scenario = scenario_from_text(TINY, "tiny.yaml")
+    plan = load_plan(out / "plan.json", scenario)
+    checker = FeasibilityChecker(scenario)
+    assert checker.is_valid_path(plan.waypoints)
+    assert plan.meta["robust"]["flights"] == result["flights"]
+
+
+def test_stopping_rule():
+    b = Robust(label="x", scenario_text=TINY, target=0.99, calibration=60, max_flights=600)
+    assert needed_flights(0, 0, 0.99) == 381 and needed_flights(0, 0, 0.97) == 125
+    ok = {"success": 1}
+    assert decide(b, [ok] * 10) == ("fly", 60)
+    assert decide(b, [ok] * 60) == ("fly", 381)
+    assert decide(b, [ok] * 381) == ("confirmed", 381)
+    assert decide(b, [ok] * 59 + [{"success": 0}]) == ("fly", needed_flights(59, 60, 0.99))
+    assert decide(b, [ok] * 50 + [{"success": 0}] * 10) == ("grow", 60)  # out of reach
+    assert decide(b, [ok] * 395 + [{"success": 0}] * 4)[0] == "grow"  # 0.99 out of reach within 600
+
+
+def test_bad_options_are_one_line_errors(tmp_path, capsys):
+    from swarmpath.cli import main
+
+    assert main(["robust", "corridor", "--out", str(tmp_path), "--target", "1.5", "--quiet"]) == 2
+    assert capsys.readouterr().err.strip() == "swarmpath: error: --target must be in (0, 1) (got 1.5)"
+    assert main(["robust", "corridor", "--out", str(tmp_path), "--calibration", "100", "--max-flights", "50"]) == 2
+    assert "--max-flights must be >= --calibration (got 50)" in capsys.readouterr().err

@@ -12,8 +12,12 @@ This planner decides the end first and plans the way to it after:
    (within ``max_range``, in sight where the rules ask for it), so the team's graph at
    the end is connected and it ends at the near edge of the goal, where it arrives.
    For large teams the cells fill the goal from that edge inwards.
-2. *Assignment.* MAVs go to cells by optimal assignment on their shortest-path lengths
-   (``scipy.optimize.linear_sum_assignment``); the lattice of least total is kept.
+2. *Assignment.* MAVs go to cells by optimal assignment on their squared shortest-path
+   lengths (``scipy.optimize.linear_sum_assignment``); the lattice of least total length
+   is kept. Squares, not lengths: in free space MAVs moving in step along straight lines
+   to the squares' assignment keep at least ``1/sqrt(2)`` of the smaller of the start's
+   and the formation's spacings (Turpin, Michael and Kumar's C-CAPT, 2014); assigned on
+   lengths, fields-50's routes ran into one another half-way and the team stalled.
 3. *Coordinated motion.* Every MAV flies its own shortest path (rules 1 and 2,
    :meth:`~swarmpath.geometry.visibility.ShortestPaths.routes`, with a millimetre of
    clearance); all advance at one pace, each the same share of its own route, so the
@@ -156,7 +160,7 @@ def choose_end(scenario, checker, paths: ShortestPaths) -> np.ndarray:
         taken = grow_formation(cells, D.mean(axis=0), n, checker)
         if taken is None:
             continue
-        rows, cols = linear_sum_assignment(D[:, taken])
+        rows, cols = linear_sum_assignment(D[:, taken] ** 2)
         cost = D[rows, taken[cols]].sum()
         if cost < best_cost:
             end = cells[taken[cols]]

@@ -3,6 +3,8 @@ and the ideal-end bound holds for every feasible plan that ends with the ideal c
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from planning_cases import bundled, variant
 from swarmpath import metrics
@@ -113,3 +115,21 @@ def test_ideal_end_bound_holds_on_random_feasible_plans(name):
         assert ideal is not None
         assert metrics.length(W) >= ideal - 1e-9
         assert metrics.lower_bound(scenario, W, paths=sp) >= ideal - 1e-9
+
+
+@settings(max_examples=20, deadline=None, derandomize=True)
+@given(n=st.integers(2, 40), spacing=st.floats(0.75, 1.5), goal=st.tuples(st.floats(20, 61), st.floats(20, 61)))
+def test_moving_in_step_to_the_formation_keeps_separation_in_free_space(n, spacing, goal):
+    # C-CAPT: assigned on squared lengths, straight motions in step keep 1/sqrt(2) of the
+    # smaller spacing (here >= 0.75 / sqrt(2) > min_separation 0.5); on lengths they need not.
+    cols = int(np.ceil(np.sqrt(n)))
+    start = [[1.5 + spacing * (k % cols), 1.5 + spacing * (k // cols)] for k in range(n)]
+    x, y = goal
+    scenario = variant("fields-50", world={"bounds": [0, 0, 80, 80], "obstacles": [],
+                                           "goal_areas": [[[x, y], [x + 18, y], [x + 18, y + 18], [x, y + 18]]]},
+                       team={"start": start, "mav_radius": 0.0})
+    checker = FeasibilityChecker(scenario)
+    end = choose_end(scenario, checker, route_space(checker))
+    I, J = np.triu_indices(n, 1)
+    q0 = np.asarray(start)
+    assert checker.pair_motions_valid(q0[I], end[I], q0[J], end[J]).all()

@@ -431,14 +431,17 @@ class _Search:
 
     def _downhill(self, x: np.ndarray, goal: int | None = None) -> np.ndarray:
         """Heading, rad, of the best of ``PROBES`` directions from each point x (m, 2), by the
-        distance to go along the route to ``goal`` (None: to the nearest goal area), half
-        a step away; directions whose half step breaks rules 1-2 come last. A MAV beside a
-        door jamb must first step sideways: the way straight into the door is shut."""
+        distance to go along the route to ``goal`` (None: to the nearest goal area) a step
+        away; directions whose half step breaks rules 1-2 come last. A MAV beside a door
+        jamb must first step sideways: the way straight into the door is shut. (Scored half
+        a step away as well, fields-50's team deadlocked at 20-31 % of the ideal coverage
+        on seeds 1 and 3 of 1-6; scored a step away, all six reach it.)"""
         m = x.shape[0]
         probes = 2 * np.pi * np.arange(PROBES) / PROBES
-        ends = steps_at(x[:, None, :], probes[None, :], self.config.step / 2)  # (m, PROBES, 2)
+        ends = steps_at(x[:, None, :], probes[None, :], self.config.step)  # (m, PROBES, 2)
         ahead = self.guide.distance(ends) if goal is None else self.guide.along(ends, goal)
-        clear = self.checker.mav_motions_valid(np.repeat(x, PROBES, axis=0), ends.reshape(-1, 2)).reshape(m, PROBES)
+        halfway = (x[:, None, :] + ends) / 2
+        clear = self.checker.mav_motions_valid(np.repeat(x, PROBES, axis=0), halfway.reshape(-1, 2)).reshape(m, PROBES)
         score = np.where(np.isfinite(ahead), ahead, 1e9) + np.where(clear, 0.0, 1e12)
         return probes[np.argmin(score, axis=1)]
 

@@ -28,3 +28,13 @@ def test_reaches_and_watches_the_goal(name):
     ratios = np.array(ratios)
     assert (ratios > 0).sum() >= 9, ratios
     assert np.median(ratios) >= 0.8, ratios
+
+
+@pytest.mark.parametrize("name, seeds", [("plaza-20", (1, 2, 3)), ("fields-50", (1, 3))])
+def test_large_teams_end_at_ideal_coverage(name, seeds):
+    """Issue 13: fields-50 and plaza-20 stay at the ideal value. Seeds 1 and 3 of fields-50
+    deadlocked at 20-31 % of it when the descent probes were scored half a step away."""
+    scn = bundled(name)
+    for seed in seeds:
+        result = plan(scn, FeasibilityChecker(scn), rng=np.random.default_rng(seed))
+        assert result.coverage_value >= result.ideal_value - 1e-6, (seed, result.message)

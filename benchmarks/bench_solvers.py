@@ -10,7 +10,8 @@ round's model is built (:class:`~swarmpath.optimisation.model.LengthModel`). Two
 1. One Newton system of that round (the primal-dual Hessian at the start, damped as the
    solve damps it), factorised and solved by: the banded Cholesky (compiled, Numba), the
    sparse LDL^T in a minimum-degree order (compiled, Numba; what the minimiser uses for
-   large teams), QDLDL (``qdldl``, AMD order), CHOLMOD (``scikit-sparse``, supernodal, its
+   wide bands of teams up to 31 MAVs), the block-tridiagonal Cholesky (compiled, LAPACK blocks; for
+   32 MAVs or more), QDLDL (``qdldl``, AMD order), CHOLMOD (``scikit-sparse``, supernodal, its
    best order) and SuperLU (``scipy.sparse.linalg.splu``). Time per factorisation and
    solve (the best of 5 after one warm-up; the symbolic analysis, done once per round,
    is not counted), and the largest difference to the banded solution. A package that
@@ -108,6 +109,13 @@ def linear_solvers(model: LengthModel) -> dict:
     t, x = best_of(lambda: kernels._damped_sparse(system, Hx, rhs, 0.0))
     row["sparse LDL"] = (t, float(np.abs(x - ref).max()))
     row["nnz L"] = int(system[5][-1])
+    # The same matrix in the block-tridiagonal storage (2 n variables per configuration).
+    Hb = np.zeros((2 * (model.nv // (2 * model.n)) - 1, 2 * model.n, 2 * model.n))
+    for a, b, v in zip(C.row, C.col, C.data):
+        kernels._block_put(Hb, min(a, b), max(a, b), v)
+    R, b = (Hb.shape[0] + 1) // 2, Hb.shape[1]
+    t, x = best_of(lambda: kernels._damped_blocks(Hb, rhs, 0.0, np.empty((R, b, b)), np.empty((R - 1, b, b))))
+    row["blocks"] = (t, float(np.abs(x - ref).max()))
     try:
         import qdldl
 
@@ -221,7 +229,7 @@ def main() -> None:
         scenario, checker, W, model = first_round(name, args.seed)
         lin.append({"case": f"{name} (n={scenario.n}, r={W.shape[0]})", **linear_solvers(model)})
         rounds.append(round_row(f"{name} (n={scenario.n}, r={W.shape[0]})", checker, W, model))
-    names = ["banded", "sparse LDL", "QDLDL", "CHOLMOD", "SuperLU"]
+    names = ["banded", "sparse LDL", "blocks", "QDLDL", "CHOLMOD", "SuperLU"]
     print("| case | variables | half-band | nnz | nnz L | " + " | ".join(f"{s} ms" for s in names) + " | banded / sparse LDL |")
     print("|---|" + "---:|" * (5 + len(names)))
     for row in lin:

@@ -601,15 +601,15 @@ def _block_solve(L, M, rhs):
 
 
 @_jit
-def _damped_blocks(Hb, rhs, damping):
-    """:func:`_damped_solve` for the block-tridiagonal matrix ``Hb``."""
+def _damped_blocks(Hb, rhs, damping, L, M):
+    """:func:`_damped_solve` for the block-tridiagonal matrix ``Hb``; ``L`` (R, b, b)
+    and ``M`` (R - 1, b, b) are the factors' work space."""
     R, b = (Hb.shape[0] + 1) // 2, Hb.shape[1]
     diag_max = 1e-12
     for c in range(R):
         for j in range(b):
             diag_max = max(diag_max, Hb[2 * c, j, j])
     tau = max(damping, 1e-12 * diag_max)
-    L, M = np.empty((R, b, b)), np.empty((max(R - 1, 0), b, b))
     for _ in range(8):
         if _block_factor(Hb, tau, L, M):
             return _block_solve(L, M, rhs)
@@ -779,6 +779,7 @@ def solve(P, x0, lo, hi, n, r, eps, scale, cons, guard, cols, hess_cols, u, syst
     H = np.zeros((0, 1)) if sparse or blocked else np.zeros((nv, u + 1))
     Hx = np.zeros(system[1].shape[0] if sparse else 0)
     Hb = np.zeros((2 * (nv // b) - 1, b, b)) if blocked and nv else np.zeros((0, 1, 1))
+    Lb, Mb = np.empty(((Hb.shape[0] + 1) // 2, b, b)), np.empty((Hb.shape[0] // 2, b, b))  # its factors
     grad = np.zeros(nv)
     x = x0.copy()
     mu = mu0
@@ -798,7 +799,7 @@ def solve(P, x0, lo, hi, n, r, eps, scale, cons, guard, cols, hess_cols, u, syst
             kappa = _assemble(H, Hx, Hb, system, grad, u, x, lo, hi, mu, z, zl, zu, g, coef8, curv8, cols, grad_f, blocks, hess_cols)
             have_H = True
         if blocked:
-            dx = _damped_blocks(Hb, -grad, lam * kappa)
+            dx = _damped_blocks(Hb, -grad, lam * kappa, Lb, Mb)
         elif sparse:
             dx = _damped_sparse(system, Hx, -grad, lam * kappa)
         else:

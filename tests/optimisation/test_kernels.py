@@ -100,7 +100,7 @@ def test_block_tridiagonal_solve_matches_dense_solve(R, b, seed, damping):
             if H[i, j] != 0.0:
                 kernels._block_put(Hb, i, j, H[i, j])
     rhs = rng.normal(size=nv)
-    x = kernels._damped_blocks(Hb, rhs, damping)
+    x = kernels._damped_blocks(Hb, rhs, damping, np.empty((R, b, b)), np.empty((R - 1, b, b)))
     tau = max(damping, 1e-12 * max(H.diagonal().max(), 1e-12))
     A = H + tau * np.eye(nv)
     if np.linalg.cond(A) < 1e10:

@@ -227,6 +227,7 @@ def run_robust(b: Robust, store: Store, executor: Executor, *, progress: bool = 
                            decision=verdict, seeds=[b.sim_seed(r, 0), b.sim_seed(r, len(rows) - 1)],
                            deviation={k: {"median": float(np.median(v)), "quantile": float(np.quantile(v, b.quantile)),
                                           "max": float(v.max())} for k, v in dev.items()},
+                           deviations={k: np.round(np.sort(v), 5).tolist() for k, v in dev.items()},
                            first_violations=_rule_counts(rows))
             rounds.append(summary)
             if verdict == "confirmed":
@@ -258,7 +259,10 @@ def run_robust(b: Robust, store: Store, executor: Executor, *, progress: bool = 
         "duration_cost_blend": final["duration"] / baseline["durations"]["blend"] - 1,
         "baseline": baseline, "round": final["round"], "rounds": rounds,
         "total_flights": sum(x.get("flights", 0) for x in rounds),
-        "wall_time_s": time.perf_counter() - started, "experiment_key": b.key, "config": b.config,
+        "wall_time_s": time.perf_counter() - started,
+        # the flights' own wall time as stored (the same whether the run was resumed or not)
+        "flight_wall_time_s": sum(float(x["wall_time"] or 0.0) for (t, _), x in flown.items() if t <= final["round"]),
+        "experiment_key": b.key, "config": b.config,
     }
     result["final_path"] = plans[final["round"]]["final_path"]
     return result
@@ -329,5 +333,5 @@ def write_outputs(b: Robust, result: dict, out: Path, *, figures: bool = True) -
     if figures:
         from swarmpath.plots.robust import robust_figures
 
-        files += robust_figures(result["rounds"], out, title=f"{scenario.name}, {b.level}")
+        files += robust_figures(result["rounds"], out, title=f"{scenario.name}, {b.level}", allowance=b.allowance)
     return files

@@ -46,7 +46,8 @@ def tiny_run(tmp_path_factory):
         flights = [dict(r) for r in store.rows("SELECT * FROM flights ORDER BY trajectory, repeat")]
         plans = [dict(r) for r in store.rows("SELECT trajectory, margins FROM trajectories ORDER BY trajectory")]
     kept = dict(result)
-    write_outputs(b, result, out, figures=False)
+    files = write_outputs(b, result, out)
+    assert [f.name for f in files] == ["plan.json", "robust.json", "robust-success.png", "robust-length.png"]
     return b, kept, flights, plans, out
 
 
@@ -88,6 +89,9 @@ def test_confirmation_flights_are_fresh_draws_and_match_the_store(tiny_run):
     assert report["margins"] == result["margins"] and report["flights"] == result["flights"]
     assert set(report) >= {"success", "flights", "wilson_low", "wilson_high", "margins", "length_cost",
                            "duration_cost", "rounds"}
+    assert report["flight_wall_time_s"] == pytest.approx(sum(f["wall_time"] for f in flights))
+    assert sorted(report["rounds"][-1]["deviations"]["obstacle_margin"]) == pytest.approx(
+        sorted(f["planned_clearance"] - f["clearance"] for f in confirming), abs=1e-5)
     assert report["length_cost"] == pytest.approx(report["length"] / report["baseline"]["length"] - 1)
 
 

@@ -17,7 +17,9 @@ This planner decides the end first and plans the way to it after:
    is kept. Squares, not lengths: in free space MAVs moving in step along straight lines
    to the squares' assignment keep at least ``1/sqrt(2)`` of the smaller of the start's
    and the formation's spacings (Turpin, Michael and Kumar's C-CAPT, 2014); assigned on
-   lengths, fields-50's routes ran into one another half-way and the team stalled.
+   lengths, fields-50's routes ran into one another half-way and the team stalled. Round
+   obstacles the guarantee is gone: where the team stalls on the squares' routes, the
+   assignment on lengths is tried (plaza-20 reaches its formation only so).
 3. *Coordinated motion.* Every MAV flies its own shortest path (rules 1 and 2,
    :meth:`~swarmpath.geometry.visibility.ShortestPaths.routes`, with a millimetre of
    clearance); all advance at one pace, each the same share of its own route, so the
@@ -59,6 +61,8 @@ PATIENCE = 40
 LEADS = 3
 #: Random waiting proposals per joint step and lead.
 RANDOM_PROPOSALS = 6
+#: Assignments tried in turn, on shortest-path lengths to these powers (see module, step 2).
+ASSIGNMENT_POWERS = (2, 1)
 
 
 class DeployPlanner:
@@ -148,8 +152,9 @@ def grow_formation(cells: np.ndarray, score: np.ndarray, n: int, checker) -> np.
     return np.array(taken)
 
 
-def choose_end(scenario, checker, paths: ShortestPaths) -> np.ndarray:
-    """The formation (n, 2), row i MAV i's end: least total shortest-path length (see module)."""
+def choose_end(scenario, checker, paths: ShortestPaths, power: int = 2) -> np.ndarray:
+    """The formation (n, 2), row i MAV i's end: assigned on shortest-path lengths to the
+    ``power``, the lattice of least total length kept (see module)."""
     start = np.asarray(scenario.team.start, dtype=float)
     n = len(start)
     best, best_cost = None, np.inf
@@ -160,7 +165,7 @@ def choose_end(scenario, checker, paths: ShortestPaths) -> np.ndarray:
         taken = grow_formation(cells, D.mean(axis=0), n, checker)
         if taken is None:
             continue
-        rows, cols = linear_sum_assignment(D[:, taken] ** 2)
+        rows, cols = linear_sum_assignment(D[:, taken] ** power)
         cost = D[rows, taken[cols]].sum()
         if cost < best_cost:
             end = cells[taken[cols]]
@@ -413,13 +418,18 @@ def deploy(scenario, checker, *, rng: np.random.Generator | None = None) -> Plan
         v = checker.config_violations(start)[0]
         raise SwarmpathError(f"{scenario.source}: team.start is infeasible: {v.describe(with_index=False)}")
     paths = route_space(checker)
-    end = choose_end(scenario, checker, paths)
-    routes = paths.routes(start, end)
-    if any(r is None for r in routes):
-        raise SwarmpathError(f"{scenario.source}: deploy planner: some MAV has no free path to its place")
-    # Routes round wide obstacles on one side first (where they differ), else the shortest.
-    spine = one_way(routes, start, end, checker, paths)
-    tries = [spine, routes] if any(a is not b for a, b in zip(spine, routes)) else [routes]
+    tries, ends = [], []
+    for power in ASSIGNMENT_POWERS:
+        end = choose_end(scenario, checker, paths, power)
+        if any(np.array_equal(end, e) for e in ends):
+            continue
+        ends.append(end)
+        routes = paths.routes(start, end)
+        if any(r is None for r in routes):
+            raise SwarmpathError(f"{scenario.source}: deploy planner: some MAV has no free path to its place")
+        # Routes round wide obstacles on one side first (where they differ), else the shortest.
+        spine = one_way(routes, start, end, checker, paths)
+        tries += [spine, routes] if any(a is not b for a, b in zip(spine, routes)) else [routes]
     for k, chosen in enumerate(tries):
         try:
             W, rounds, swaps = coordinate(chosen, checker, paths, rng=rng)

@@ -73,6 +73,14 @@ def test_coordinated_motion_waits_where_routes_meet():
     assert rounds >= len(W) - 1 and not still.all()
 
 
+def test_a_team_that_stalls_on_one_assignment_deploys_on_the_other():
+    # plaza-20, seed 1: on the squares' routes the team stalls 18 MAVs short; on lengths it arrives.
+    scenario = bundled("plaza-20")
+    checker = FeasibilityChecker(scenario)
+    result = deploy(scenario, checker, rng=np.random.default_rng(1))
+    assert checker.is_valid_path(result.W) and metrics.is_ideal_end(scenario, result.W[-1])
+
+
 def random_plans(scenario, rng, count):
     """Feasible plans that end with the ideal coverage value, by many routes: straight
     segments through random detours (kept where the checker accepts them), and the deploy

@@ -85,8 +85,13 @@ def coverage_value(scenario: Scenario, q: np.ndarray, *, goal: shapely.Geometry 
     ix, iy = np.nonzero(count)
     if ix.size == 0:
         return 0.0
+    # Cells inside the goal region count whole; only those across its boundary need an
+    # intersection (a team's grid of footprints is mostly inside: 50 MAVs, 10^4 cells).
+    area = (xs[ix + 1] - xs[ix]) * (ys[iy + 1] - ys[iy])
     cells = shapely.box(xs[ix], ys[iy], xs[ix + 1], ys[iy + 1])
-    area = shapely.area(shapely.intersection(cells, goal))
+    shapely.prepare(goal)
+    edge = ~shapely.contains_properly(goal, cells)
+    area[edge] = shapely.area(shapely.intersection(cells[edge], goal))
     return float(np.sum(area * np.log2(1.0 + count[ix, iy])))
 
 

@@ -25,11 +25,13 @@ runs compiled (:func:`.kernels.solve`).
 
 from __future__ import annotations
 
+import contextlib
 from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse
 import scipy.sparse.linalg
+from threadpoolctl import threadpool_limits
 
 from swarmpath.optimisation import kernels
 from swarmpath.optimisation.model import LengthModel
@@ -97,11 +99,16 @@ def solve_barrier(
     if solver not in SOLVERS:
         raise ValueError(f"unknown solver {solver!r}; known: {', '.join(SOLVERS)}")
     system = newton_system(model) if solver == "sparse" else _BANDED
-    x, steps, mu, converged, guarded, z = kernels.solve(
-        P, model.x0, model.lower, model.upper, model.n, model.r, model.eps, model.scale,
-        model._cons, model._guard, model._jac_cols, model._hess_cols, model.band, system,
-        solver == "blocks", float(mu0), float(mu_final), float(mu_factor), int(max_newton), float(step_cap),
-    )
+    # The blocks' LAPACK calls run on one thread: thousands of calls on 200 x 200 blocks
+    # per solve spend OpenBLAS's threads on synchronising (one Newton system at 100 MAVs
+    # on the shared 2-core machine: 3.95 s with its default threads, 1.18 s with one).
+    one_thread = threadpool_limits(limits=1, user_api="blas") if solver == "blocks" else contextlib.nullcontext()
+    with one_thread:
+        x, steps, mu, converged, guarded, z = kernels.solve(
+            P, model.x0, model.lower, model.upper, model.n, model.r, model.eps, model.scale,
+            model._cons, model._guard, model._jac_cols, model._hess_cols, model.band, system,
+            solver == "blocks", float(mu0), float(mu_final), float(mu_factor), int(max_newton), float(step_cap),
+        )
     return BarrierResult(x, int(steps), float(mu), bool(converged), bool(guarded), z)
 
 

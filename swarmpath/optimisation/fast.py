@@ -158,7 +158,9 @@ def minimise_fast(
         # (but for its choice of localization edges) and find the same optimum.
         settled = solved.converged and kept is candidate and not model.at_trust_edge(solved.x)
         idle = idle + 1 if gain <= tol * metrics.length(cert) else 0
-        if (settled or idle) and finer is cert and not solved.guarded:
+        # A round that gained nothing because the checker refused its candidate is not
+        # the end: the trust radius has halved, and the next round may be certified.
+        if (settled or (idle and kept is candidate)) and finer is cert and not solved.guarded:
             status, message = Status.CONVERGED, f"converged in {rounds} rounds"
             break
         # Two rounds in a row that gained nothing, configurations inserted or not: the

@@ -401,6 +401,25 @@ def one_way(routes: list[np.ndarray], start: np.ndarray, end: np.ndarray, checke
     return out
 
 
+def _route_sets(scenario, checker, paths: ShortestPaths, start: np.ndarray):
+    """Route sets to coordinate, in turn, each made only when the ones before it stalled:
+    per assignment of :data:`ASSIGNMENT_POWERS` (a formation already tried is skipped),
+    round wide obstacles on one side first (where that differs), then the shortest."""
+    ends = []
+    for power in ASSIGNMENT_POWERS:
+        end = choose_end(scenario, checker, paths, power)
+        if any(np.array_equal(end, e) for e in ends):
+            continue
+        ends.append(end)
+        routes = paths.routes(start, end)
+        if any(r is None for r in routes):
+            raise SwarmpathError(f"{scenario.source}: deploy planner: some MAV has no free path to its place")
+        spine = one_way(routes, start, end, checker, paths)
+        if any(a is not b for a, b in zip(spine, routes)):
+            yield spine
+        yield routes
+
+
 def deploy(scenario, checker, *, rng: np.random.Generator | None = None) -> PlanResult:
     """Plan a feasible path to a formation of ideal coverage value (see module).
 
@@ -418,25 +437,15 @@ def deploy(scenario, checker, *, rng: np.random.Generator | None = None) -> Plan
         v = checker.config_violations(start)[0]
         raise SwarmpathError(f"{scenario.source}: team.start is infeasible: {v.describe(with_index=False)}")
     paths = route_space(checker)
-    tries, ends = [], []
-    for power in ASSIGNMENT_POWERS:
-        end = choose_end(scenario, checker, paths, power)
-        if any(np.array_equal(end, e) for e in ends):
-            continue
-        ends.append(end)
-        routes = paths.routes(start, end)
-        if any(r is None for r in routes):
-            raise SwarmpathError(f"{scenario.source}: deploy planner: some MAV has no free path to its place")
-        # Routes round wide obstacles on one side first (where they differ), else the shortest.
-        spine = one_way(routes, start, end, checker, paths)
-        tries += [spine, routes] if any(a is not b for a, b in zip(spine, routes)) else [routes]
-    for k, chosen in enumerate(tries):
+    failure = None
+    for chosen in _route_sets(scenario, checker, paths, start):
         try:
             W, rounds, swaps = coordinate(chosen, checker, paths, rng=rng)
             break
-        except SwarmpathError:
-            if k == len(tries) - 1:
-                raise
+        except SwarmpathError as exc:
+            failure = exc
+    else:
+        raise failure
     W = merge_steps(W)
     w, h = scenario.camera.footprint
     value = metrics.coverage_value(scenario, W[-1])

@@ -88,6 +88,10 @@ def coverage_value(scenario: Scenario, q: np.ndarray, *, goal: shapely.Geometry 
     # Cells inside the goal region count whole; only those across its boundary need an
     # intersection (a team's grid of footprints is mostly inside: 50 MAVs, 10^4 cells).
     area = (xs[ix + 1] - xs[ix]) * (ys[iy + 1] - ys[iy])
+    # The cuts are clipped to the goal's bounds: a goal region that is its own bounding
+    # box holds every cell whole (the free end asks this at every trial end).
+    if shapely.equals(goal, shapely.box(gx0, gy0, gx1, gy1)):
+        return float(np.sum(area * np.log2(1.0 + count[ix, iy])))
     cells = shapely.box(xs[ix], ys[iy], xs[ix + 1], ys[iy + 1])
     shapely.prepare(goal)
     edge = ~shapely.contains_properly(goal, cells)

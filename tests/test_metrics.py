@@ -76,3 +76,18 @@ def test_coverage_value_matches_oracle(seed):
     q = rng.uniform(1, 9, (int(rng.integers(2, 12)), 2))
     assert metrics.coverage_value(scn, q) == pytest.approx(oracle.coverage_value(data, q), rel=1e-9, abs=1e-9)
     assert metrics.coverage(scn, q) == pytest.approx(oracle.coverage(data, q), rel=1e-9, abs=1e-9)
+
+
+@settings(max_examples=40)
+@given(st.integers(0, 2**32 - 1), st.sampled_from(["box", "two halves of a box", "an L of two boxes"]))
+def test_coverage_value_of_box_goals_matches_oracle(seed, goal):
+    # A goal region that is its own bounding box takes the shortcut without shapely;
+    # one that only fills part of it (the L) does not.
+    goals = {"box": [[[2, 2], [7, 2], [7, 6], [2, 6]]],
+             "two halves of a box": [[[2, 2], [4.5, 2], [4.5, 6], [2, 6]], [[4.5, 2], [7, 2], [7, 6], [4.5, 6]]],
+             "an L of two boxes": [[[2, 2], [7, 2], [7, 4], [2, 4]], [[2, 2], [4, 2], [4, 6], [2, 6]]]}[goal]
+    rng = np.random.default_rng(seed)
+    data = scenario_dict(world={"obstacles": [], "goal_areas": goals}, camera={"footprint": [1.5, 0.8]})
+    scn = scenario_from_mapping(data)
+    q = rng.uniform(1, 8, (int(rng.integers(2, 12)), 2))
+    assert metrics.coverage_value(scn, q) == pytest.approx(oracle.coverage_value(data, q), rel=1e-9, abs=1e-9)

@@ -28,9 +28,16 @@ an average of points of that segment: certified with the segment.
 What it does not keep by construction is the clearance of curved corners: averaging pulls a
 turn inwards by about ``w^2 a / 8`` (the kernel's variance ``BOXES w^2 / 12`` times half the
 acceleration). So every piece is certified at every instant (:mod:`swarmpath.geometry.curves`),
-and a corner whose pieces are refused is made a stop of ``blend`` (its neighbourhood is then
-two separately mollified parts), until all pass; with every corner a stop the profile is
-``stop`` mollified segment by segment, which the segment certificates accept.
+and a corner whose pieces are refused first narrows the kernel of its part (the stretch
+between two stops): ``w`` halves, up to ``MAX_NARROW`` times, pulling turns 4x less each
+time, at twice the jerk bound. A corner still refused is made a stop of ``blend`` (its
+neighbourhood is then two separately mollified parts), until all pass; with every corner a
+stop the profile is ``stop`` mollified segment by segment, which the segment certificates
+accept. Narrowing before stopping is what keeps the profile near ``blend``'s duration on
+plans with safety margins, timed against the rules as written: on the bundled maps'
+2 cm-margin plans 1.01-1.04 x blend, where stopping at once gave up to 1.19 x (forest-10),
+and on 1 cm margins 1.02 x, where it gave 1.18-1.32 x. Without margins a corner the minimiser
+wrapped at zero clearance cannot be averaged at any width and stays a stop.
 """
 
 from __future__ import annotations
@@ -49,6 +56,9 @@ from swarmpath.timing.trajectory import TimedPath
 WIDTH_S = 0.3
 #: Boxes convolved: blend's C^1 trajectory becomes C^(1 + BOXES); 3 gives continuous snap.
 BOXES = 3
+#: Halvings of a part's kernel width (its turns pulled in 4x less each) before a refused
+#: corner becomes a stop.
+MAX_NARROW = 2
 #: Breakpoints of the mollified pieces closer than this are merged, s.
 MERGE_S = 1e-9
 
@@ -68,17 +78,22 @@ class SnapResult:
     certified: bool = True
 
 
-def snap(W: np.ndarray, checker, *, v: float, a: float, width: float = WIDTH_S) -> SnapResult:
+def snap(W: np.ndarray, checker, *, v: float, a: float, width: float = WIDTH_S,
+         max_narrow: int = MAX_NARROW) -> SnapResult:
     """Time the certified path W (r, n, 2) with continuous snap; see the module docstring.
 
-    v, a: per-MAV speed and acceleration limits (m/s, m/s^2); width: w, s.
+    v, a: per-MAV speed and acceleration limits (m/s, m/s^2); width: w, s; max_narrow:
+    halvings of a part's w before a refused corner in it becomes a stop.
     """
     stops: set[int] = set()
+    narrow = np.zeros(W.shape[0], dtype=int)  # halvings of the kernel width asked by each corner
     while True:
         out = blend(W, checker, v=v, a=a, stops=stops)
-        parts, times = _mollified_parts(out, width)
+        corners = _part_corners(out)
+        widths = [width * 0.5 ** (narrow[c].max() if c.size else 0) for c in corners]
+        parts, times = _mollified_parts(out, widths)
         pieces = [p for part in parts for p in part]
-        owners = [k for k, part in zip(_part_corners(out), parts) for _ in part]
+        owners = [k for k, part in zip(corners, parts) for _ in part]
         found = piece_violations([p.duration for p in pieces], [p.coef for p in pieces], checker)
         failing = _corners_to_stop(found, pieces, owners, times, stops)
         # Without a new corner to stop at, a refusal is the waypoint path's own: the result
@@ -86,7 +101,11 @@ def snap(W: np.ndarray, checker, *, v: float, a: float, width: float = WIDTH_S) 
         if not failing:
             return SnapResult(pieces_to_path(pieces), times, out.n_shrunk, out.n_stops, out.n_through, len(stops),
                               certified=not found)
-        stops |= failing
+        for k in failing:
+            if narrow[k] < max_narrow:
+                narrow[k] += 1
+            else:
+                stops.add(k)
 
 
 def _stop_corners(out) -> np.ndarray:
@@ -100,15 +119,16 @@ def _part_corners(out) -> list[np.ndarray]:
     return [np.arange(a + 1, b) for a, b in zip(s[:-1], s[1:])]
 
 
-def _mollified_parts(out, width: float) -> tuple[list[list[Piece]], np.ndarray]:
-    """The mollified pieces of each part between stops, and every waypoint's new time."""
+def _mollified_parts(out, widths: list[float]) -> tuple[list[list[Piece]], np.ndarray]:
+    """The mollified pieces of each part between stops (part j's kernel boxes ``widths[j]``
+    wide), and every waypoint's new time."""
     durations, coefs = out.path.pieces()
     breaks = np.concatenate([[0.0], np.cumsum(durations)])
     stops = _stop_corners(out)
-    grow = BOXES * width
     parts, times = [], np.zeros(out.times.shape[0])
     clock = 0.0
-    for a, b in zip(stops[:-1], stops[1:]):
+    for (a, b), width in zip(zip(stops[:-1], stops[1:]), widths):
+        grow = BOXES * width
         t0, t1 = out.times[a], out.times[b]
         inside = (breaks[:-1] >= t0 - MERGE_S) & (breaks[1:] <= t1 + MERGE_S)
         T, C = mollify(durations[inside], coefs[inside], width)

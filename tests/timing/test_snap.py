@@ -96,3 +96,23 @@ def test_a_corner_wrapped_at_zero_clearance_becomes_a_stop():
     # the stop is at the waypoint, at rest
     k = out.times[1]
     assert np.allclose(out.path.evaluate(k), W[1]) and np.allclose(out.path.evaluate(k, 1), 0, atol=1e-9)
+
+
+def test_a_corner_wrapped_closely_narrows_its_kernel_instead_of_stopping():
+    # MAV 0 wraps the obstacle's corner (6, 6) 3 mm off: the 0.3 s kernel pulls its turn about
+    # 1 cm inwards (refused), a narrower one 4x less (accepted): no stop, a shorter mission
+    c = 0.003
+    scn = make_scenario(team={"start": [[1, 6 + c], [1, 7]]})
+    checker = FeasibilityChecker(scn)
+    W = seg([[1, 6 + c], [1, 7]], [[6 + c, 6 + c], [7, 7]], [[6 + c, 1.0], [7, 1.0]])
+    assert checker.is_valid_path(W)
+    out = S.snap(W, checker, v=2.0, a=1.0)
+    assert out.n_forced == 0 and out.certified
+    assert pieces_certified(*out.path.pieces(), checker).all()
+    for order in range(5):
+        assert jumps(out.path, order) < 1e-5, order
+    t = np.linspace(0, out.path.duration, 5001)
+    narrowest = S.WIDTH_S * 0.5**S.MAX_NARROW
+    assert np.linalg.norm(out.path.evaluate(t, 3), axis=-1).max() <= 1.5 * 1.0 / narrowest * (1 + 1e-6)
+    stopped = S.snap(W, checker, v=2.0, a=1.0, width=S.WIDTH_S, max_narrow=0)
+    assert stopped.n_forced == 1 and out.path.duration < stopped.path.duration - 1.0

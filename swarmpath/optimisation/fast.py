@@ -41,6 +41,13 @@ _MU_LATER = 1e-6
 #: A contact is worth a new configuration when relaxing it by 1 m would save this
 #: much length, m (its dual estimate).
 _MIN_FORCE = 1e-3
+#: ... and when the pressing MAV's own segment has no configuration within this of the
+#: contact, m (nearer, it bends there). Each configuration costs every MAV's variables:
+#: on fields-50's shortcut path (68 configurations) the first minimisation inserted up
+#: to 144 and took 44 CPU s to 4590.3 m; with 0.5 m 15 s to 4586.6 m (plaza-20 10.8 ->
+#: 5.0 s, 1094.30 -> 1094.17 m; the 3-MAV cases within 0.3 mm, forest-10's 5
+#: configurations 2.6 cm longer).
+_BEND_ROOM = 0.5
 
 
 def minimise_fast(
@@ -57,6 +64,7 @@ def minimise_fast(
     max_newton: int = 150,
     step_cap: float = 1.0,
     time_limit_s: float | None = None,
+    room: float = _BEND_ROOM,
 ) -> OptimisationResult:
     """Minimise the team's length, start and end fixed, every rule kept exactly.
 
@@ -78,6 +86,9 @@ def minimise_fast(
     insert : bool
         insert configurations where segments press on obstacles or on other MAVs
         mid-segment, and prune redundant ones at the end.
+    room : float
+        insert only where the pressing MAV's segment has no configuration within this
+        of the contact, m.
     max_configs : int, optional
         most configurations the path may grow to; default ``2 r + 8``.
     contact : float
@@ -134,7 +145,7 @@ def minimise_fast(
         # tend to graze obstacle corners); later ones insert where the solve pressed.
         cert, model = _round_model(
             cert, checker, pieces, trust=trust, margin=margin,
-            contact=contact if insert and rounds == 1 else None, max_configs=max_configs,
+            contact=contact if insert and rounds == 1 else None, max_configs=max_configs, room=room,
         )
         if model is None:
             status, message = Status.CONVERGED, f"no localization graph to keep after {rounds - 1} rounds"
@@ -151,7 +162,7 @@ def minimise_fast(
             cert = kept
         finer = cert
         if insert and cert.shape[0] < max_configs:
-            found = model.contacts(solved.x, within=contact, z=solved.z, min_force=_MIN_FORCE)
+            found = model.contacts(solved.x, within=contact, z=solved.z, min_force=_MIN_FORCE, room=room)
             finer = _subdivided(cert, checker, found, max_configs)
         # A round settles the problem when its model's optimum passed the checker as it
         # was, inside the trust box: the next round's model would pose the same problem
@@ -190,6 +201,7 @@ def _round_model(
     margin: float,
     contact: float | None,
     max_configs: int,
+    room: float = 0.0,
 ) -> tuple[np.ndarray, LengthModel | None]:
     """The path and model of the next round, after the splits (and insertions) it needs.
 
@@ -208,7 +220,7 @@ def _round_model(
     model = LengthModel(cert, checker, pieces, graph, trust=trust, margin=margin)
     if contact is None:
         return cert, model
-    finer = _subdivided(cert, checker, model.contacts(model.x0, within=contact), max_configs)
+    finer = _subdivided(cert, checker, model.contacts(model.x0, within=contact, room=room), max_configs)
     graph = localization_edges(finer, checker) if finer is not cert else None
     if graph is None:
         return cert, model

@@ -341,13 +341,17 @@ class LengthModel:
 
     # ------------------------------------------------------------------ contacts
 
-    def contacts(self, x: np.ndarray, *, within: float, z: np.ndarray | None = None, min_force: float = 0.0):
+    def contacts(self, x: np.ndarray, *, within: float, z: np.ndarray | None = None, min_force: float = 0.0,
+                 room: float = 0.0):
         """Where the path presses mid-segment: (slack, segment, progress s) triples.
 
         A separation or obstacle-vertex constraint within ``within`` of its limit (m)
         whose closest point is strictly inside a segment marks a place where the path
         wants to bend. With the constraints' dual estimates ``z``, only those pressing
         with at least ``min_force`` (metres of length per metre of the constraint) count.
+        With ``room`` (m), only those farther than that along the pressing MAV's own
+        segment from both of its ends (for a pair, along either MAV's): nearer, the
+        MAV can bend at the configuration already there.
         """
         X = self.path(x)
         P = X.reshape(-1, 2)
@@ -358,12 +362,15 @@ class LengthModel:
         D0 = P[sp[:, 0]] - P[sp[:, 1]]
         _, s = min_sq_distance(D0, (P[sp[:, 2]] - P[sp[:, 3]]) - D0)
         rows = np.arange(len(s))
-        out += [(g[q], int(self.sep[0][q]), s[q]) for q in rows[(g[rows] < within) & (force[rows] >= min_force) & (s > 0.05) & (s < 0.95)]]
+        ell = np.maximum(np.linalg.norm(P[sp[:, 2]] - P[sp[:, 0]], axis=1), np.linalg.norm(P[sp[:, 3]] - P[sp[:, 1]], axis=1))
+        pick = (g[rows] < within) & (force[rows] >= min_force) & (s > 0.05) & (s < 0.95) & (np.minimum(s, 1 - s) * ell > room)
+        out += [(g[q], int(self.sep[0][q]), s[q]) for q in rows[pick]]
         m0 = len(s) + len(self._rng_pts)
         vp = self._vtx_pts[:len(self.vtx[0])]  # MAV segments' rows (the sight rows follow)
         _, t = _closest_on_segments(self._vtx_at[:len(vp)], P[vp[:, 0]], P[vp[:, 1]])
         rows = m0 + np.arange(len(t))
-        pick = (g[rows] < within) & (force[rows] >= min_force) & (t > 0.05) & (t < 0.95)
+        ell = np.linalg.norm(P[vp[:, 1]] - P[vp[:, 0]], axis=1)
+        pick = (g[rows] < within) & (force[rows] >= min_force) & (t > 0.05) & (t < 0.95) & (np.minimum(t, 1 - t) * ell > room)
         out += [(g[q], int(self.vtx[0][q - m0]), t[q - m0]) for q in rows[pick]]
         return [(float(a), k, float(b)) for a, k, b in out]
 

@@ -85,3 +85,22 @@ def test_line_of_sight_rows_keep_sight_segments_off_obstacle_vertices():
     expected = np.linalg.norm(p - vertex, axis=1) - 1e-4
     rows = g[m0:m0 + len(k)] - model.shift[m0:m0 + len(k)] + (model.clear_limit - 1e-4)
     np.testing.assert_allclose(rows, expected, atol=1e-9)
+
+
+@pytest.mark.parametrize("name", ["corridor", "rooms", "forest"])
+def test_contacts_with_room_are_those_far_from_the_pressing_mavs_configurations(name):
+    """``room`` only drops contacts: each one kept has a MAV whose own segment reaches
+    farther than ``room`` from the contact on both sides; none survive a room longer
+    than every segment."""
+    scenario, checker = bundled(name)
+    W = detour_path(checker, ROUTES[name], rng=np.random.default_rng(6), step=4.0)
+    model = LengthModel(W, checker, convex_pieces(checker), localization_edges(W, checker), trust=2.0, margin=1e-4)
+    every = model.contacts(model.x0, within=0.5)
+    assert every, "the detour should press somewhere mid-segment"
+    seg_len = np.linalg.norm(np.diff(W, axis=0), axis=-1)  # (r - 1, n)
+    for room in (0.3, 1.0, 3.0):
+        kept = model.contacts(model.x0, within=0.5, room=room)
+        assert set(kept) <= set(every)
+        for _, k, s in kept:
+            assert (min(s, 1 - s) * seg_len[k] > room).any()
+    assert model.contacts(model.x0, within=0.5, room=float(seg_len.max())) == []

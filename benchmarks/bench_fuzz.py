@@ -14,6 +14,11 @@ give it back), planned, shortcut and minimised once with the pipeline's stages
 * ``infeasible``: the certification found a violation in what the pipeline returned;
 * ``traceback``: any other exception; ``timeout``: the case ran out of ``--timeout`` (CPU seconds).
 
+``--planner deploy`` plans with the deployment planner (``run --planner deploy``); a case
+where it found no path and the RRT planned instead counts as ``fallback`` (certified by
+the RRT's path; with ``--plan-only``: the RRT reached), so the table shows how often the
+planner itself arrives.
+
 ``--full`` runs ``pipeline.run`` and ``verify.report`` instead, lower bounds included:
 their visibility graph grows with the square of the obstacle corners, minutes on maps of
 many small obstacles, so the default leaves them out. ``--plan-only`` measures the
@@ -26,6 +31,7 @@ project root::
     .venv/bin/python benchmarks/bench_fuzz.py                 # 300 cases, 100 per family
     .venv/bin/python benchmarks/bench_fuzz.py --cases 30 --family warehouse --workers 2
     .venv/bin/python benchmarks/bench_fuzz.py --plan-only --family warehouse --bounds 40 25
+    .venv/bin/python benchmarks/bench_fuzz.py --planner deploy --cases 30
     .venv/bin/python benchmarks/bench_fuzz.py --dump out/fuzz # failing scenarios as YAML
 
 It prints a Markdown table of outcome counts per family and profile with the median
@@ -123,12 +129,13 @@ def certify(plan, checker) -> list[str]:
 
 
 def run_case(mapping: dict, seed: int, *, profiles=PROFILES, timeout_s: float = 0.0, full: bool = False,
-             plan_only: bool = False) -> list[Outcome]:
+             plan_only: bool = False, planner: str = "rrt") -> list[Outcome]:
     """Plan, shortcut, minimise ``mapping`` with ``seed``, then time and certify each profile.
 
     The stages are the pipeline's (``plan_stage``, ``smooth_stages``, ``schedule``); with
     ``full``, ``pipeline.run`` (which adds the lower bound) and ``verify.report`` instead;
-    with ``plan_only`` the planner alone (one outcome, profile ``plan``).
+    with ``plan_only`` the planner alone (one outcome, profile ``plan``). ``planner`` as
+    ``run --planner``; certified cases where ``deploy`` fell back to the RRT are ``fallback``.
     """
     from swarmpath import metrics
     from swarmpath.geometry.feasibility import FeasibilityChecker
@@ -148,13 +155,15 @@ def run_case(mapping: dict, seed: int, *, profiles=PROFILES, timeout_s: float = 
             scenario = scenario_from_mapping(mapping, label=f"{mapping['name']}.yaml")
             checker = FeasibilityChecker(scenario)
             if plan_only:
-                plan_stage(scenario, checker, seed=seed)
-                return [out("plan", "certified", plan_s=time.perf_counter() - t0)]
+                planned = plan_stage(scenario, checker, seed=seed, planner=planner)
+                kind = _arrived(planned.planner, planner)
+                return [out("plan", kind, planned.message if kind == "fallback" else "", plan_s=time.perf_counter() - t0)]
             if full:
-                W = run(scenario, seed=seed, checker=checker).final.W
+                result = run(scenario, seed=seed, checker=checker, planner=planner)
+                W, used = result.final.W, result.stage("raw").info.get("planner", planner)
             else:
-                planned = plan_stage(scenario, checker, seed=seed)
-                W = smooth_stages(planned.W, checker, seed=seed + 1, config=SmoothingConfig())[-1].W
+                planned = plan_stage(scenario, checker, seed=seed, planner=planner)
+                W, used = smooth_stages(planned.W, checker, seed=seed + 1, config=SmoothingConfig())[-1].W, planned.planner
         except Exception as exc:  # noqa: BLE001 - classifying every failure is the point
             kind, message = classify(exc)
             return [out(p, kind, message, plan_s=time.perf_counter() - t0) for p in (["plan"] if plan_only else profiles)]
@@ -170,7 +179,7 @@ def run_case(mapping: dict, seed: int, *, profiles=PROFILES, timeout_s: float = 
                 elif metrics.coverage_value(scenario, W[-1]) <= 0:
                     kind, message = "infeasible", "the plan ends with no footprint on a goal area"
                 else:
-                    kind, message = "certified", ""
+                    kind, message = _arrived(used, planner), ""
             except Exception as exc:  # noqa: BLE001
                 kind, message = classify(exc)
             results.append(out(profile, kind, message, plan_s=plan_s, time_s=time.perf_counter() - t1))
@@ -180,6 +189,11 @@ def run_case(mapping: dict, seed: int, *, profiles=PROFILES, timeout_s: float = 
     finally:
         if timeout_s:
             signal.setitimer(signal.ITIMER_PROF, 0)
+
+
+def _arrived(used: str, planner: str) -> str:
+    """``certified``, or ``fallback`` when the RRT planned in place of ``planner``."""
+    return "certified" if used == planner else "fallback"
 
 
 def _task(args) -> list[Outcome]:
@@ -237,10 +251,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--scenario", nargs="+", metavar="SCENARIO",
                         help="instead of generated maps: these scenario files or bundled names, --cases seeds each")
     parser.add_argument("--plan-only", action="store_true", help="the planner alone: its reach rate")
+    parser.add_argument("--planner", choices=("rrt", "deploy"), default="rrt",
+                        help="as run --planner; deploy's falls back to the RRT count as 'fallback'")
     parser.add_argument("--full", action="store_true",
                         help="pipeline.run and verify.report (lower bounds too: slow on maps with many obstacles)")
     args = parser.parse_args(argv)
-    options = {"timeout_s": args.timeout, "full": args.full, "plan_only": args.plan_only}
+    options = {"timeout_s": args.timeout, "full": args.full, "plan_only": args.plan_only, "planner": args.planner}
     shape = {"size": tuple(args.size), "mavs": tuple(args.mavs), "bounds": args.bounds and tuple(args.bounds)}
     tasks = [(f, s, shape, options)
              for s in range(args.first, args.first + args.cases)
@@ -261,10 +277,15 @@ def main(argv: list[str] | None = None) -> int:
     print(f"swarmpath {__version__} fuzz campaign - Python {platform.python_version()}, numpy {np.__version__}, "
           f"{os.cpu_count()} CPUs; {args.cases} cases per family (seeds {args.first}..{args.first + args.cases - 1}), "
           + (f"maps {args.bounds[0]:g} x {args.bounds[1]:g} m" if args.bounds else
-             f"map sides {args.size[0]:g}-{args.size[1]:g} m") + f", {args.mavs[0]}-{args.mavs[1]} MAVs, default planner; "
+             f"map sides {args.size[0]:g}-{args.size[1]:g} m") + f", {args.mavs[0]}-{args.mavs[1]} MAVs, planner {args.planner}; "
           f"{wall:.0f} s wall on {args.workers} worker(s)\n")
     print(table(outcomes))
-    failures = [o for o in outcomes if o.kind != "certified"]
+    fallbacks = [o for o in outcomes if o.kind == "fallback" and o.message]
+    if fallbacks:
+        print(f"\n{args.planner} fell back to the RRT:")
+        for o in fallbacks:
+            print(f"- {o.family}-{o.seed} seed {o.seed}: {o.message.split('; rrt:')[0]}")
+    failures = [o for o in outcomes if o.kind not in ("certified", "fallback")]
     if failures:
         print("\nfailures (reproduce: swarmpath run FILE --seed S --profile P, FILE from --dump):")
         for o in failures:

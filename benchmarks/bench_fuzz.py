@@ -207,7 +207,7 @@ def _mapping(source: str, seed: int, shape: dict) -> dict:
     if not source.startswith("file:"):
         return case_mapping(source, seed, **shape)
     source = source[len("file:"):]
-    from swarmpath.cli import resolve_scenario
+    from swarmpath.scenario.io import resolve_scenario
     from swarmpath.scenario.io import read_mapping
 
     path = resolve_scenario(source)

@@ -14,7 +14,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from swarmpath.cli import resolve_scenario
+from swarmpath.scenario.io import resolve_scenario
 from swarmpath.export import plan_trajectory
 from swarmpath.geometry.feasibility import FeasibilityChecker
 from swarmpath.replay.frames import make_replay

@@ -33,7 +33,7 @@ import time
 import numpy as np
 from scipy.interpolate import PPoly
 
-from swarmpath.cli import resolve_scenario
+from swarmpath.scenario.io import resolve_scenario
 from swarmpath.geometry.curves import piece_violations
 from swarmpath.geometry.feasibility import FeasibilityChecker
 from swarmpath.pipeline import planning_checker, run

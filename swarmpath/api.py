@@ -68,9 +68,7 @@ def load_scenario(source: str | os.PathLike | Mapping) -> Scenario:
 
     if isinstance(source, Mapping):
         return io.scenario_from_mapping(source)
-    from swarmpath.cli import resolve_scenario
-
-    return io.load_scenario(resolve_scenario(os.fspath(source)))
+    return io.load_scenario(io.resolve_scenario(os.fspath(source)))
 
 
 def run(scenario: Scenario, *, seed: int = 0, planner: Mapping | None = None,

@@ -14,21 +14,8 @@ from pathlib import Path
 
 from swarmpath import __version__
 from swarmpath.errors import SwarmpathError
+from swarmpath.scenario.io import resolve_scenario
 from swarmpath.scenario.model import SAFETY_KEYS
-
-BUNDLED = Path(__file__).parent / "scenarios"
-
-
-def resolve_scenario(arg: str) -> Path:
-    """A scenario file path, or the name of a bundled scenario (``corridor``, ``forest``...)."""
-    path = Path(arg)
-    if path.exists() or path.suffix in (".yaml", ".yml", ".json"):
-        return path
-    bundled = BUNDLED / f"{arg}.yaml"
-    if bundled.exists():
-        return bundled
-    names = ", ".join(sorted(p.stem for p in BUNDLED.glob("*.yaml")))
-    raise SwarmpathError(f"{arg}: no such scenario file or bundled scenario (bundled: {names})")
 
 
 def _verify(args: argparse.Namespace) -> int:

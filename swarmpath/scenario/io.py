@@ -319,6 +319,22 @@ def with_safety(scenario: Scenario, overrides: Mapping[str, float]) -> Scenario:
     return replace(scenario, safety=Safety(**margins))
 
 
+#: The scenarios shipped with the package (``swarmpath run corridor``).
+BUNDLED = Path(__file__).resolve().parents[1] / "scenarios"
+
+
+def resolve_scenario(arg: str) -> Path:
+    """A scenario file path, or the name of a bundled scenario (``corridor``, ``forest``...)."""
+    path = Path(arg)
+    if path.exists() or path.suffix in (".yaml", ".yml", ".json"):
+        return path
+    bundled = BUNDLED / f"{arg}.yaml"
+    if bundled.exists():
+        return bundled
+    names = ", ".join(sorted(p.stem for p in BUNDLED.glob("*.yaml")))
+    raise SwarmpathError(f"{arg}: no such scenario file or bundled scenario (bundled: {names})")
+
+
 def _prefixed(section: Mapping[str, Any], prefix: str) -> dict[str, Any]:
     return {f"{prefix}.{k}": v for k, v in section.items()}
 

@@ -28,7 +28,7 @@ import numpy as np
 
 from swarmpath import metrics
 from swarmpath.geometry.feasibility import FeasibilityChecker
-from swarmpath.optimisation.barrier import solve_barrier
+from swarmpath.optimisation.barrier import BLOCKS_FROM_TEAM, solve_barrier
 from swarmpath.optimisation.features import ConvexPieces, convex_pieces
 from swarmpath.optimisation.model import LengthModel, localization_edges
 from swarmpath.optimisation.refine import back_off, prune, split_for_localization, subdivide
@@ -65,6 +65,7 @@ def minimise_fast(
     step_cap: float = 1.0,
     time_limit_s: float | None = None,
     room: float = _BEND_ROOM,
+    prune_rounds: bool | None = None,
 ) -> OptimisationResult:
     """Minimise the team's length, start and end fixed, every rule kept exactly.
 
@@ -89,6 +90,13 @@ def minimise_fast(
     room : float
         insert only where the pressing MAV's segment has no configuration within this
         of the contact, m.
+    prune_rounds : bool, optional
+        prune after every round that gained, not only at the end (with ``insert``);
+        default: for teams of :data:`~.barrier.BLOCKS_FROM_TEAM` MAVs or more, whose
+        configurations each add a dense 2n x 2n block to every Newton system (fields-100's
+        shortcut path, 12 rounds: 357 -> 138 CPU s, 125 -> 88 configurations, 1.0230 ->
+        1.0189 times the lower bound; fields-50 15.6 -> 8.3 s, 4586.6 -> 4582.8 m; on
+        small teams it costs length: the corridor's 10 configurations 6 cm).
     max_configs : int, optional
         most configurations the path may grow to; default ``2 r + 8``.
     contact : float
@@ -120,6 +128,8 @@ def minimise_fast(
         raise ValueError("W is infeasible: the minimiser needs a certified path to start from")
     before = metrics.length(W)
     max_configs = max_configs or 2 * W.shape[0] + 8
+    if prune_rounds is None:
+        prune_rounds = checker.n >= BLOCKS_FROM_TEAM
 
     def result(best, status, message, rounds):
         return OptimisationResult(
@@ -179,6 +189,10 @@ def minimise_fast(
         if idle >= 2:
             status, message = Status.CONVERGED, f"no gain in rounds {rounds - 1} and {rounds}"
             break
+        if prune_rounds and insert and gain > 0:
+            # Configurations the round has made redundant cost the next rounds' systems;
+            # those just inserted stay for the next round to bend at.
+            finer = prune(finer, checker, keep=_inserted(cert, finer))
         cert = finer
         if time_limit_s is not None and time.perf_counter() - t0 > time_limit_s:
             status, message = Status.TIME_LIMIT, f"time limit after {rounds} rounds"
@@ -243,6 +257,16 @@ def _subdivided(cert: np.ndarray, checker: FeasibilityChecker, found, max_config
     finer = subdivide(cert, cuts)
     # Subdividing keeps the motion, but rounding must not make it fail the checker.
     return finer if finer.shape[0] > cert.shape[0] and checker.is_valid_path(finer) else cert
+
+
+def _inserted(W: np.ndarray, finer: np.ndarray) -> np.ndarray:
+    """Which configurations of ``finer`` (``W`` subdivided) are new: (r',) bool."""
+    new = np.ones(finer.shape[0], dtype=bool)
+    j = 0
+    for k in range(finer.shape[0]):
+        if j < W.shape[0] and np.array_equal(finer[k], W[j]):
+            new[k], j = False, j + 1
+    return new
 
 
 @functools.cache

@@ -124,16 +124,18 @@ def back_off(W0: np.ndarray, W1: np.ndarray, checker: FeasibilityChecker, *, hal
     return W0
 
 
-def prune(W: np.ndarray, checker: FeasibilityChecker) -> np.ndarray:
+def prune(W: np.ndarray, checker: FeasibilityChecker, *, keep: np.ndarray | None = None) -> np.ndarray:
     """Drop interior configurations whose neighbours the checker joins directly.
 
     Dropping a configuration never lengthens a path (triangle inequality for each MAV).
     Each pass tests every interior configuration at once and drops a set of
-    non-adjacent ones, the best savers first.
+    non-adjacent ones, the best savers first. Configurations marked in ``keep`` (r,)
+    bool stay.
     """
     W = np.array(W, dtype=float)
+    keep = np.zeros(W.shape[0], dtype=bool) if keep is None else np.array(keep, dtype=bool)
     while W.shape[0] > 2:
-        ok = checker.is_valid_motions(W[:-2], W[2:])  # ok[k-1]: may W[k] go?
+        ok = checker.is_valid_motions(W[:-2], W[2:]) & ~keep[1:-1]  # ok[k-1]: may W[k] go?
         if not ok.any():
             break
         saved = (
@@ -148,5 +150,5 @@ def prune(W: np.ndarray, checker: FeasibilityChecker) -> np.ndarray:
         candidate = np.delete(W, [d + 1 for d in drop], axis=0)
         if metrics.length(candidate) > metrics.length(W):
             break
-        W = candidate
+        W, keep = candidate, np.delete(keep, [d + 1 for d in drop])
     return W

@@ -204,3 +204,38 @@ def test_fifty_mavs_one_round():
     res = optimise_length(W, checker, max_rounds=1)
     assert_sound(scenario, W, res)
     assert res.length_after < metrics.length(W)
+
+
+@settings(max_examples=20, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.sampled_from(sorted(ROUTES)))
+def test_prune_keeps_what_it_is_told_and_the_inserted_are_found(seed, name):
+    # Configurations inserted on the segments are redundant (the segments passed before):
+    # prune drops them all but those it must keep; _inserted finds exactly the new ones.
+    from swarmpath.optimisation.fast import _inserted
+    from swarmpath.optimisation.refine import prune, subdivide
+
+    scenario, checker = bundled(name)
+    W = detour_path(checker, ROUTES[name], rng=np.random.default_rng(seed % 7), step=3.0)
+    rng = np.random.default_rng(seed)
+    cuts = {int(k): list(rng.uniform(0.1, 0.9, int(rng.integers(1, 3)))) for k in rng.choice(W.shape[0] - 1, 3)}
+    finer = subdivide(W, cuts)
+    new = _inserted(W, finer)
+    assert new.sum() == finer.shape[0] - W.shape[0] > 0
+    np.testing.assert_array_equal(finer[~new], W)
+    keep = new & (rng.random(new.size) < 0.5)
+    out = prune(finer, checker, keep=keep)
+    assert checker.is_valid_path(out) and metrics.length(out) <= metrics.length(finer) + 1e-9
+    for q in finer[keep]:
+        assert any(np.array_equal(q, p) for p in out)
+    if not keep.any():
+        assert metrics.length(out) <= metrics.length(W) + 1e-9
+
+
+def test_pruning_every_round_stays_certified_and_never_longer():
+    scenario, checker = bundled("fields-50")
+    start = np.asarray(scenario.team.start)
+    W = np.stack([start + np.array(p) for p in [[0.0, 0.0], [4.0, 1.0], [8.0, 2.0], [11.0, 5.0], [14.0, 9.0], [22.0, 10.0]]])
+    assert checker.is_valid_path(W)
+    for prune_rounds in (True, False):
+        res = optimise_length(W, checker, max_rounds=3, prune_rounds=prune_rounds)
+        assert_sound(scenario, W, res)

@@ -60,19 +60,32 @@ def coverage(scenario: Scenario, q: np.ndarray, *, goal: shapely.Geometry | None
     return float(seen.area / goal.area)
 
 
-def coverage_value(scenario: Scenario, q: np.ndarray, *, goal: shapely.Geometry | None = None) -> float:
+def coverage_value(scenario: Scenario, q: np.ndarray, *, goal: shapely.Geometry | None = None,
+                   window: tuple[float, float, float, float] | None = None) -> float:
     """Integral over the goal areas of ``log2(1 + c(x))``, c the footprints covering x, m^2.
 
     Exact: the footprints' edges cut the plane into a grid of cells, each covered by a
     constant number of footprints; each covered cell contributes its area inside the
-    goal region times ``log2(1 + count)``.
+    goal region times ``log2(1 + count)``. With ``window`` (xmin, ymin, xmax, ymax) the
+    integral runs over the goal areas inside that box only (where one MAV's move
+    changes the value, :mod:`swarmpath.optimisation.free_end`).
     """
     goal = goal if goal is not None else goal_region(scenario)
     w, h = scenario.camera.footprint
-    q = np.asarray(q, dtype=float)
+    q = np.asarray(q, dtype=float).reshape(-1, 2)
+    gx0, gy0, gx1, gy1 = goal.bounds
+    box = _is_box(goal)
+    if window is not None:
+        gx0, gy0 = max(gx0, window[0]), max(gy0, window[1])
+        gx1, gy1 = min(gx1, window[2]), min(gy1, window[3])
+        if not (gx0 < gx1 and gy0 < gy1):
+            return 0.0
+        if not box:
+            goal = shapely.intersection(goal, shapely.box(gx0, gy0, gx1, gy1))
+        # Footprints wholly outside the window add nothing inside it.
+        q = q[(q[:, 0] + w / 2 > gx0) & (q[:, 0] - w / 2 < gx1) & (q[:, 1] + h / 2 > gy0) & (q[:, 1] - h / 2 < gy1)]
     x0, x1 = q[:, 0] - w / 2, q[:, 0] + w / 2
     y0, y1 = q[:, 1] - h / 2, q[:, 1] + h / 2
-    gx0, gy0, gx1, gy1 = goal.bounds
     xs = np.unique(np.clip(np.concatenate([x0, x1]), gx0, gx1))
     ys = np.unique(np.clip(np.concatenate([y0, y1]), gy0, gy1))
     if xs.size < 2 or ys.size < 2:
@@ -81,22 +94,34 @@ def coverage_value(scenario: Scenario, q: np.ndarray, *, goal: shapely.Geometry 
     cy = 0.5 * (ys[:-1] + ys[1:])
     inside_x = (x0[None, :] < cx[:, None]) & (cx[:, None] < x1[None, :])  # (cells in x, n)
     inside_y = (y0[None, :] < cy[:, None]) & (cy[:, None] < y1[None, :])
-    count = inside_x.astype(np.int32) @ inside_y.T.astype(np.int32)  # (cells x, cells y)
+    # Counts by a floating-point product (BLAS; exact for counts below 2^53).
+    count = inside_x.astype(float) @ inside_y.T.astype(float)  # (cells x, cells y)
     ix, iy = np.nonzero(count)
     if ix.size == 0:
         return 0.0
-    # Cells inside the goal region count whole; only those across its boundary need an
-    # intersection (a team's grid of footprints is mostly inside: 50 MAVs, 10^4 cells).
     area = (xs[ix + 1] - xs[ix]) * (ys[iy + 1] - ys[iy])
     # The cuts are clipped to the goal's bounds: a goal region that is its own bounding
-    # box holds every cell whole (the free end asks this at every trial end).
-    if shapely.equals(goal, shapely.box(gx0, gy0, gx1, gy1)):
-        return float(np.sum(area * np.log2(1.0 + count[ix, iy])))
-    cells = shapely.box(xs[ix], ys[iy], xs[ix + 1], ys[iy + 1])
-    shapely.prepare(goal)
-    edge = ~shapely.contains_properly(goal, cells)
-    area[edge] = shapely.area(shapely.intersection(cells[edge], goal))
+    # box holds every cell whole (the free end asks this at every trial end). Otherwise
+    # cells inside the goal region count whole, and only those across its boundary need
+    # an intersection (a team's grid of footprints is mostly inside: 50 MAVs, 10^4 cells).
+    if not box:
+        cells = shapely.box(xs[ix], ys[iy], xs[ix + 1], ys[iy + 1])
+        shapely.prepare(goal)
+        edge = ~shapely.contains_properly(goal, cells)
+        area[edge] = shapely.area(shapely.intersection(cells[edge], goal))
     return float(np.sum(area * np.log2(1.0 + count[ix, iy])))
+
+
+def _is_box(region: shapely.Geometry) -> bool:
+    """Whether a region is exactly the axis-aligned box of its bounds: one polygon
+    without holes whose ring is the box's four corners."""
+    if shapely.get_type_id(region) != 3 or shapely.get_num_interior_rings(region) != 0:
+        return False
+    xy = shapely.get_coordinates(region)
+    if len(xy) != 5:
+        return False
+    x0, y0, x1, y1 = region.bounds
+    return set(map(tuple, xy[:4].tolist())) == {(x0, y0), (x1, y0), (x1, y1), (x0, y1)}
 
 
 # ----------------------------------------------------------------- ideal end

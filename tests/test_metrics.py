@@ -91,3 +91,21 @@ def test_coverage_value_of_box_goals_matches_oracle(seed, goal):
     scn = scenario_from_mapping(data)
     q = rng.uniform(1, 8, (int(rng.integers(2, 12)), 2))
     assert metrics.coverage_value(scn, q) == pytest.approx(oracle.coverage_value(data, q), rel=1e-9, abs=1e-9)
+
+
+@settings(max_examples=40)
+@given(st.integers(0, 2**32 - 1), st.sampled_from(["box", "an L of two boxes", "box and triangle"]))
+def test_coverage_value_in_windows_sums_to_the_whole(seed, goal):
+    # Four windows tiling the plane at a random point split the integral exactly.
+    goals = {"box": [[[2, 2], [7, 2], [7, 6], [2, 6]]],
+             "an L of two boxes": [[[2, 2], [7, 2], [7, 4], [2, 4]], [[2, 2], [4, 2], [4, 6], [2, 6]]],
+             "box and triangle": [[[2, 2], [7, 2], [7, 5], [2, 5]], [[5, 4], [8, 4], [6.5, 8]]]}[goal]
+    rng = np.random.default_rng(seed)
+    scn = scenario_from_mapping(scenario_dict(world={"obstacles": [], "goal_areas": goals}, camera={"footprint": [1.5, 0.8]}))
+    q = rng.uniform(1, 8, (int(rng.integers(1, 12)), 2))
+    cx, cy = rng.uniform(1, 8, 2)
+    big = 1e3
+    parts = [metrics.coverage_value(scn, q, window=w) for w in
+             [(-big, -big, cx, cy), (cx, -big, big, cy), (-big, cy, cx, big), (cx, cy, big, big)]]
+    assert sum(parts) == pytest.approx(metrics.coverage_value(scn, q), rel=1e-9, abs=1e-9)
+    assert metrics.coverage_value(scn, q, window=(20, 20, 30, 30)) == 0.0

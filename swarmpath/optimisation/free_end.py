@@ -46,17 +46,54 @@ def relax_end(W: np.ndarray, checker: FeasibilityChecker, *, passes: int = 3, bi
         return W
     scenario = checker.scenario
     goal = metrics.goal_region(scenario)
-    floor = metrics.coverage_value(scenario, W[-1], goal=goal)
-    floor -= VALUE_RTOL * max(1.0, floor)
+    value = metrics.coverage_value(scenario, W[-1], goal=goal)
+    floor = value - VALUE_RTOL * max(1.0, value)
     prev = W[-2]
+    if not checker.is_valid_motion(prev, W[-1]):
+        return W  # the rules below assume a feasible last segment to start from
+    half = 0.5 * np.asarray(scenario.camera.footprint, dtype=float)
+    others = np.ones(W.shape[1], dtype=bool)
+    state = {"value": value, "trial": value}
 
-    def keeps(q: np.ndarray) -> bool:
-        return metrics.coverage_value(scenario, q, goal=goal) >= floor and checker.is_valid_motion(prev, q)
+    def keeps(q: np.ndarray, i: int) -> bool:
+        # The last segment passes the checker with the end before MAV i moves, so only
+        # the rules MAV i takes part in can change: its own segment, its pairs, and the
+        # localization graph (the checker's building blocks; the whole segment is
+        # certified once at the end). The coverage value changes only in the box the
+        # footprint of MAV i sweeps.
+        others[:] = True
+        others[i] = False
+        if not (checker.mav_motions_valid(prev[i], q[i])[0]
+                and checker.pair_motions_valid(prev[i], q[i], prev[others], q[others]).all()):
+            return False
+        window = (*(np.minimum(W[-1, i], q[i]) - half), *(np.maximum(W[-1, i], q[i]) + half))
+        v = (state["value"] + metrics.coverage_value(scenario, q, goal=goal, window=window)
+             - metrics.coverage_value(scenario, W[-1], goal=goal, window=window))
+        if v >= floor and checker.localization_valid(prev[None], q[None])[0]:
+            state["trial"] = v
+            return True
+        return False
 
+    def moved(i: int) -> None:
+        state["value"] = state["trial"]  # the last trial kept is the move made
+
+    walk_back(W, keeps, moved, passes=passes, bisections=bisections)
+    # The composed rules are the checker's and the windows split the value exactly (up to
+    # rounding, far below VALUE_RTOL): the whole last segment and value once more.
+    if not checker.is_valid_motion(prev, W[-1]) or metrics.coverage_value(scenario, W[-1], goal=goal) < floor:
+        raise RuntimeError("internal error: relax_end moved the end where the checker or the coverage value refuse it")
+    return W
+
+
+def walk_back(W: np.ndarray, keeps, moved, *, passes: int, bisections: int) -> None:
+    """Move each MAV's end ``W[-1, i]`` in place straight towards ``W[-2, i]``, the
+    longest way back first: all the way if ``keeps(q, i)`` accepts the end q, else as
+    far as bisection finds; ``moved(i)`` follows each move (the last accepted trial is
+    the move). At most ``passes`` sweeps, until one moves nothing."""
+    prev = W[-2]
     for _ in range(passes):
-        moved = False
-        order = np.argsort(-np.linalg.norm(prev - W[-1], axis=1))  # the longest way back first
-        for i in order:
+        any_moved = False
+        for i in np.argsort(-np.linalg.norm(prev - W[-1], axis=1)):
             a, b = W[-1, i].copy(), prev[i]
             if np.linalg.norm(b - a) < 1e-9:
                 continue
@@ -65,7 +102,7 @@ def relax_end(W: np.ndarray, checker: FeasibilityChecker, *, passes: int = 3, bi
             for t in [1.0] + [None] * bisections:
                 t = hi if t is not None else 0.5 * (lo + hi)
                 q[i] = a + t * (b - a)
-                if keeps(q):
+                if keeps(q, i):
                     best = lo = t
                     if t == hi:
                         break
@@ -73,7 +110,7 @@ def relax_end(W: np.ndarray, checker: FeasibilityChecker, *, passes: int = 3, bi
                     hi = t
             if best * np.linalg.norm(b - a) > 1e-6:
                 W[-1, i] = a + best * (b - a)
-                moved = True
-        if not moved:
+                moved(i)
+                any_moved = True
+        if not any_moved:
             break
-    return W

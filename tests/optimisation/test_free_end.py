@@ -5,7 +5,7 @@ import pytest
 
 from swarmpath import metrics
 from swarmpath.geometry.feasibility import FeasibilityChecker
-from swarmpath.optimisation.free_end import relax_end
+from swarmpath.optimisation.free_end import relax_end, walk_back
 from swarmpath.pipeline import SmoothingConfig, smooth_stages
 from swarmpath.planning import PlannerConfig, plan
 from swarmpath.scenario.io import load_scenario
@@ -56,3 +56,33 @@ def test_free_end_pipeline_never_worse_than_fixed():
     assert metrics.coverage_value(scn, free.W[-1]) >= metrics.coverage_value(scn, W[-1]) * (1 - 1e-9)
     assert free.length <= fixed.length + 1e-9 and checker.is_valid_path(free.W)
     assert metrics.lower_bound_ideal_end(scn, free.W) is not None  # the ideal end stays ideal
+
+
+def _relax_end_whole_segment(W, checker, passes=3, bisections=10):
+    """relax_end as first written: every trial end judged by the whole last segment and
+    the whole coverage value."""
+    W = np.array(W, dtype=float)
+    scn, goal = checker.scenario, metrics.goal_region(checker.scenario)
+    floor = metrics.coverage_value(scn, W[-1], goal=goal)
+    floor -= 1e-9 * max(1.0, floor)
+    keeps = lambda q, i: metrics.coverage_value(scn, q, goal=goal) >= floor and checker.is_valid_motion(W[-2], q)  # noqa: E731
+    walk_back(W, keeps, lambda i: None, passes=passes, bisections=bisections)
+    return W
+
+
+@pytest.mark.parametrize("name, seed", [("corridor", 3), ("forest", 6), ("rooms", 7), ("forest-10", 1)])
+def test_relax_end_judges_each_move_as_the_whole_segment_would(name, seed):
+    # Only MAV i's rules are asked when MAV i moves; the ends must be the same, bit for
+    # bit, as with the whole last segment judged at every trial (perturbed ends too,
+    # where separation and range bind).
+    scn, checker, W = planned(name, seed)
+    rng = np.random.default_rng(seed)
+    trials = [W]
+    for _ in range(6):
+        trial = W.copy()
+        trial[-1] = W[-1] + rng.normal(0, 0.4, W[-1].shape)
+        if checker.is_valid_path(trial):
+            trials.append(trial)
+    assert len(trials) >= 2
+    for trial in trials:
+        np.testing.assert_array_equal(relax_end(trial, checker), _relax_end_whole_segment(trial, checker))

@@ -48,7 +48,7 @@ from math import comb
 import numpy as np
 
 from swarmpath.geometry.curves import piece_violations
-from swarmpath.timing.blend import blend
+from swarmpath.timing.blend import BlendResult, blend
 from swarmpath.timing.pieces import Piece, pieces_to_path
 from swarmpath.timing.trajectory import TimedPath
 
@@ -87,8 +87,12 @@ def snap(W: np.ndarray, checker, *, v: float, a: float, width: float = WIDTH_S,
     """
     stops: set[int] = set()
     narrow = np.zeros(W.shape[0], dtype=int)  # halvings of the kernel width asked by each corner
+    blended: dict[frozenset[int], BlendResult] = {}  # per set of stops; narrowing keeps the set
     while True:
-        out = blend(W, checker, v=v, a=a, stops=stops)
+        key = frozenset(stops)
+        if key not in blended:
+            blended[key] = blend(W, checker, v=v, a=a, stops=stops)
+        out = blended[key]
         corners = _part_corners(out)
         widths = [width * 0.5 ** (narrow[c].max() if c.size else 0) for c in corners]
         parts, times = _mollified_parts(out, widths)

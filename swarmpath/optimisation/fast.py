@@ -94,8 +94,8 @@ def minimise_fast(
         prune after every round that gained, not only at the end (with ``insert``);
         default: for teams of :data:`~.barrier.BLOCKS_FROM_TEAM` MAVs or more, whose
         configurations each add a dense 2n x 2n block to every Newton system (fields-100's
-        shortcut path, 12 rounds: 357 -> 138 CPU s, 125 -> 88 configurations, 1.0230 ->
-        1.0189 times the lower bound; fields-50 15.6 -> 8.3 s, 4586.6 -> 4582.8 m; on
+        shortcut path, 12 rounds: 357 -> 126 CPU s, 125 -> 90 configurations, 1.0230 ->
+        1.0197 times the lower bound; fields-50 15.6 -> 8.4 s, 4586.6 -> 4582.9 m; on
         small teams it costs length: the corridor's 10 configurations 6 cm).
     max_configs : int, optional
         most configurations the path may grow to; default ``2 r + 8``.

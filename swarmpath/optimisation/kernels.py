@@ -138,12 +138,14 @@ def _bend(ux, uy, dist, vx, vy, s, out):
     (w perpendicular to u) and ``b = h_xs / sqrt(h_ss)``, ``h_xs = [-u; u] + [(1 - s);
     s] Q V``, ``Q = w w^T / |D|``, ``h_ss = V^T Q V``. It has one negative eigenvalue
     lam, eigenvector v in the span of a and b; ``out`` (4,) gets ``sqrt(-lam) v``, zero
-    at a clipped or undefined minimiser.
+    at a clipped or undefined minimiser and at distance 0.
     """
     out[:] = 0.0
     wx, wy = -uy, ux
     sigma = wx * vx + wy * vy
-    if not (0.0 < s < 1.0 and abs(sigma) > 1e-9):
+    # At distance 0 (a segment through an obstacle corner, allowed without a radius) the
+    # curvature is unbounded: the row keeps its linear part only.
+    if not (0.0 < s < 1.0 and abs(sigma) > 1e-9 and dist > 1e-12):
         return
     root = math.sqrt(dist)
     a0, a1, a2, a3 = (1 - s) * wx / root, (1 - s) * wy / root, s * wx / root, s * wy / root

@@ -239,3 +239,15 @@ def test_pruning_every_round_stays_certified_and_never_longer():
     for prune_rounds in (True, False):
         res = optimise_length(W, checker, max_rounds=3, prune_rounds=prune_rounds)
         assert_sound(scenario, W, res)
+
+
+def test_a_segment_through_an_obstacle_corner():
+    # Without a radius a segment may pass through a corner of the square: the corner's
+    # distance to it is 0 mid-segment, where the curvature of that distance is unbounded
+    # (the compiled solve divided by it).
+    c = FeasibilityChecker(make_scenario(team={"start": [[3, 5], [3, 3]]}))
+    W = seg([[3, 5], [3, 3]], [[5, 7], [3, 4]], [[9, 7], [7.5, 3.5]])
+    assert c.is_valid_path(W)
+    res = optimise_length(W, c)
+    assert_sound(c.scenario, W, res)
+    assert res.length_after < metrics.length(W)

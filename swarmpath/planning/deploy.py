@@ -29,6 +29,23 @@ This planner decides the end first and plans the way to it after:
    moves the team furthest is kept: MAVs wait where separation or localization binds.
    A MAV's step ends at the next bend of its route, so every MAV flies straight
    pieces of its route and the length flown is the sum of the assigned shortest paths.
+4. *Waypoint formations.* A team wider than the range whose routes split round an
+   obstacle cannot keep step 3's shape: in the obstacle's wake its two streams are more
+   than the range apart and no waiting joins them (fields-100 stalled so, 35 % of the
+   way). Where the team does not keep rule 4 flying its routes in step (a forecast at
+   100 instants, :func:`in_step_connected`), it flies as a compact group instead, and
+   step 3 is the fallback (the other way round otherwise). A spine, the shortest path
+   from the start's middle MAV to the formation's, keeps the group's radius from the
+   obstacles where the map leaves room (:func:`spine`); every :data:`HOP` m along it a
+   formation of n cells on a square lattice ``1.1 sqrt(2) min_separation`` apart, the
+   point's own, nearest first along free paths and connected (:func:`formation_at`),
+   half a hop from obstacles where there is room: a straight move of at most a hop
+   between two such cells misses every obstacle. Hop by hop the team flies straight to
+   the next formation on the squared distances' assignment (C-CAPT: in free space at
+   least ``1.1 min_separation`` apart throughout; between translates it is the
+   translation, so on open ground consecutive hops merge into one segment). A hop the
+   checker refuses is halved, up to :data:`SUBDIVISIONS` times; the shortest is flown as
+   in step 3. The last hop goes to step 1's formation.
 
 The path is then shortcut and minimised as every planner's is (:mod:`swarmpath.pipeline`).
 Raises :class:`~swarmpath.errors.SwarmpathError` (one line) when the goals hold too few
@@ -43,6 +60,7 @@ from dataclasses import replace
 
 import numpy as np
 import shapely
+import shapely.ops
 from scipy.optimize import linear_sum_assignment
 
 from swarmpath import metrics
@@ -63,6 +81,12 @@ LEADS = 3
 RANDOM_PROPOSALS = 6
 #: Assignments tried in turn, on shortest-path lengths to these powers (see module, step 2).
 ASSIGNMENT_POWERS = (2, 1)
+#: Distance between waypoint formations along the spine, m (see module, step 4).
+HOP = 2.0
+#: Lattice spacing of waypoint formations, in min_separation: C-CAPT keeps 1/sqrt(2) of it in free space.
+FORMATION_SPACING = 1.1 * np.sqrt(2)
+#: Halvings of a hop whose straight motion the checker refuses before the MAVs coordinate along routes.
+SUBDIVISIONS = 3
 
 
 class DeployPlanner:
@@ -401,23 +425,196 @@ def one_way(routes: list[np.ndarray], start: np.ndarray, end: np.ndarray, checke
     return out
 
 
-def _route_sets(scenario, checker, paths: ShortestPaths, start: np.ndarray):
+def _routes_to(scenario, checker, paths: ShortestPaths, start: np.ndarray, power: int):
+    """The formation assigned on lengths to the ``power`` and each MAV's shortest route to its place."""
+    end = choose_end(scenario, checker, paths, power)
+    routes = paths.routes(start, end)
+    if any(r is None for r in routes):
+        raise SwarmpathError(f"{scenario.source}: deploy planner: some MAV has no free path to its place")
+    return end, routes
+
+
+def _route_sets(scenario, checker, paths: ShortestPaths, start: np.ndarray, first):
     """Route sets to coordinate, in turn, each made only when the ones before it stalled:
-    per assignment of :data:`ASSIGNMENT_POWERS` (a formation already tried is skipped),
-    round wide obstacles on one side first (where that differs), then the shortest."""
+    per assignment of :data:`ASSIGNMENT_POWERS` (a formation already tried is skipped;
+    ``first`` is the first power's end and routes), round wide obstacles on one side
+    first (where that differs), then the shortest."""
     ends = []
     for power in ASSIGNMENT_POWERS:
-        end = choose_end(scenario, checker, paths, power)
+        end, routes = first if power == ASSIGNMENT_POWERS[0] else _routes_to(scenario, checker, paths, start, power)
         if any(np.array_equal(end, e) for e in ends):
             continue
         ends.append(end)
-        routes = paths.routes(start, end)
-        if any(r is None for r in routes):
-            raise SwarmpathError(f"{scenario.source}: deploy planner: some MAV has no free path to its place")
         spine = one_way(routes, start, end, checker, paths)
         if any(a is not b for a, b in zip(spine, routes)):
             yield spine
         yield routes
+
+
+def _attempts(scenario, checker, paths: ShortestPaths, start: np.ndarray, rng):
+    """Ways to the formation, in turn, each made only when the ones before it failed:
+    each returns (W, joint steps, how). Along the MAVs' own routes first, then waypoint
+    formations; the other way round when the team does not stay connected in step on
+    its routes (see module, step 4)."""
+    first = _routes_to(scenario, checker, paths, start, ASSIGNMENT_POWERS[0])
+
+    def formations():
+        W, rounds, flown = fly_formations(start, first[0], checker, paths, rng=rng)
+        return W, rounds, f"through {flown} waypoint formations"
+
+    def along(routes):
+        W, rounds, swaps = coordinate(routes, checker, paths, rng=rng)
+        return W, rounds, f"along the MAVs' routes ({swaps} places traded)"
+
+    wide = not in_step_connected(first[1], checker)
+    if wide:
+        yield formations
+    for routes in _route_sets(scenario, checker, paths, start, first):
+        yield lambda routes=routes: along(routes)
+    if not wide:
+        yield formations
+
+
+def in_step_connected(routes: list[np.ndarray], checker, samples: int = 100) -> bool:
+    """Whether the team keeps rule 4 at ``samples`` instants flying its routes in step,
+    each MAV the same share of its own route (separation and waiting left aside): the
+    routes of a team wider than the range that split round an obstacle do not, and no
+    waiting joins the two streams in the obstacle's wake (see module, step 4). A
+    forecast, not a certificate."""
+    R = _Routes(routes)
+    P = R.at(np.linspace(0.0, 1.0, samples + 1)[:, None] * R.length[None])
+    return bool(checker.localization_valid(P, P).all())
+
+
+def spine(a: np.ndarray, b: np.ndarray, clearance: float, checker, paths: ShortestPaths) -> np.ndarray | None:
+    """A shortest path a -> b keeping ``clearance`` from obstacles and bounds where it can.
+
+    Tried in route space shrunk by the clearance, half, a quarter, then not at all: the
+    first that joins its points nearest a and b is returned, with straight legs from a
+    and to b; None where even route space does not join them. Only a guide: the
+    formations along it lie in route space whatever the legs cross.
+    """
+    for c in (clearance, clearance / 2, clearance / 4, 0.0):
+        space = _shrunk(paths, checker, c) if c > 0 else paths
+        if space.space.is_empty:
+            continue
+        ends = [np.asarray(shapely.ops.nearest_points(space.space, shapely.points(p))[0].coords[0]) for p in (a, b)]
+        route = space.routes(ends[0][None], ends[1][None])[0]
+        if route is not None:
+            return np.vstack([a, route, b])
+    return None
+
+
+def formation_at(p: np.ndarray, n: int, spacing: float, checker, spaces: list[ShortestPaths]) -> np.ndarray | None:
+    """n cells of a square lattice ``spacing`` apart round p (n, 2), nearest first along
+    free paths (:func:`grow_formation`: connected); None if there are too few.
+
+    The lattice is p's own, so formations at points with no obstacle near are translates
+    of one another. Cells lie in the first of ``spaces`` (route space shrunk by a
+    clearance, then route space itself) that has enough of them in reach of p, in a
+    window of 1.5 times the radius the cells need, doubled while too few (a wall or
+    passage thins them out).
+    """
+    for paths in spaces:
+        point = shapely.points(p)
+        q = p if shapely.covers(paths.space, point) else \
+            np.asarray(shapely.ops.nearest_points(paths.space, point)[0].coords[0])
+        radius = spacing * (1.5 * np.sqrt(n / np.pi) + 2)
+        for _ in range(3):
+            m = int(np.ceil(radius / spacing))
+            g = np.arange(-m, m + 1) * spacing
+            O = np.stack(np.meshgrid(g, g, indexing="ij"), axis=-1).reshape(-1, 2)
+            P = q + O[np.einsum("ij,ij->i", O, O) <= radius ** 2]
+            P = P[shapely.covers(paths.space, shapely.points(P))]
+            d = np.linalg.norm(P - q, axis=1)
+            seen = shapely.covers(paths.space, shapely.linestrings(np.stack([np.broadcast_to(q, P.shape), P], axis=1)))
+            if not seen.all():  # round an obstacle: the free path's length
+                d[~seen] = paths.distances(q[None], P[~seen])[0]
+            P, d = P[np.isfinite(d)], d[np.isfinite(d)]
+            taken = grow_formation(P, d, n, checker)
+            if taken is not None:
+                return P[taken]
+            radius *= 2
+    return None
+
+
+def _hop(q: np.ndarray, cells: np.ndarray, checker, paths: ShortestPaths, rng, *,
+         coordinated: bool) -> tuple[np.ndarray, int] | None:
+    """A feasible joint path from q to the cells (assigned), and the joint steps tried.
+
+    Straight, on the squared distances' assignment (C-CAPT), where the checker accepts
+    it; otherwise, if ``coordinated``, along shortest routes on the squared lengths'
+    assignment (:func:`coordinate`, which raises where the team stalls); else None."""
+    E = np.linalg.norm(q[:, None] - cells[None], axis=-1)
+    _, cols = linear_sum_assignment(E ** 2)
+    if checker.is_valid_motion(q, cells[cols]):
+        return np.stack([q, cells[cols]]), 1
+    if not coordinated:
+        return None
+    _, cols = linear_sum_assignment(paths.distances(q, cells) ** 2)
+    routes = paths.routes(q, cells[cols])
+    if any(r is None for r in routes):
+        raise SwarmpathError("deploy planner: a waypoint formation is out of some MAV's reach")
+    W, rounds, _ = coordinate(routes, checker, paths, rng=rng)
+    return W, rounds
+
+
+def fly_formations(start: np.ndarray, end: np.ndarray, checker, paths: ShortestPaths, *, rng,
+                   hop: float = HOP) -> tuple[np.ndarray, int, int]:
+    """The team flown as a compact group along a spine to the end formation (see module, step 4).
+
+    Returns W (r, n, 2), the joint steps tried and the waypoint formations flown through.
+    """
+    n = len(start)
+    spacing = FORMATION_SPACING * checker.min_separation
+    a = start[np.argmin(np.linalg.norm(start - start.mean(axis=0), axis=1))]
+    b = end[np.argmin(np.linalg.norm(end - end.mean(axis=0), axis=1))]
+    guide = spine(a, b, spacing * (np.sqrt(n / np.pi) + 1), checker, paths)
+    if guide is None:
+        raise SwarmpathError("deploy planner: no free path joins the team's middle to the formation's")
+    seg = np.linalg.norm(np.diff(guide, axis=0), axis=1)
+    cum = np.concatenate([[0.0], np.cumsum(seg)])
+
+    def point(s):
+        k = min(int(np.searchsorted(cum, s, side="right")) - 1, len(seg) - 1)
+        t = (s - cum[k]) / seg[k] if seg[k] > 0 else 0.0
+        return (1 - t) * guide[k] + t * guide[k + 1]
+
+    # Cells a hop's half from obstacles: a straight move of at most a hop between two of
+    # them stays clear of every obstacle (each point of it is within half a hop of an end).
+    spaces = [_shrunk(paths, checker, hop / 2), paths]
+    formations = {}
+
+    def formation(s):  # the end formation at the spine's end
+        if s not in formations:
+            formations[s] = end if s >= cum[-1] else formation_at(point(s), n, spacing, checker, spaces)
+        return formations[s]
+
+    todo = list(np.linspace(0.0, cum[-1], max(1, int(np.ceil(cum[-1] / hop))) + 1)[:0:-1])  # a stack, nearest last
+    W, q, here, rounds, flown = [start[None]], start, 0.0, 0, 0
+    while todo:
+        s = todo[-1]
+        if formation(s) is None:
+            todo.pop()
+            continue  # the next formation's hop is longer
+        piece = _hop(q, formation(s), checker, paths, rng, coordinated=s - here <= hop / 2 ** SUBDIVISIONS)
+        if piece is None:  # the straight hop refused: a shorter one first, where there is a formation half-way
+            mid = (here + s) / 2
+            if formation(mid) is not None:
+                todo.append(mid)
+                continue
+            piece = _hop(q, formation(s), checker, paths, rng, coordinated=True)
+        todo.pop()
+        W.append(piece[0][1:])
+        q, here, rounds, flown = piece[0][-1], s, rounds + piece[1], flown + (s < cum[-1])
+    return np.concatenate(W), rounds, flown
+
+
+def _shrunk(paths: ShortestPaths, checker, clearance: float) -> ShortestPaths:
+    """Route space shrunk by ``clearance`` (obstacles and bounds), as shortest paths."""
+    space = shapely.difference(paths.space, shapely.buffer(shapely.boundary(paths.space), clearance,
+                                                           join_style="mitre", mitre_limit=10.0))
+    return ShortestPaths(checker.scenario, space=shapely.normalize(space))
 
 
 def deploy(scenario, checker, *, rng: np.random.Generator | None = None) -> PlanResult:
@@ -438,9 +635,9 @@ def deploy(scenario, checker, *, rng: np.random.Generator | None = None) -> Plan
         raise SwarmpathError(f"{scenario.source}: team.start is infeasible: {v.describe(with_index=False)}")
     paths = route_space(checker)
     failure = None
-    for chosen in _route_sets(scenario, checker, paths, start):
+    for attempt in _attempts(scenario, checker, paths, start, rng):
         try:
-            W, rounds, swaps = coordinate(chosen, checker, paths, rng=rng)
+            W, rounds, how = attempt()
             break
         except SwarmpathError as exc:
             failure = exc
@@ -453,6 +650,6 @@ def deploy(scenario, checker, *, rng: np.random.Generator | None = None) -> Plan
         W=W, tree_nodes=W.copy(), tree_parent=np.arange(len(W)) - 1, iterations=rounds, nodes=len(W),
         checks=checker.n_motion_checks - checks0, time_s=time.perf_counter() - t0, coverage_value=value,
         ideal_value=scenario.n * w * h, reached_goal=True, status=PlanStatus.IDEAL,
-        message=f"deployed {scenario.n} MAVs to a formation of ideal coverage in {rounds} joint steps "
-                f"({swaps} places traded)", planner="deploy",
+        message=f"deployed {scenario.n} MAVs to a formation of ideal coverage in {rounds} joint steps {how}",
+        planner="deploy",
     )

@@ -12,7 +12,8 @@ from swarmpath.errors import SwarmpathError
 from swarmpath.geometry.feasibility import FeasibilityChecker
 from swarmpath.geometry.visibility import ShortestPaths
 from swarmpath.planning import DeployPlanner, Planner
-from swarmpath.planning.deploy import choose_end, coordinate, deploy, route_space
+from swarmpath.planning.deploy import (FORMATION_SPACING, _routes_to, choose_end, coordinate, deploy, formation_at,
+                                       in_step_connected, route_space)
 
 
 def footprints_disjoint(scenario, q) -> bool:
@@ -141,3 +142,43 @@ def test_moving_in_step_to_the_formation_keeps_separation_in_free_space(n, spaci
     I, J = np.triu_indices(n, 1)
     q0 = np.asarray(start)
     assert checker.pair_motions_valid(q0[I], end[I], q0[J], end[J]).all()
+
+
+def rock_map(side: int, rock: float):
+    """A side x side team 1.2 m apart at the bottom-left of a 40 x 40 m map, a square rock
+    of ``rock`` m in the middle of its way, the goal at the top-right."""
+    start = [[1.5 + 1.2 * (k % side), 1.5 + 1.2 * (k // side)] for k in range(side * side)]
+    a, b = 20 - rock / 2, 20 + rock / 2
+    return variant("fields-50", world={"bounds": [0, 0, 40, 40], "obstacles": [[[a, a], [b, a], [b, b], [a, b]]],
+                                       "goal_areas": [[[30, 30], [39, 30], [39, 39], [30, 39]]]},
+                   team={"start": start, "mav_radius": 0.0})
+
+
+def test_a_team_wider_than_the_range_passes_a_rock_as_a_group():
+    # 49 MAVs (8.5 m across, range 4) and a 3.8 m rock: the routes split round it and the
+    # streams lose each other in its wake; along them the team stalled 49 MAVs short (52 s).
+    scenario = rock_map(7, 3.8)
+    checker = FeasibilityChecker(scenario)
+    _, routes = _routes_to(scenario, checker, route_space(checker), scenario.team.start, 2)
+    assert not in_step_connected(routes, checker)
+    result = deploy(scenario, checker, rng=np.random.default_rng(0))
+    assert "waypoint formations" in result.message
+    assert np.array_equal(result.W[0], scenario.team.start)
+    assert FeasibilityChecker(scenario).is_valid_path(result.W) and metrics.is_ideal_end(scenario, result.W[-1])
+
+
+@settings(max_examples=15, deadline=None, derandomize=True)
+@given(x=st.floats(2, 78), y=st.floats(2, 78), n=st.integers(2, 120))
+def test_waypoint_formations_are_feasible_lattice_cells(x, y, n):
+    # Anywhere on the fields map (by walls and obstacles too): n cells that keep rules 1-4,
+    # on the point's own lattice (so formations at two points on open ground are translates).
+    scenario = bundled("fields-50")
+    start = [[1.5 + 0.8 * (k % 10), 1.5 + 0.8 * (k // 10)] for k in range(n)]
+    checker = FeasibilityChecker(variant("fields-50", team={"start": start}))
+    paths = route_space(checker)
+    spacing = FORMATION_SPACING * scenario.constraints.min_separation
+    cells = formation_at(np.array([x, y]), n, spacing, checker, [paths])
+    assert cells is not None and cells.shape == (n, 2)
+    assert checker.is_valid_config(cells)
+    off = (cells - cells[0]) / spacing
+    assert np.allclose(off, np.round(off), atol=1e-9)

@@ -21,6 +21,10 @@ from swarmpath.scenario.model import Scenario
 
 #: Rounds of moving the free end and minimising again, at most (each usually gains less).
 FREE_END_ROUNDS = 3
+#: The minimiser's rounds after each move of the free end, at most: it starts from a
+#: minimised path (fields-100's minimise stage with 12: 331.8 CPU s, 1.0130 x the lower
+#: bound; with 4: 244.3 s, 1.0143; fields-50's took 2-5 rounds anyway).
+FREE_END_MINIMISER_ROUNDS = 4
 
 
 @dataclass(frozen=True)
@@ -129,7 +133,8 @@ def smooth_stages(W: np.ndarray, checker: FeasibilityChecker, *, seed: int, conf
         moved = metrics.length(free) <= metrics.length(best.W) - 1e-6
         if moved:
             _certify(checker, free, "free end")
-            best = optimise_length(free, checker, method=config.optimizer)
+            options = {"max_rounds": FREE_END_MINIMISER_ROUNDS} if config.optimizer == "fast" else {}
+            best = optimise_length(free, checker, method=config.optimizer, **options)
             _certify(checker, best.W, "minimise")
             moves += 1
         spent += time.perf_counter() - t0

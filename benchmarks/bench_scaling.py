@@ -62,14 +62,15 @@ def measure(n: int, seed: int) -> dict:
     from swarmpath import metrics
     from swarmpath.pipeline import planning_checker, run
     from swarmpath.scenario.io import Plan, load_scenario, scenario_from_mapping
-    from swarmpath.timing.schedule import schedule
+    from swarmpath.timing.schedule import RUN_COMPARED, schedule
 
     scenario = load_scenario(FILES[n]) if n in FILES else scenario_from_mapping(fields_mapping(n))
     checker = planning_checker(scenario)
     t0 = time.perf_counter()
     result = run(scenario, seed=seed, checker=checker)
     t1 = time.perf_counter()
-    plan, timing, _ = schedule(Plan(scenario=scenario.name, waypoints=result.final.W, meta={}), checker, profile="blend")
+    plan, timing, _ = schedule(Plan(scenario=scenario.name, waypoints=result.final.W, meta={}), checker, profile="blend",
+                              compare=RUN_COMPARED)
     t2 = time.perf_counter()
     by_name = {s.name: s for s in result.stages}
     final = result.final.W

@@ -35,7 +35,7 @@ def _run(args: argparse.Namespace) -> int:
     from swarmpath import __version__, metrics
     from swarmpath.pipeline import SmoothingConfig, planning_checker, run, summary_table
     from swarmpath.scenario.io import Plan, load_scenario, save_plan, with_safety, write_atomic
-    from swarmpath.timing.schedule import schedule
+    from swarmpath.timing.schedule import RUN_COMPARED, schedule
 
     scenario = with_safety(load_scenario(resolve_scenario(args.scenario)),
                            {k: getattr(args, k) for k in SAFETY_KEYS if getattr(args, k) is not None})
@@ -67,7 +67,7 @@ def _run(args: argparse.Namespace) -> int:
         "tree_file": "tree.npz",
     }
     plan = Plan(scenario=scenario.name, waypoints=final, meta=meta)
-    plan, timing, durations = schedule(plan, checker, profile=args.profile)
+    plan, timing, durations = schedule(plan, checker, profile=args.profile, compare=RUN_COMPARED)
     save_plan(out / "plan.json", plan)
     nodes, parent = result.tree
     import io

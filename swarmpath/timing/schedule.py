@@ -11,9 +11,15 @@ from swarmpath.geometry.curves import pieces_certified
 from swarmpath.scenario.io import MAX_SAMPLE_DT, Plan
 from swarmpath.timing.parametrise import PROFILES, TimingResult, parametrise
 
+#: The profiles ``swarmpath run`` states its timing against (``snap``'s certification costs
+#: as much as the timing itself: half of a 50-MAV run's timing stage when compared too).
+RUN_COMPARED = ("stop", "blend")
 
-def schedule(plan: Plan, checker, *, profile: str = "smooth", dt: float = MAX_SAMPLE_DT) -> tuple[Plan, TimingResult, dict]:
-    """Time ``plan`` with ``profile``; returns the new plan, the timing, and all profiles' durations.
+
+def schedule(plan: Plan, checker, *, profile: str = "smooth", dt: float = MAX_SAMPLE_DT,
+             compare: tuple[str, ...] = PROFILES) -> tuple[Plan, TimingResult, dict]:
+    """Time ``plan`` with ``profile``; returns the new plan, the timing, and the durations of
+    ``profile`` and the profiles in ``compare`` (every profile by default).
 
     The pieces are certified at every instant (:mod:`swarmpath.geometry.curves`) and the
     samples checked before they are written. A profile whose result does not pass falls
@@ -26,7 +32,8 @@ def schedule(plan: Plan, checker, *, profile: str = "smooth", dt: float = MAX_SA
     """
     if not 0 < dt <= MAX_SAMPLE_DT:
         raise SwarmpathError(f"--dt must be in (0, {MAX_SAMPLE_DT}] s (got {dt:g})")
-    durations = {p: parametrise(plan.waypoints, checker, profile=p).duration for p in PROFILES if p != profile}
+    durations = {p: parametrise(plan.waypoints, checker, profile=p).duration for p in PROFILES
+                 if p in compare and p != profile}
     result = parametrise(plan.waypoints, checker, profile=profile)
     fallback = None
     t, P = _certified(result, checker, dt)
@@ -44,7 +51,7 @@ def schedule(plan: Plan, checker, *, profile: str = "smooth", dt: float = MAX_SA
     meta["timing"] = {
         "profile": profile,
         "duration": result.duration,
-        "durations": {p: durations[p] for p in PROFILES},
+        "durations": {p: durations[p] for p in PROFILES if p in durations},
         "max_speed": motion.max_speed,
         "max_acceleration": motion.max_acceleration,
         "blends_shrunk": result.n_blends_shrunk,

@@ -3,7 +3,7 @@
 Run from the project root::
 
     .venv/bin/python benchmarks/bench_scaling.py [--sizes 3,10,20,50,100,200] [--seed 1]
-        [--figure docs/figures/scaling.png] [--json FILE]
+        [--planner rrt|deploy] [--figure docs/figures/scaling.png] [--json FILE]
 
 Every size flies the fields-50 map (80 x 80 m, twelve obstacles, the goal in the far
 corner): a start grid 1.2 m apart from (1.5, 1.5) and a square goal area of about
@@ -11,7 +11,7 @@ corner): a start grid 1.2 m apart from (1.5, 1.5) and a square goal area of abou
 MAVs use the scenario files (``swarmpath/scenarios/fields-50.yaml``,
 ``benchmarks/scenarios/fields-100.yaml``, ``fields-200.yaml``; the 200-MAV goal is
 25 x 22 m, clear of an obstacle). Each size runs in its own process, as
-``swarmpath run SCENARIO --seed S --profile blend`` does: plan, shortcut, minimise
+``swarmpath run SCENARIO --seed S --profile blend --planner P --routes 1`` does: plan, shortcut, minimise
 (every stage certified by the checker), then the blend timing. Printed as a Markdown
 table: per-stage time (s), the whole run (wall-clock and CPU), peak memory (the process's maximum resident
 set), configurations, length / lower bound, coverage; then the growth exponent of
@@ -57,7 +57,7 @@ def fields_mapping(n: int) -> dict:
                    "team": base["team"] | {"start": start}}
 
 
-def measure(n: int, seed: int) -> dict:
+def measure(n: int, seed: int, planner: str = "rrt") -> dict:
     """One size, in this process: the stages' times and the final path's figures."""
     from swarmpath import metrics
     from swarmpath.pipeline import planning_checker, run
@@ -67,7 +67,7 @@ def measure(n: int, seed: int) -> dict:
     scenario = load_scenario(FILES[n]) if n in FILES else scenario_from_mapping(fields_mapping(n))
     checker = planning_checker(scenario)
     t0 = time.perf_counter()
-    result = run(scenario, seed=seed, checker=checker)
+    result = run(scenario, seed=seed, checker=checker, planner=planner)
     t1 = time.perf_counter()
     plan, timing, _ = schedule(Plan(scenario=scenario.name, waypoints=result.final.W, meta={}), checker, profile="blend",
                               compare=RUN_COMPARED)
@@ -76,6 +76,7 @@ def measure(n: int, seed: int) -> dict:
     final = result.final.W
     return {
         "n": n,
+        "planner": result.stages[0].info.get("planner", planner),  # deploy falls back to the RRT where it must
         "plan": by_name["raw"].time_s,
         "shortcut": by_name["shortcut"].time_s,
         # Everything after the shortcut up to the final path (minimise, and a free end
@@ -118,7 +119,7 @@ def table(rows: list[dict], slopes: dict[str, float]) -> str:
     return "\n".join(out)
 
 
-def figure(rows: list[dict], slopes: dict[str, float], path: Path) -> Path:
+def figure(rows: list[dict], slopes: dict[str, float], path: Path, planner: str = "rrt") -> Path:
     from swarmpath.plots.common import pyplot, save
 
     plt = pyplot()
@@ -133,7 +134,7 @@ def figure(rows: list[dict], slopes: dict[str, float], path: Path) -> Path:
         ax.text(n[0], target * 1.08, text, fontsize=7, color="0.4")
     ax.set_xlabel("MAVs n")
     ax.set_ylabel("wall-clock time, s")
-    ax.set_title("swarmpath run --profile blend, fields maps, per stage")
+    ax.set_title(f"swarmpath run --profile blend --planner {planner}, fields maps")
     ax.set_xticks(n, [str(int(v)) for v in n])
     ax.xaxis.set_minor_formatter(plt.NullFormatter())
     ax.grid(True, which="both", alpha=0.3)
@@ -147,26 +148,28 @@ def main() -> None:
     parser.add_argument("--sizes", default="3,10,20,50,100,200", help="team sizes, comma-separated")
     parser.add_argument("--seed", type=int, default=1, help="seed of every run (as swarmpath run --seed)")
     parser.add_argument("--figure", default=str(ROOT / "docs" / "figures" / "scaling.png"), help="log-log figure (PNG)")
+    parser.add_argument("--planner", choices=("rrt", "deploy"), default="rrt", help="as swarmpath run --planner")
     parser.add_argument("--json", help="also write the rows as JSON here")
     parser.add_argument("--one", type=int, help=argparse.SUPPRESS)  # a child process: one size, JSON out
     args = parser.parse_args()
     if args.one is not None:
-        print(json.dumps(measure(args.one, args.seed)))
+        print(json.dumps(measure(args.one, args.seed, args.planner)))
         return
     rows = []
     for n in (int(v) for v in args.sizes.split(",")):
-        done = subprocess.run([sys.executable, __file__, "--one", str(n), "--seed", str(args.seed)],
+        done = subprocess.run([sys.executable, __file__, "--one", str(n), "--seed", str(args.seed), "--planner", args.planner],
                               capture_output=True, text=True, cwd=ROOT)
         if done.returncode:
             raise SystemExit(f"{n} MAVs failed:\n{done.stderr}")
         rows.append(json.loads(done.stdout.strip().splitlines()[-1]))
         print(f"{n} MAVs: {rows[-1]['total']:.1f} s", file=sys.stderr, flush=True)
     slopes = exponents(rows)
+    print(f"planner {args.planner} (used: {', '.join(sorted({r['planner'] for r in rows}))}), seed {args.seed}\n")
     print(table(rows, slopes))
     if args.json:
         Path(args.json).write_text(json.dumps(rows, indent=1))
     if args.figure:
-        print(f"figure: {figure(rows, slopes, Path(args.figure))}")
+        print(f"figure: {figure(rows, slopes, Path(args.figure), args.planner)}")
 
 
 if __name__ == "__main__":

@@ -190,6 +190,14 @@ def run(scenario: Scenario, *, seed: int = 0, planner_options: dict | None = Non
                     {"iterations": planned.iterations, "nodes": planned.nodes, "checks": planned.checks,
                      "status": planned.status.name, "planner": planned.planner, "seed": plan_seed,
                      "message": planned.message})
+        if best is not None and -best[0][0] >= planned.ideal_value * (1 - 1e-9) > planned.coverage_value:
+            # A route whose end is short of the ideal value, when one at the ideal is kept, is not
+            # smoothed: the shortcut and the minimiser keep the end, and the free end only moves
+            # it back where the value does not drop (it could rise; rarely to the ideal). At
+            # 100 MAVs an RRT route's smoothing takes minutes.
+            trials.append({"planner": planned.planner, "seed": plan_seed, "length": raw.length,
+                           "coverage_value": planned.coverage_value, "time_s": raw.time_s, "smoothed": False})
+            continue
         stages = (raw, *smooth_stages(planned.W, checker, seed=plan_seed + 1, config=smoothing))
         value = metrics.coverage_value(scenario, stages[-1].W[-1])
         key = (-round(value, 6), stages[-1].length)
@@ -241,8 +249,10 @@ def summary_table(result: RunResult) -> str:
     raw_info = result.stages[0].info
     if "routes_tried" in raw_info:
         kept = raw_info["trials"][raw_info["route_kept"]]
+        rough = sum(1 for t in raw_info["trials"] if t.get("smoothed") is False)
         lines.append(f"routes: {raw_info['routes_tried']} tried, kept {raw_info['route_kept'] + 1} "
-                     f"({kept['planner']}, seed {kept['seed']})")
+                     f"({kept['planner']}, seed {kept['seed']})"
+                     + (f"; {rough} not smoothed (ends short of the kept route's ideal coverage value)" if rough else ""))
         if raw_info.get("message", "").startswith("deploy refused"):
             lines.append(raw_info["message"].split("; rrt:")[0])
     return "\n".join(lines)

@@ -37,3 +37,32 @@ def test_deploy_falls_back_to_the_rrt_where_the_goal_is_too_small():
     assert raw["planner"] == "rrt" and raw["message"].startswith("deploy refused")
     assert "no connected formation" in summary_table(result)
     assert FeasibilityChecker(scn).is_valid_path(result.final.W) and np.isfinite(result.lower_bound)
+
+
+def test_a_route_ending_short_of_the_ideal_is_not_smoothed_once_one_at_the_ideal_is_kept(monkeypatch):
+    import dataclasses
+
+    import swarmpath.pipeline as P
+
+    scn = load_scenario(ROOT / "swarmpath" / "scenarios" / "corridor.yaml")
+    real_plan, real_smooth, smoothed = P.plan_stage, P.smooth_stages, []
+
+    def plan_stage(scenario, checker, *, seed, planner_options=None, planner="rrt"):
+        result = real_plan(scenario, checker, seed=1, planner_options=planner_options, planner="deploy")
+        if seed == 1:
+            return result
+        W = result.W[: max(2, len(result.W) // 2)]  # half-way: the end is short of the goal
+        return dataclasses.replace(result, W=W, coverage_value=P.metrics.coverage_value(scenario, W[-1]))
+
+    def smooth_stages(W, checker, **kw):
+        smoothed.append(len(W))
+        return real_smooth(W, checker, **kw)
+
+    monkeypatch.setattr(P, "plan_stage", plan_stage)
+    monkeypatch.setattr(P, "smooth_stages", smooth_stages)
+    result = P.run(scn, seed=1, planner="deploy", routes=2)
+    trials = result.stages[0].info["trials"]
+    assert len(trials) == 2 and len(smoothed) == 1
+    assert trials[1]["smoothed"] is False and trials[1]["coverage_value"] < trials[0]["coverage_value"]
+    assert result.stages[0].info["route_kept"] == 0
+    assert "1 not smoothed" in summary_table(result)

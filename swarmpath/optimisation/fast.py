@@ -46,7 +46,9 @@ _MIN_FORCE = 1e-3
 #: on fields-50's shortcut path (68 configurations) the first minimisation inserted up
 #: to 144 and took 44 CPU s to 4590.3 m; with 0.5 m 15 s to 4586.6 m (plaza-20 10.8 ->
 #: 5.0 s, 1094.30 -> 1094.17 m; the 3-MAV cases within 0.3 mm, forest-10's 5
-#: configurations 2.6 cm longer).
+#: configurations 2.6 cm longer). For teams of BLOCKS_FROM_TEAM MAVs or more only: on small
+#: maps the room is coarse (a 5 x 3 m test map's margined 2-MAV plan came out 5 % longer and
+#: failed its flights), and small teams' configurations are cheap.
 _BEND_ROOM = 0.5
 
 
@@ -64,7 +66,7 @@ def minimise_fast(
     max_newton: int = 150,
     step_cap: float = 1.0,
     time_limit_s: float | None = None,
-    room: float = _BEND_ROOM,
+    room: float | None = None,
     prune_rounds: bool | None = None,
 ) -> OptimisationResult:
     """Minimise the team's length, start and end fixed, every rule kept exactly.
@@ -87,9 +89,10 @@ def minimise_fast(
     insert : bool
         insert configurations where segments press on obstacles or on other MAVs
         mid-segment, and prune redundant ones at the end.
-    room : float
+    room : float, optional
         insert only where the pressing MAV's segment has no configuration within this
-        of the contact, m.
+        of the contact, m; default ``_BEND_ROOM`` for teams of
+        :data:`~.barrier.BLOCKS_FROM_TEAM` MAVs or more, else 0.
     prune_rounds : bool, optional
         prune after every round that gained, not only at the end (with ``insert``);
         default: for teams of :data:`~.barrier.BLOCKS_FROM_TEAM` MAVs or more, whose
@@ -130,6 +133,8 @@ def minimise_fast(
     max_configs = max_configs or 2 * W.shape[0] + 8
     if prune_rounds is None:
         prune_rounds = checker.n >= BLOCKS_FROM_TEAM
+    if room is None:
+        room = _BEND_ROOM if checker.n >= BLOCKS_FROM_TEAM else 0.0
 
     def result(best, status, message, rounds):
         return OptimisationResult(

@@ -24,7 +24,7 @@ Rules and how each is decided, at every instant of a synchronized segment:
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import shapely
@@ -41,6 +41,9 @@ from swarmpath.geometry.tolerances import SLACK
 from swarmpath.scenario.model import Scenario
 
 RULES = ("bounds", "obstacles", "separation", "localization")
+#: Configurations x pairs judged in one batch: the pair arrays of a 200-MAV plan's 11,500
+#: samples at once took 6.5 GB; batches of this size keep each array near 30 MB.
+CHUNK_PAIRS = 2_000_000
 
 
 @dataclass(frozen=True)
@@ -245,9 +248,16 @@ class FeasibilityChecker:
 
     # ------------------------------------------------------------------ the rules
 
+    def _batch(self) -> int:
+        """Configurations (or segments) judged at once, see :data:`CHUNK_PAIRS`."""
+        return max(1, CHUNK_PAIRS // max(1, self.n * (self.n - 1) // 2))
+
     def _valid(self, Q0: np.ndarray, Q1: np.ndarray) -> np.ndarray:
         """All four rules, cheapest first, each on the segments still standing."""
         S, n, _ = Q0.shape
+        step = self._batch()
+        if S > step:
+            return np.concatenate([self._valid(Q0[k:k + step], Q1[k:k + step]) for k in range(0, S, step)])
         ok = ~self._bounds_bad(Q0.reshape(-1, 2), Q1.reshape(-1, 2)).reshape(S, n).any(axis=1)
         idx = np.flatnonzero(ok)
         if idx.size:
@@ -454,6 +464,10 @@ class FeasibilityChecker:
 
     def _violations(self, Q0: np.ndarray, Q1: np.ndarray, *, kind: str) -> list[Violation]:
         S, n, _ = Q0.shape
+        step = self._batch()
+        if S > step:
+            return [replace(v, index=v.index + k) for k in range(0, S, step)
+                    for v in self._violations(Q0[k:k + step], Q1[k:k + step], kind=kind)]
         out: list[Violation] = []
         A, B = Q0.reshape(-1, 2), Q1.reshape(-1, 2)
         bounds_bad = self._bounds_bad(A, B).reshape(S, n)

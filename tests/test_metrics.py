@@ -78,14 +78,19 @@ def test_coverage_value_matches_oracle(seed):
     assert metrics.coverage(scn, q) == pytest.approx(oracle.coverage(data, q), rel=1e-9, abs=1e-9)
 
 
+#: Goal areas of the box-goal tests, by name.
+GOALS = {"box": [[[2, 2], [7, 2], [7, 6], [2, 6]]],
+         "two halves of a box": [[[2, 2], [4.5, 2], [4.5, 6], [2, 6]], [[4.5, 2], [7, 2], [7, 6], [4.5, 6]]],
+         "an L of two boxes": [[[2, 2], [7, 2], [7, 4], [2, 4]], [[2, 2], [4, 2], [4, 6], [2, 6]]],
+         "box and triangle": [[[2, 2], [7, 2], [7, 5], [2, 5]], [[5, 4], [8, 4], [6.5, 8]]]}
+
+
 @settings(max_examples=40)
 @given(st.integers(0, 2**32 - 1), st.sampled_from(["box", "two halves of a box", "an L of two boxes"]))
 def test_coverage_value_of_box_goals_matches_oracle(seed, goal):
     # A goal region that is its own bounding box takes the shortcut without shapely;
     # one that only fills part of it (the L) does not.
-    goals = {"box": [[[2, 2], [7, 2], [7, 6], [2, 6]]],
-             "two halves of a box": [[[2, 2], [4.5, 2], [4.5, 6], [2, 6]], [[4.5, 2], [7, 2], [7, 6], [4.5, 6]]],
-             "an L of two boxes": [[[2, 2], [7, 2], [7, 4], [2, 4]], [[2, 2], [4, 2], [4, 6], [2, 6]]]}[goal]
+    goals = GOALS[goal]
     rng = np.random.default_rng(seed)
     data = scenario_dict(world={"obstacles": [], "goal_areas": goals}, camera={"footprint": [1.5, 0.8]})
     scn = scenario_from_mapping(data)
@@ -97,9 +102,7 @@ def test_coverage_value_of_box_goals_matches_oracle(seed, goal):
 @given(st.integers(0, 2**32 - 1), st.sampled_from(["box", "an L of two boxes", "box and triangle"]))
 def test_coverage_value_in_windows_sums_to_the_whole(seed, goal):
     # Four windows tiling the plane at a random point split the integral exactly.
-    goals = {"box": [[[2, 2], [7, 2], [7, 6], [2, 6]]],
-             "an L of two boxes": [[[2, 2], [7, 2], [7, 4], [2, 4]], [[2, 2], [4, 2], [4, 6], [2, 6]]],
-             "box and triangle": [[[2, 2], [7, 2], [7, 5], [2, 5]], [[5, 4], [8, 4], [6.5, 8]]]}[goal]
+    goals = GOALS[goal]
     rng = np.random.default_rng(seed)
     scn = scenario_from_mapping(scenario_dict(world={"obstacles": [], "goal_areas": goals}, camera={"footprint": [1.5, 0.8]}))
     q = rng.uniform(1, 8, (int(rng.integers(1, 12)), 2))

@@ -141,7 +141,7 @@ def _run_batches(args: argparse.Namespace, runner, batches) -> dict:
 
 def _reliability(args: argparse.Namespace) -> int:
     from swarmpath.experiments.reliability import Reliability, run_reliability
-    from swarmpath.timing.parametrise import PROFILES
+    from swarmpath.timing.profiles import PROFILES
 
     for name, value in (("--runs", args.runs), ("--plans", args.plans), ("--chunk", args.chunk)):
         if value < 1:
@@ -463,8 +463,8 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     from swarmpath.simulation.disturbance import LEVELS
-    from swarmpath.simulation.rotorpy_adapter import CONTROLLERS
-    from swarmpath.timing.parametrise import PROFILES
+    from swarmpath.simulation.options import CONTROLLERS
+    from swarmpath.timing.profiles import PROFILES
 
     LEVEL_NAMES = tuple(LEVELS)
     LEVEL_HELP = ("named disturbances: calm; light (wind up to 1.5 m/s, gusts 0.5 m/s, start errors 3 cm, mass "

@@ -15,12 +15,15 @@ from __future__ import annotations
 
 import io
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from swarmpath.errors import SwarmpathError
 from swarmpath.scenario.io import write_atomic
-from swarmpath.timing.trajectory import TimedPath
+
+if TYPE_CHECKING:  # annotations only: the command line imports FORMATS at every start, without SciPy
+    from swarmpath.timing.trajectory import TimedPath
 
 FORMATS = ("csv", "mrs", "crazyswarm", "mcap")
 DEFAULT_DT = {"csv": 0.05, "mrs": 0.2, "mcap": 0.05}

@@ -9,14 +9,29 @@ this package needs neither. Public API:
 - :func:`judge` -> :class:`FlightReport`
 - :func:`fly`, :func:`fly_batch` -> plain dicts (time, fly and judge one plan)
 - :func:`save_flight`, :func:`load_flight` (``flight.npz`` + ``flight.json``)
+
+The names load their module on first use (PEP 562): the command line reads the option
+names (:mod:`.options`) and the disturbance levels at every start without importing
+SciPy's integrators.
 """
 
-from swarmpath.simulation.disturbance import Disturbance
-from swarmpath.simulation.flight import Flight, load_flight, save_flight
-from swarmpath.simulation.judge import FlightReport, FlightViolation, judge
-from swarmpath.simulation.run import DEFAULT_DT, DEFAULT_T_EXTRA, fly, fly_batch, simulate_team, simulate_teams
+import importlib
 
-__all__ = [
-    "DEFAULT_DT", "DEFAULT_T_EXTRA", "Disturbance", "Flight", "FlightReport", "FlightViolation", "fly",
-    "fly_batch", "judge", "load_flight", "save_flight", "simulate_team", "simulate_teams",
-]
+#: public name -> the module that defines it
+_HOME = {
+    "Disturbance": "disturbance", "Flight": "flight", "load_flight": "flight", "save_flight": "flight",
+    "FlightReport": "judge", "FlightViolation": "judge", "judge": "judge",
+    "DEFAULT_DT": "run", "DEFAULT_T_EXTRA": "run", "fly": "run", "fly_batch": "run",
+    "simulate_team": "run", "simulate_teams": "run",
+}
+__all__ = sorted(_HOME)
+
+
+def __getattr__(name: str):
+    if name not in _HOME:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    return getattr(importlib.import_module(f"{__name__}.{_HOME[name]}"), name)
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_HOME))

@@ -34,15 +34,10 @@ import numpy as np
 from scipy.integrate import OdeSolver
 
 from swarmpath.errors import SwarmpathError
+from swarmpath.simulation.options import CONTROLLERS, ENGINES, VEHICLES
 
-VEHICLES = ("crazyflie", "hummingbird")
 #: RK4 sub-steps per control step, by vehicle (see the module docstring).
 SUBSTEPS = {"crazyflie": 1, "hummingbird": 2}
-ENGINES = ("auto", "per-mav", "batched")
-#: plain: RotorPy's SE3Control fed position, velocity and acceleration (RotorPy's own use);
-#: feedforward: also drag, and body rates and angular accelerations from jerk and snap;
-#: integral: feedforward plus integral action with anti-windup (the default).
-CONTROLLERS = ("plain", "feedforward", "integral")
 DEFAULT_CONTROLLER = "integral"
 #: RotorPy declares a vehicle out of control beyond these (simulate.py's safety exits).
 MAX_SPEED = 100.0  # m/s

@@ -18,7 +18,6 @@ bind for the whole team. Profiles:
 
 from __future__ import annotations
 
-import enum
 import time
 from dataclasses import dataclass
 
@@ -27,23 +26,13 @@ import numpy as np
 from swarmpath.errors import SwarmpathError
 from swarmpath.timing.blend import blend
 from swarmpath.timing.snap import snap
+from swarmpath.timing.profiles import PROFILES, Profile  # noqa: F401 (re-exported)
 from swarmpath.timing.pieces import HOVER_S, ORDER, Piece, pieces_to_path, progress_piece, segment_lengths  # noqa: F401 (re-exported)
 from swarmpath.timing.trajectory import TimedPath
 
 #: Peak of s' and s'' of the minimum-jerk quintic over unit time: 15/8 and 10/sqrt(3).
 QUINTIC_PEAK_SPEED = 1.875
 QUINTIC_PEAK_ACCEL = 10.0 / np.sqrt(3.0)
-
-
-class Profile(str, enum.Enum):
-    CONSTANT = "constant"
-    STOP = "stop"
-    SMOOTH = "smooth"
-    BLEND = "blend"
-    SNAP = "snap"
-
-
-PROFILES = tuple(p.value for p in Profile)
 
 
 @dataclass(frozen=True)

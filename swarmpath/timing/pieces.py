@@ -34,9 +34,16 @@ class Piece:
 
 def pieces_to_path(pieces: list[Piece]) -> TimedPath:
     """Join consecutive pieces into one :class:`TimedPath` (zero-length pieces dropped; a
-    piece of lower degree is padded with zero terms)."""
+    piece of lower degree is padded with zero terms).
+
+    A piece too short to advance the clock (below its float resolution, 2e-15 s at 10 s)
+    is dropped too: its break would repeat, and the plan file's durations must be > 0. The
+    next piece starts where it would have ended, up to its speed times that resolution."""
     pieces = [p for p in pieces if p.duration > 0]
     breaks = np.concatenate([[0.0], np.cumsum([p.duration for p in pieces])])
+    advances = np.diff(breaks) > 0
+    pieces = [p for p, keep in zip(pieces, advances) if keep]
+    breaks = breaks[np.concatenate([[True], advances])]
     rows = max(p.coef.shape[0] for p in pieces)
     c = np.zeros((rows, len(pieces)) + pieces[0].coef.shape[1:])
     for j, p in enumerate(pieces):

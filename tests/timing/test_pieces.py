@@ -134,3 +134,21 @@ def test_blend_plans_of_the_bundled_scenarios_certified_piece_by_piece(bundled_p
     assert piece_violations(T, C, checker) == []
     t, P = result.path.sample(0.01)
     assert checker.is_valid_samples(P)
+
+
+def test_a_piece_shorter_than_the_clock_resolution_is_dropped_not_written_as_zero():
+    # A corridor plan's blend once had a piece of about 1e-16 s after 10 s: its break
+    # repeated, the plan file got a duration of 0.0 and could not be read back.
+    from swarmpath.timing.pieces import Piece, pieces_to_path
+
+    def line(duration, start, velocity):
+        coef = np.zeros((2, 1, 2))
+        coef[0, 0], coef[1, 0] = start, velocity
+        return Piece(duration, coef)
+
+    pieces = [line(10.0, (0, 0), (1, 0)), line(1e-17, (10, 0), (1, 0)), line(0.0, (10, 0), (0, 0)),
+              line(2.0, (10, 0), (0, 1))]
+    path = pieces_to_path(pieces)
+    durations, _ = path.pieces()
+    assert durations.tolist() == [10.0, 2.0]
+    np.testing.assert_allclose(path.evaluate(np.array([5.0, 11.0])), [[[5, 0]], [[10, 1]]])

@@ -64,3 +64,17 @@ def test_the_graph_sees_imports():
     graph = module_graph()
     assert "swarmpath.scenario.io" in graph["swarmpath.cli"]
     assert "swarmpath.pipeline" in graph["swarmpath.api"]
+
+
+def test_lazily_exported_names_are_never_shadowed_by_their_modules():
+    # swarmpath.simulation loads its names on first use; once a submodule is imported,
+    # Python binds the package attribute of the submodule's name to the module.
+    import importlib
+    import types
+
+    import swarmpath.simulation as simulation
+
+    for module in {m for m in simulation._HOME.values()}:
+        importlib.import_module(f"swarmpath.simulation.{module}")
+    for name in simulation.__all__:
+        assert not isinstance(getattr(simulation, name), types.ModuleType), name

@@ -5,7 +5,7 @@ dynamics: every pair's distance over time, flown solid and planned dashed, with
 ``min_separation`` and ``max_range``. ``flight-paths.png`` shows planned and flown paths
 over the map with the tracking error below; ``flight.gif`` the team with its camera
 footprints. They read a :class:`~swarmpath.simulation.flight.Flight` and, optionally,
-its :class:`~swarmpath.simulation.judge.FlightReport`; they never simulate.
+its :class:`~swarmpath.simulation.verdict.FlightReport`; they never simulate.
 """
 
 from __future__ import annotations

@@ -12,7 +12,8 @@ this package needs neither. Public API:
 
 The names load their module on first use (PEP 562): the command line reads the option
 names (:mod:`.options`) and the disturbance levels at every start without importing
-SciPy's integrators.
+SciPy's integrators. (A module never has the name of a function it exports, or importing
+it would shadow the function.)
 """
 
 import importlib
@@ -20,7 +21,7 @@ import importlib
 #: public name -> the module that defines it
 _HOME = {
     "Disturbance": "disturbance", "Flight": "flight", "load_flight": "flight", "save_flight": "flight",
-    "FlightReport": "judge", "FlightViolation": "judge", "judge": "judge",
+    "FlightReport": "verdict", "FlightViolation": "verdict", "judge": "verdict",
     "DEFAULT_DT": "run", "DEFAULT_T_EXTRA": "run", "fly": "run", "fly_batch": "run",
     "simulate_team": "run", "simulate_teams": "run",
 }

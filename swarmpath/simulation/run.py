@@ -23,7 +23,7 @@ from swarmpath.errors import SwarmpathError
 from swarmpath.simulation import rotorpy_adapter as adapter
 from swarmpath.simulation.disturbance import Disturbance
 from swarmpath.simulation.flight import Flight, save_flight
-from swarmpath.simulation.judge import FlightReport, judge
+from swarmpath.simulation.verdict import FlightReport, judge
 
 #: RotorPy's default simulation rate is 100 Hz.
 DEFAULT_DT = 0.01

@@ -72,7 +72,8 @@ def load_scenario(source: str | os.PathLike | Mapping) -> Scenario:
 
 
 def run(scenario: Scenario, *, seed: int = 0, planner: Mapping | None = None,
-        smoothing: SmoothingConfig = SmoothingConfig()) -> RunResult:
+        smoothing: SmoothingConfig = SmoothingConfig(), planner_name: str = "auto",
+        routes: int | None = None) -> RunResult:
     """Plan, shortcut and minimise, as ``swarmpath run`` (keeping the safety margins).
 
     Parameters
@@ -81,6 +82,8 @@ def run(scenario: Scenario, *, seed: int = 0, planner: Mapping | None = None,
     seed : the planner's seed (the shortcut stage draws from ``seed + 1``)
     planner : overrides of the scenario's ``planner:`` section (step, branching, iterations, ...)
     smoothing : :class:`~swarmpath.pipeline.SmoothingConfig` (min_points, shortcut_iterations, optimizer)
+    planner_name : ``auto``, ``rrt`` or ``deploy`` (``--planner``)
+    routes : candidate routes (``--routes``; ``None``: by the team's size)
 
     Returns
     -------
@@ -91,7 +94,7 @@ def run(scenario: Scenario, *, seed: int = 0, planner: Mapping | None = None,
     from swarmpath import pipeline
 
     return pipeline.run(scenario, seed=seed, planner_options=dict(planner or {}), smoothing=smoothing,
-                        checker=planning_checker(scenario))
+                        checker=planning_checker(scenario), planner=planner_name, routes=routes)
 
 
 def time(scenario: Scenario, plan: PlanLike, *, profile: str = "smooth", dt: float = MAX_SAMPLE_DT,

@@ -474,12 +474,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("scenario", help="scenario file (YAML or JSON) or bundled scenario name")
     p.add_argument("--out", required=True, metavar="DIR", help="output folder")
     p.add_argument("--seed", type=int, default=0, help="random seed (same seed, same plan)")
-    p.add_argument("--planner", choices=("rrt", "deploy"), default="rrt",
+    p.add_argument("--planner", choices=("auto", "rrt", "deploy"), default="auto",
                    help="rrt (the thesis's) or deploy (a formation of ideal coverage reached along shortest "
-                        "paths; falls back to rrt where it finds no path)")
-    p.add_argument("--routes", type=int, default=2,
+                        "paths; falls back to rrt where it finds no path); auto: deploy for teams of 32 MAVs "
+                        "or more, else rrt")
+    p.add_argument("--routes", type=int,
                    help="candidate routes: the planner's, then RRT paths of derived seeds, each shortcut and "
-                        "minimised; the best certified one is kept (2)")
+                        "minimised; the best certified one is kept (default: 2, 1 for teams of 32 MAVs or more)")
     _planner_options(p)
     _smoothing_options(p)
     g = p.add_argument_group("safety (override the scenario's safety: section), m")

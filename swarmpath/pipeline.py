@@ -85,6 +85,24 @@ class RunResult:
 
 
 PLANNERS = ("rrt", "deploy")
+#: ``auto`` (the command line's default) plans teams of this many MAVs or more with
+#: ``deploy`` and one route, smaller teams with the thesis's ``rrt`` and two. The RRT's joint
+#: steps move most of a large team at once and break its links: on fields-100 it stalled at
+#: 28 % of the ideal coverage value after 2 CPU min, and an RRT candidate beside deploy's
+#: route costs more than the rest of the run (fields-50: plan 21.7 s of 69.6 s).
+LARGE_TEAM = 32
+
+
+def choose_planner(planner: str, routes: int | None, n: int) -> tuple[str, int]:
+    """``(planner, routes)`` with ``auto`` and ``routes=None`` decided by the team size ``n``
+    (:data:`LARGE_TEAM`); a planner or a number given is kept."""
+    if planner == "auto":
+        planner = "deploy" if n >= LARGE_TEAM else "rrt"
+    if planner not in PLANNERS:
+        raise SwarmpathError(f"--planner must be auto or one of {', '.join(PLANNERS)} (got {planner!r})")
+    if routes is None:
+        routes = 1 if n >= LARGE_TEAM else 2
+    return planner, routes
 
 
 def plan_stage(scenario: Scenario, checker: FeasibilityChecker, *, seed: int, planner_options: dict | None = None,
@@ -164,10 +182,11 @@ def planning_checker(scenario: Scenario) -> FeasibilityChecker:
 
 def run(scenario: Scenario, *, seed: int = 0, planner_options: dict | None = None,
         smoothing: SmoothingConfig = SmoothingConfig(), checker: FeasibilityChecker | None = None,
-        planner: str = "rrt", routes: int = 1) -> RunResult:
+        planner: str = "rrt", routes: int | None = 1) -> RunResult:
     """Plan, shortcut and minimise ``routes`` candidate routes; keep the best certified one.
 
-    Candidate 0 is ``planner`` with ``seed`` (the shortcut stage draws from ``seed + 1``);
+    ``planner="auto"`` and ``routes=None`` are decided by the team's size
+    (:func:`choose_planner`). Candidate 0 is ``planner`` with ``seed`` (the shortcut stage draws from ``seed + 1``);
     the others are RRT paths from the seeds :func:`candidates` derives, so they may
     take other ways round the obstacles (homotopies) than the first. The kept route has
     the highest coverage value, then the least length (each candidate certified as every
@@ -176,6 +195,7 @@ def run(scenario: Scenario, *, seed: int = 0, planner_options: dict | None = Non
     (:func:`planning_checker`, unless a checker is given); the lower bounds are of the
     rules as written.
     """
+    planner, routes = choose_planner(planner, routes, scenario.n)
     if routes < 1:
         raise SwarmpathError(f"--routes must be >= 1 (got {routes})")
     checker = checker or planning_checker(scenario)

@@ -4,7 +4,11 @@ import numpy as np
 
 from conftest import ROOT
 from swarmpath.geometry.feasibility import FeasibilityChecker
-from swarmpath.pipeline import candidates, run, summary_table
+import pytest
+
+from swarmpath.cli import build_parser
+from swarmpath.errors import SwarmpathError
+from swarmpath.pipeline import LARGE_TEAM, candidates, choose_planner, run, summary_table
 from swarmpath.scenario.io import load_scenario, scenario_from_mapping
 
 import yaml
@@ -14,6 +18,18 @@ def test_candidates_start_with_the_planner_and_seed():
     assert candidates("deploy", 5, 1) == [("deploy", 5)]
     more = candidates("rrt", 5, 3)
     assert more[0] == ("rrt", 5) and len({s for _, s in more}) == 3 and all(p == "rrt" for p, _ in more)
+
+
+def test_auto_plans_large_teams_with_deploy_and_one_route():
+    assert choose_planner("auto", None, 3) == ("rrt", 2)
+    assert choose_planner("auto", None, LARGE_TEAM - 1) == ("rrt", 2)
+    assert choose_planner("auto", None, LARGE_TEAM) == ("deploy", 1)
+    assert choose_planner("auto", 3, 200) == ("deploy", 3)  # what is given is kept
+    assert choose_planner("rrt", None, 200) == ("rrt", 1)
+    with pytest.raises(SwarmpathError, match="--planner must be auto or one of rrt, deploy"):
+        choose_planner("prm", None, 3)
+    run_help = build_parser()._subparsers._group_actions[0].choices["run"].format_help()
+    assert f"teams of {LARGE_TEAM} MAVs" in " ".join(run_help.split())  # the help states the constant
 
 
 def test_best_of_two_routes_is_kept_and_reported():

@@ -190,6 +190,36 @@ class FeasibilityChecker:
         d2, _ = min_sq_distance(A0 - B0, (A1 - B1) - (A0 - B0))
         return d2 >= (self.min_separation - SLACK) ** 2
 
+    def separation_breaks(self, A0: np.ndarray, A1: np.ndarray, B0: np.ndarray, B1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The pairs ``(k, m)`` of K segments ``A0[k] -> A1[k]`` and M segments
+        ``B0[m] -> B1[m]`` (synchronized, (K, 2) and (M, 2)) that break rule 3.
+
+        The same pairs as ``np.nonzero(~pair_motions_valid(A0[:, None], A1[:, None], B0,
+        B1))``, without judging every pair: two MAVs whose segments' bounding boxes lie
+        ``min_separation`` apart along an axis stay that far apart at every s (each
+        coordinate keeps to its box), more than the slack above what rule 3 asks, so
+        only the pairs whose boxes come closer are judged, by :meth:`pair_motions_valid`.
+        """
+        A0, A1, B0, B1 = (np.asarray(x, dtype=float).reshape(-1, 2) for x in (A0, A1, B0, B1))
+        if self.min_separation - SLACK <= 0:
+            return np.zeros(0, dtype=int), np.zeros(0, dtype=int)
+        reach = self.min_separation
+        a_lo, a_hi = np.minimum(A0, A1) - reach, np.maximum(A0, A1) + reach
+        b_lo, b_hi = np.minimum(B0, B1), np.maximum(B0, B1)
+        step = max(1, CHUNK_PAIRS // max(1, B0.shape[0]))
+        ks, ms = [], []
+        for start in range(0, A0.shape[0], step):
+            rows = slice(start, start + step)
+            near = ((a_lo[rows, None] < b_hi[None]) & (b_lo[None] < a_hi[rows, None])).all(axis=-1)
+            k, m = np.nonzero(near)
+            k += start
+            bad = ~self.pair_motions_valid(A0[k], A1[k], B0[m], B1[m])
+            ks.append(k[bad])
+            ms.append(m[bad])
+        if not ks:
+            return np.zeros(0, dtype=int), np.zeros(0, dtype=int)
+        return np.concatenate(ks), np.concatenate(ms)
+
     def localization_valid(self, Q0: np.ndarray, Q1: np.ndarray) -> np.ndarray:
         """Rule 4 alone for S segments (S, n, 2) -> (S,) bool."""
         Q0 = _as_configs(Q0, self.n)

@@ -35,8 +35,9 @@ def pair_offsets(Q0: np.ndarray, Q1: np.ndarray) -> tuple[np.ndarray, np.ndarray
     V : (..., P, 2) its change over the segment
     """
     I, J = pair_indices(Q0.shape[-2])
-    D0 = Q0[..., I, :] - Q0[..., J, :]
-    V = (Q1[..., I, :] - Q1[..., J, :]) - D0
+    # np.take gathers the same entries as Q0[..., I, :], several times faster.
+    D0 = np.take(Q0, I, axis=-2) - np.take(Q0, J, axis=-2)
+    V = (np.take(Q1, I, axis=-2) - np.take(Q1, J, axis=-2)) - D0
     return D0, V
 
 

@@ -138,6 +138,10 @@ def shortcut(
         W, n_accepted = _greedy_jumps(W, checker, min_points)
     tried = np.zeros((W.shape[0], W.shape[0]), dtype=bool)
     current_length = metrics.length(W)
+    # Configuration pairs (by content) that found no assignment, and the budget they had:
+    # a shortcut elsewhere clears ``tried`` but not what a pair's own ends decide, and a
+    # smaller budget cannot find one either (every test of it is ``cost <= budget``).
+    refused: dict[bytes, float] = {}
     while n_iter < max_iters and W.shape[0] > min_points:
         pair = _pick_pair(W.shape[0], min_points, tried, rng)
         if pair is None:
@@ -145,8 +149,14 @@ def shortcut(
         i, j = pair
         tried[i, j] = True
         n_iter += 1
-        perm = _shortcut_assignment(W, i, j, checker, exhaustive_up_to=exhaustive_up_to, max_repairs=max_repairs)
+        key = W[i].tobytes() + W[j].tobytes()
+        budget = metrics.length(W[i : j + 1])
+        if refused.get(key, -np.inf) >= budget:
+            continue
+        perm = _shortcut_assignment(W, i, j, checker, budget=budget, exhaustive_up_to=exhaustive_up_to,
+                                    max_repairs=max_repairs)
         if perm is None:
+            refused[key] = budget
             continue
         candidate = np.concatenate([W[: i + 1], W[j:][:, perm]])
         candidate_length = metrics.length(candidate)
@@ -209,14 +219,15 @@ def _pick_pair(r: int, min_points: int, tried: np.ndarray, rng: np.random.Genera
 
 
 def _shortcut_assignment(
-    W: np.ndarray, i: int, j: int, checker: FeasibilityChecker, *, exhaustive_up_to: int, max_repairs: int
+    W: np.ndarray, i: int, j: int, checker: FeasibilityChecker, *, budget: float, exhaustive_up_to: int,
+    max_repairs: int,
 ) -> np.ndarray | None:
     """The assignment ``perm`` (MAV a flies to ``W[j, perm[a]]``) of a valid shortcut, or None.
 
     The identity is tried first; other assignments only when it fails on MAV-to-MAV
     rules alone (each MAV's own segment obeys bounds and obstacles), as in the thesis.
-    Among valid assignments the shortest shortcut is chosen, and only one that does
-    not lengthen the path.
+    Among valid assignments the shortest shortcut is chosen, and only one no longer
+    than ``budget`` (the team's length from ``W[i]`` to ``W[j]``).
     """
     n = checker.n
     identity = np.arange(n)
@@ -225,8 +236,6 @@ def _shortcut_assignment(
         return identity
     if not checker.mav_motions_valid(a, b).all():
         return None
-    # Longest the shortcut may be: the team's length between i and j.
-    budget = metrics.length(W[i : j + 1])
     dist = np.linalg.norm(a[:, None, :] - b[None, :, :], axis=-1)  # dist[a, target]
     own = _OwnMotions(a, b, checker)
     if n <= exhaustive_up_to:
@@ -266,18 +275,37 @@ def _least_distance(dist: np.ndarray, own: _OwnMotions) -> np.ndarray | None:
     """The assignment of least total distance among those whose segments all obey rules
     1 and 2, or None. Solved with only the entries known to fail forbidden, its segments
     checked, and solved again until they pass: the optimum of a relaxation that turns
-    out feasible is the optimum. After ``_LAZY_SOLVES`` solves the whole table is asked."""
+    out feasible is the optimum. After ``_LAZY_SOLVES`` solves the whole table is asked,
+    but for the entries no optimum can use (:func:`_beyond_identity`)."""
     n = dist.shape[0]
     rows = np.arange(n)
+    useless = _beyond_identity(dist)
     for attempt in range(_LAZY_SOLVES + 1):
         if attempt == _LAZY_SOLVES:
-            own.all()
-        _, perm = linear_sum_assignment(np.where(own.known == 0, _FORBIDDEN, dist))
+            own(*np.nonzero(~useless))
+        _, perm = linear_sum_assignment(np.where((own.known == 0) | useless, _FORBIDDEN, dist))
         if (own.known[rows, perm] == 0).any():
             return None  # every assignment uses a segment known to fail
         if own(rows, perm).all():
             return perm
     return None
+
+
+def _beyond_identity(dist: np.ndarray) -> np.ndarray:
+    """Entries ``(m, t)`` of the distance table that no assignment as short as the
+    identity can use, (n, n) bool.
+
+    The identity's segments obey rules 1 and 2, so the optimum costs at most its total
+    ``C``; an assignment using ``(m, t)`` costs at least ``dist[m, t]`` plus every other
+    row's least entry (and likewise by columns), so an entry whose excess over its row's
+    (column's) least exceeds ``C`` less the sum of the rows' (columns') least is of no
+    use; a micrometre is left for rounding in the sums.
+    """
+    n = dist.shape[0]
+    total = dist[np.arange(n), np.arange(n)].sum()
+    row, col = dist.min(axis=1), dist.min(axis=0)
+    return ((dist - row[:, None] > total - row.sum() + 1e-6)
+            | (dist - col[None, :] > total - col.sum() + 1e-6))
 
 
 def _best_valid(perms, a, b, dist, own_ok, budget, checker) -> np.ndarray | None:
@@ -303,7 +331,10 @@ def _repaired_assignment(a, b, dist, own, budget, checker, *, max_repairs: int) 
     keeps the proposal with the fewest separation failures (then the shortest), and
     stops when the checker passes it or no proposal helps. A swap changes only the
     pairs of its two MAVs, so a proposal's failures are the round's less those of its
-    two MAVs plus theirs after the swap: ``2 n`` pair checks per proposal, not all pairs.
+    two MAVs plus theirs after the swap, found by the checker among the MAVs whose
+    segments come near (:meth:`~FeasibilityChecker.separation_breaks`), not all pairs.
+    A pair whose MAVs keep their targets stays broken, so the search ends as soon as the
+    rounds left cannot swap enough MAVs to cover every broken pair.
     """
     n = a.shape[0]
     perm = _least_distance(dist, own)
@@ -311,57 +342,64 @@ def _repaired_assignment(a, b, dist, own, budget, checker, *, max_repairs: int) 
         return None
     I, J = pair_indices(n)
     near = cKDTree(a).query(a, k=min(4, n))[1][:, 1:]  # each MAV's nearest others
-    best = None
-    for _ in range(max_repairs + 1):
-        cost = dist[np.arange(n), perm].sum()
-        if cost <= budget and checker.is_valid_motion(a, b[perm]):
-            best = perm
-            break
+    for done in range(max_repairs + 1):
         pair_bad = ~checker.pair_motions_valid(a[I], b[perm][I], a[J], b[perm][J])
         bad = np.flatnonzero(pair_bad)
         if bad.size == 0:
-            break  # localization alone fails: swaps of colliding MAVs do not address it
-        swaps = {(int(I[p]), int(J[p])) for p in bad}
-        for m in np.unique(np.concatenate([I[bad], J[bad]])):
-            swaps.update((min(int(m), int(o)), max(int(m), int(o))) for o in near[m] if o != m)
-        X, Y = np.array(sorted(swaps)).T
+            # The checker's full verdict; localization alone may fail, which swaps of
+            # colliding MAVs do not address.
+            ok = dist[np.arange(n), perm].sum() <= budget and checker.is_valid_motion(a, b[perm])
+            return perm if ok else None
+        left = max_repairs - done  # swaps still to come, each of two MAVs
+        bad_of = np.bincount(I[bad], minlength=n) + np.bincount(J[bad], minlength=n)  # broken pairs per MAV
+        if bad.size > np.sort(bad_of)[n - min(n, 2 * left):].sum():
+            return None
+        X, Y = _swap_candidates(I[bad], J[bad], near, n)
         keep = own(X, perm[Y]) & own(Y, perm[X])
         X, Y = X[keep], Y[keep]
         if X.size == 0:
-            break
+            return None
         proposals = np.repeat(perm[None], X.size, axis=0)
         proposals[np.arange(X.size), X], proposals[np.arange(X.size), Y] = perm[Y], perm[X]
-        fails = _swap_failures(a, b, perm, pair_bad, X, Y, checker)
+        fails = _swap_failures(a, b, perm, pair_bad, bad_of, X, Y, checker)
         costs = dist[np.arange(n), proposals].sum(axis=1)
         k = int(np.lexsort((costs, fails))[0])
         if fails[k] >= bad.size:
-            break
+            return None
         perm = proposals[k]
-    return best
+    return None
 
 
-def _swap_failures(a, b, perm, pair_bad, X, Y, checker) -> np.ndarray:
-    """Separation failures of ``perm`` with the targets of MAVs X[k] and Y[k] swapped, (K,)."""
+def _swap_candidates(bi: np.ndarray, bj: np.ndarray, near: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Sorted unique swaps ``X < Y``: the broken pairs ``(bi, bj)`` and each of their MAVs
+    with its nearest others (``near``, (n, k))."""
+    mavs = np.unique(np.concatenate([bi, bj]))
+    m = np.repeat(mavs, near.shape[1])
+    o = near[mavs].reshape(-1)
+    keep = o != m
+    x = np.concatenate([bi, np.minimum(m, o)[keep]])
+    y = np.concatenate([bj, np.maximum(m, o)[keep]])
+    code = np.unique(x * n + y)
+    return code // n, code % n
+
+
+def _swap_failures(a, b, perm, pair_bad, bad_of, X, Y, checker) -> np.ndarray:
+    """Separation failures of ``perm`` with the targets of MAVs X[k] and Y[k] swapped, (K,).
+
+    ``bad_of`` (n,) counts the broken pairs of ``perm`` each MAV is in."""
     n = a.shape[0]
-    bad_of = np.zeros(n, dtype=int)  # failing pairs each MAV is in
-    I, J = pair_indices(n)
-    np.add.at(bad_of, I[pair_bad], 1)
-    np.add.at(bad_of, J[pair_bad], 1)
+    K = X.size
     both = pair_bad[_pair_index(np.minimum(X, Y), np.maximum(X, Y), n)]
     before = bad_of[X] + bad_of[Y] - both
-    # After the swap: the pairs (m, o) for m in {X, Y}, every o (o = m left out, and
-    # the pair (X, Y) counted once, in X's row).
-    K = X.size
-    T = np.repeat(b[perm][None], K, axis=0)  # (K, n, 2) targets
-    T[np.arange(K), X], T[np.arange(K), Y] = b[perm[Y]], b[perm[X]]
-    M = np.stack([X, Y], axis=1)  # (K, 2)
-    rows = np.arange(K)[:, None]
-    ok = checker.pair_motions_valid(a[M][:, :, None], T[rows, M][:, :, None], a[None, None], T[:, None])  # (K, 2, n)
-    count = ~ok
-    others = np.arange(n)[None, None]
-    count &= others != M[:, :, None]
-    count[:, 1] &= others[0] != X[:, None]
-    return np.count_nonzero(pair_bad) - before + count.sum(axis=(1, 2))
+    # After the swap: X and Y with their new targets against every other MAV o (on its
+    # own target), and the pair (X, Y) with both new targets.
+    M = np.concatenate([X, Y])  # (2K,) the moved MAVs, row r of proposal r % K
+    T = b[perm[np.concatenate([Y, X])]]  # their new targets
+    r, o = checker.separation_breaks(a[M], T, a, b[perm])
+    other = (o != X[r % K]) & (o != Y[r % K])
+    count = np.bincount(r[other] % K, minlength=K)
+    count += ~checker.pair_motions_valid(a[X], T[:K], a[Y], T[K:])
+    return np.count_nonzero(pair_bad) - before + count
 
 
 def _pair_index(i: np.ndarray, j: np.ndarray, n: int) -> np.ndarray:

@@ -45,7 +45,7 @@ def test_bundled_detours_shorten_and_stay_feasible(detours, name, seed):
     assert np.array_equal(W, before), "the input must be untouched"
     assert_shortcut_sound(scenario, W, res, 3)
     assert metrics.length(res.W) < 0.95 * metrics.length(W)
-    assert res.n_accepted >= 1 and res.n_motion_checks >= res.n_iter
+    assert res.n_accepted >= 1 and res.n_motion_checks >= res.n_accepted  # refused pairs are not asked twice
     assert res.time_s >= 0
 
 

@@ -38,6 +38,8 @@ from swarmpath.geometry.primitives import pair_indices
 _FORBIDDEN = 1e9
 #: Least-distance solves with the MAV-to-target table asked lazily before it is asked whole.
 _LAZY_SOLVES = 8
+#: Targets near a failing segment's target (and MAVs near its MAV) asked with it.
+_BAND = 20
 
 
 @dataclass(frozen=True)
@@ -275,37 +277,31 @@ def _least_distance(dist: np.ndarray, own: _OwnMotions) -> np.ndarray | None:
     """The assignment of least total distance among those whose segments all obey rules
     1 and 2, or None. Solved with only the entries known to fail forbidden, its segments
     checked, and solved again until they pass: the optimum of a relaxation that turns
-    out feasible is the optimum. After ``_LAZY_SOLVES`` solves the whole table is asked,
-    but for the entries no optimum can use (:func:`_beyond_identity`)."""
+    out feasible is the optimum. Where a segment fails, the segments of that MAV to the
+    targets near its target, and of the MAVs near it to that target, are asked too (an
+    obstacle blocks a band of similar segments: fields-200's fallbacks to the whole table
+    took 12-40 solves one failure at a time, 2-6 so, the same optima). After
+    ``_LAZY_SOLVES`` solves the whole table is asked."""
     n = dist.shape[0]
     rows = np.arange(n)
-    useless = _beyond_identity(dist)
+    k = min(_BAND, n)
+    near_target = near_mav = None
     for attempt in range(_LAZY_SOLVES + 1):
         if attempt == _LAZY_SOLVES:
-            own(*np.nonzero(~useless))
-        _, perm = linear_sum_assignment(np.where((own.known == 0) | useless, _FORBIDDEN, dist))
+            own.all()
+        _, perm = linear_sum_assignment(np.where(own.known == 0, _FORBIDDEN, dist))
         if (own.known[rows, perm] == 0).any():
             return None  # every assignment uses a segment known to fail
-        if own(rows, perm).all():
+        ok = own(rows, perm)
+        if ok.all():
             return perm
+        if near_target is None:
+            near_target = cKDTree(own.b).query(own.b, k=k)[1].reshape(n, k)
+            near_mav = cKDTree(own.a).query(own.a, k=k)[1].reshape(n, k)
+        m, t = rows[~ok], perm[~ok]
+        own(np.repeat(m, k), near_target[t].reshape(-1))
+        own(near_mav[m].reshape(-1), np.repeat(t, k))
     return None
-
-
-def _beyond_identity(dist: np.ndarray) -> np.ndarray:
-    """Entries ``(m, t)`` of the distance table that no assignment as short as the
-    identity can use, (n, n) bool.
-
-    The identity's segments obey rules 1 and 2, so the optimum costs at most its total
-    ``C``; an assignment using ``(m, t)`` costs at least ``dist[m, t]`` plus every other
-    row's least entry (and likewise by columns), so an entry whose excess over its row's
-    (column's) least exceeds ``C`` less the sum of the rows' (columns') least is of no
-    use; a micrometre is left for rounding in the sums.
-    """
-    n = dist.shape[0]
-    total = dist[np.arange(n), np.arange(n)].sum()
-    row, col = dist.min(axis=1), dist.min(axis=0)
-    return ((dist - row[:, None] > total - row.sum() + 1e-6)
-            | (dist - col[None, :] > total - col.sum() + 1e-6))
 
 
 def _best_valid(perms, a, b, dist, own_ok, budget, checker) -> np.ndarray | None:

@@ -25,8 +25,8 @@ S = importlib.import_module("swarmpath.smoothing.shortcut")  # the package expor
 class Table:
     """A MAV-to-target table of known truth, asked like ``_OwnMotions``."""
 
-    def __init__(self, truth):
-        self.truth = truth
+    def __init__(self, a, b, truth):
+        self.a, self.b, self.truth = a, b, truth
         self.known = np.where(np.eye(truth.shape[0], dtype=bool), 1, -1).astype(np.int8)
 
     def __call__(self, m, t):
@@ -42,8 +42,11 @@ def random_table(rng, n):
     if rng.random() < 0.3:
         dist = np.round(dist)  # ties
     truth = rng.random((n, n)) < rng.uniform(0.2, 1.0)
+    if rng.random() < 0.5:  # a band of failing segments, as behind an obstacle
+        mid = 0.5 * (a[:, None] + b[None])
+        truth &= np.abs(mid[..., 0] - rng.uniform(0, 10)) > rng.uniform(0, 3)
     truth[np.arange(n), np.arange(n)] = True  # the identity's segments passed
-    return dist, truth
+    return a, b, dist, truth
 
 
 def best_cost(dist, truth):
@@ -60,8 +63,8 @@ def best_cost(dist, truth):
 @settings(max_examples=120, deadline=None)
 @given(seed=st.integers(0, 100_000), n=st.sampled_from([1, 2, 3, 4, 5, 6, 7, 12, 30, 60]))
 def test_least_distance_is_the_optimum(seed, n):
-    dist, truth = random_table(np.random.default_rng(seed), n)
-    perm = S._least_distance(dist, Table(truth))
+    a, b, dist, truth = random_table(np.random.default_rng(seed), n)
+    perm = S._least_distance(dist, Table(a, b, truth))
     assert perm is not None and truth[np.arange(n), perm].all()
     assert dist[np.arange(n), perm].sum() <= best_cost(dist, truth) + 1e-9
 

@@ -44,6 +44,10 @@ RULES = ("bounds", "obstacles", "separation", "localization")
 #: Configurations x pairs judged in one batch: the pair arrays of a 200-MAV plan's 11,500
 #: samples at once took 6.5 GB; batches of this size keep each array near 30 MB.
 CHUNK_PAIRS = 2_000_000
+#: Teams from this size on judge rules 3 and 4 of configurations (MAVs at rest) on the
+#: pairs a k-d tree finds within reach only (:meth:`FeasibilityChecker._valid_configs_near`):
+#: a 200-MAV plan's 11,500 samples have 19,900 pairs each, a few hundred within range.
+NEAR_PAIRS_FROM = 64
 
 
 @dataclass(frozen=True)
@@ -137,9 +141,7 @@ class FeasibilityChecker:
 
     def is_valid_config(self, q: np.ndarray) -> bool:
         """Whether one configuration (n, 2) obeys rules 1 to 4."""
-        q = _as_configs(q, self.n)[None]
-        self.n_config_checks += 1
-        return bool(self._valid(q, q)[0])
+        return bool(self.is_valid_configs(_as_configs(q, self.n)[None])[0])
 
     def is_valid_motion(self, q0: np.ndarray, q1: np.ndarray) -> bool:
         """Whether the synchronized segment ``q0 -> q1`` is feasible at every s (exact)."""
@@ -167,6 +169,8 @@ class FeasibilityChecker:
         """Rules 1 to 4 for each of m configurations (m, n, 2) -> (m,) bool."""
         P = _as_configs(P, self.n)
         self.n_config_checks += P.shape[0]
+        if self.n >= NEAR_PAIRS_FROM and self._sight_block is None:
+            return self._valid_configs_near(P)
         return self._valid(P, P)
 
     # ------------------------------------------------ building blocks for planners
@@ -300,6 +304,56 @@ class FeasibilityChecker:
         if idx.size:
             ok[idx] = self._localization_ok(Q0[idx], Q1[idx])
         return ok
+
+    def _valid_configs_near(self, P: np.ndarray) -> np.ndarray:
+        """``_valid(P, P)`` for m configurations (m, n, 2), rules 3 and 4 judged on near pairs.
+
+        At rest a pair's offset does not change (``V = 0`` exactly), so a pair farther
+        apart than ``min_separation`` keeps rule 3 and one farther than ``max_range`` plus
+        the slack has an empty range interval, whatever the rounding of the formulas
+        (a slack of reach is left for the tree's rounding). Only the pairs a k-d tree
+        finds within reach are judged, by the same closed forms; the range intervals of a
+        pair at rest are [0, 1] or empty, so the edges in range throughout are the graph
+        at every instant (line of sight takes the general path). The same verdicts
+        (tests/geometry/test_configs_near.py).
+        """
+        S, n, _ = P.shape
+        ok = ~self._bounds_bad(P.reshape(-1, 2), P.reshape(-1, 2)).reshape(S, n).any(axis=1)
+        idx = np.flatnonzero(ok)
+        if idx.size:
+            k, i, j = self._near_pairs(P[idx], self.min_separation)
+            bad = ~self.pair_motions_valid(P[idx][k, i], P[idx][k, i], P[idx][k, j], P[idx][k, j])
+            ok[idx[np.unique(k[bad])]] = False
+        idx = np.flatnonzero(ok)
+        if idx.size and self._blocking is not None:
+            ok[idx] = ~self._obstacles_bad(P[idx].reshape(-1, 2), P[idx].reshape(-1, 2)).reshape(-1, n).any(axis=1)
+        idx = np.flatnonzero(ok)
+        step = self._batch()
+        for start in range(0, idx.size, step):
+            part = idx[start:start + step]
+            Q = P[part]
+            k, i, j = self._near_pairs(Q, self.max_range + 2 * SLACK)
+            D0 = Q[k, i] - Q[k, j]
+            lo, hi = within_interval(D0, (Q[k, i] - Q[k, j]) - D0, self.max_range + SLACK)
+            edge = (lo <= 0.0) & (hi >= 1.0)
+            A = np.zeros((part.size, n, n), dtype=bool)
+            A[k[edge], i[edge], j[edge]] = A[k[edge], j[edge], i[edge]] = True
+            ok[part] = graph_ok(A, self.mode, self.min_neighbors)
+        return ok
+
+    def _near_pairs(self, P: np.ndarray, reach: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(k, i, j)``, i < j: every pair of MAVs within ``reach`` of each other in
+        configuration k of P (m, n, 2), and perhaps some a little farther (rounding).
+
+        One k-d tree holds all m configurations, each moved beyond the reach of the others
+        along x (their positions keep to the bounds, checked before)."""
+        from scipy.spatial import cKDTree
+
+        m, n, _ = P.shape
+        apart = (self.upper[0] - self.lower[0]) + 2.0 * reach + 1.0
+        shifted = P + (np.arange(m) * apart)[:, None, None] * np.array([1.0, 0.0])
+        a, b = cKDTree(shifted.reshape(-1, 2)).query_pairs(reach + SLACK, output_type="ndarray").T
+        return a // n, a % n, b % n
 
     def _bounds_bad(self, A: np.ndarray, B: np.ndarray) -> np.ndarray:
         lo = self.lower - SLACK

@@ -3,6 +3,7 @@
 import numpy as np
 
 from conftest import ROOT
+from swarmpath import metrics
 from swarmpath.geometry.feasibility import FeasibilityChecker
 import pytest
 
@@ -44,14 +45,33 @@ def test_best_of_two_routes_is_kept_and_reported():
     assert "routes: 2 tried, kept" in summary_table(result)
 
 
-def test_deploy_falls_back_to_the_rrt_where_the_goal_is_too_small():
+def test_deploy_falls_back_to_the_rrt_where_it_finds_no_path(monkeypatch):
+    import swarmpath.planning.deploy as deploy_module
+
+    def refuse(scenario, checker, rng=None):
+        raise SwarmpathError("deploy planner: the team stalls (monkeypatched)")
+
+    monkeypatch.setattr(deploy_module, "deploy", refuse)
+    scn = load_scenario(ROOT / "swarmpath" / "scenarios" / "forest.yaml")
+    result = run(scn, seed=1, planner="deploy", routes=1)
+    raw = result.stages[0].info
+    assert raw["planner"] == "rrt" and raw["message"].startswith("deploy refused (deploy planner: the team stalls")
+    assert "the team stalls" in summary_table(result)
+    assert FeasibilityChecker(scn).is_valid_path(result.final.W) and np.isfinite(result.lower_bound)
+
+
+def test_deploy_plans_the_best_coverage_where_the_goal_is_too_small():
     d = yaml.safe_load((ROOT / "swarmpath" / "scenarios" / "forest.yaml").read_text())
     d["world"]["goal_areas"] = [[[22, 22], [23.5, 22], [23.5, 23.5], [22, 23.5]]]  # room for 1 footprint, not 3
     scn = scenario_from_mapping(d, label="small-goal.yaml")
     result = run(scn, seed=1, planner="deploy", routes=1)
     raw = result.stages[0].info
-    assert raw["planner"] == "rrt" and raw["message"].startswith("deploy refused")
-    assert "no connected formation" in summary_table(result)
+    assert raw["planner"] == "deploy" and raw["status"] == "BEST_COVERAGE" and "best coverage" in raw["message"]
+    formation = result.stages[0].W[-1]
+    assert metrics.coverage(scn, formation) >= 0.8  # 3 footprints of 1 m^2 watch most of the 2.25 m^2
+    value = metrics.coverage_value(scn, formation)
+    assert metrics.coverage_value(scn, result.final.W[-1]) >= value * (1 - 1e-9) > 2.0  # the free end keeps it
+    assert result.lower_bound_ideal_end is None
     assert FeasibilityChecker(scn).is_valid_path(result.final.W) and np.isfinite(result.lower_bound)
 
 

@@ -32,6 +32,8 @@ class PlanStatus(enum.Enum):
     DEADLOCK = "deadlock"
     #: the best coverage value did not rise for ``stall`` coverage iterations.
     STALLED = "stalled"
+    #: the deploy planner's formation where the goals hold fewer than n disjoint footprints.
+    BEST_COVERAGE = "best coverage"
 
 
 @dataclass(frozen=True)

@@ -87,6 +87,8 @@ HOP = 2.0
 FORMATION_SPACING = 1.1 * np.sqrt(2)
 #: Halvings of a hop whose straight motion the checker refuses before the MAVs coordinate along routes.
 SUBDIVISIONS = 3
+#: Raster cells across a footprint's smaller side that steer the best-coverage formation.
+COVER_RASTER = 16
 
 
 class DeployPlanner:
@@ -196,9 +198,106 @@ def choose_end(scenario, checker, paths: ShortestPaths, power: int = 2) -> np.nd
             if checker.is_valid_config(end):
                 best, best_cost = end, cost
     if best is None:
+        best = best_coverage_end(scenario, checker, paths, power)
+    if best is None:
         raise SwarmpathError(f"{scenario.source}: deploy planner: the goal areas hold no connected formation of "
-                             f"{n} disjoint footprints that keeps the rules")
+                             f"{n} disjoint footprints that keeps the rules, and no formation reaching them does")
     return best
+
+
+def best_coverage_end(scenario, checker, paths: ShortestPaths, power: int = 2) -> np.ndarray | None:
+    """Where the goals hold no connected formation of n disjoint footprints: n cells of a
+    lattice, taken one by one for the coverage value each adds, each next to one taken
+    (as :func:`grow_formation`'s), so footprints cover the goals as far as separation
+    allows and the rest of the team keeps them linked, at the near side (ties go to the
+    least mean shortest-path length). Two lattices from the goals' corner: footprint-sized
+    cells (disjoint footprints tile the goal) and :data:`FORMATION_SPACING`
+    ``min_separation`` cells (overlapping ones); at least that far apart, as the
+    waypoint formations, so C-CAPT's straight moves into them keep separation. The value
+    is submodular in the cells (``log2(1 + c)`` is concave): where the linking rule does
+    not bind, the greedy choice keeps at least ``1 - 1/e`` of the best on its lattice. It
+    is steered on a raster (:data:`COVER_RASTER` cells across a footprint); the exact
+    value decides between the lattices. Returns the formation (n, 2), assigned as
+    :func:`choose_end`'s, or None (also where no footprint would reach a goal)."""
+    start = np.asarray(scenario.team.start, dtype=float)
+    n = len(start)
+    w, h = scenario.camera.footprint
+    least = FORMATION_SPACING * scenario.constraints.min_separation
+    goal = metrics.goal_region(scenario)
+    best, best_key = None, None
+    for sx, sy in dict.fromkeys([(max(w, least), max(h, least)), (least, least)]):
+        cells = _cover_lattice(goal, (w, h), (sx, sy), n, paths.space)
+        D = paths.distances(start, cells)
+        reach = np.isfinite(D).all(axis=0)
+        taken = _greedy_cover(cells[reach], D[:, reach].mean(axis=0), goal, (w, h), n, checker)
+        if taken is None:
+            continue
+        cells, D = cells[reach][taken], D[:, reach][:, taken]
+        rows, cols = linear_sum_assignment(D ** power)
+        end = cells[cols]
+        key = (-round(metrics.coverage_value(scenario, end, goal=goal), 9), D[rows, cols].sum())
+        if key[0] < 0 and (best_key is None or key < best_key) and checker.is_valid_config(end):
+            best, best_key = end, key
+    return best
+
+
+def _cover_lattice(goal, footprint, spacing, n: int, space) -> np.ndarray:
+    """Lattice cells (m, 2) ``spacing`` apart, aligned with the goals' lower-left corner
+    (a footprint's half inside it), over the goals' box and room round it for a compact
+    team of n, their centres in ``space``."""
+    (w, h), (sx, sy) = footprint, spacing
+    gx0, gy0, gx1, gy1 = goal.bounds
+    pad = max(w, h) + max(sx, sy) * np.ceil(np.sqrt(n))
+    xs = gx0 + w / 2 + sx * np.arange(-np.ceil(pad / sx), np.ceil((gx1 - gx0 + pad) / sx) + 1)
+    ys = gy0 + h / 2 + sy * np.arange(-np.ceil(pad / sy), np.ceil((gy1 - gy0 + pad) / sy) + 1)
+    cells = np.stack(np.meshgrid(xs, ys, indexing="ij"), axis=-1).reshape(-1, 2)
+    return cells[shapely.covers(space, shapely.points(cells))]
+
+
+def _greedy_cover(cells: np.ndarray, score: np.ndarray, goal, footprint, n: int, checker) -> np.ndarray | None:
+    """Indices of n cells, each adding the most coverage value on a raster of the goals
+    (ties: the least ``score``), each next to one taken; None if too few."""
+    if len(cells) < n:
+        return None
+    w, h = footprint
+    gx0, gy0, gx1, gy1 = goal.bounds
+    res = min(w, h) / COVER_RASTER
+    rx = gx0 + res * (np.arange(int(np.ceil((gx1 - gx0) / res))) + 0.5)
+    ry = gy0 + res * (np.arange(int(np.ceil((gy1 - gy0) / res))) + 0.5)
+    RX, RY = np.meshgrid(rx, ry, indexing="ij")
+    inside = shapely.contains_xy(goal, RX, RY).astype(float) * res * res
+    # Each cell's footprint as an index block [i0, i1) x [j0, j1) of the raster.
+    i0 = np.clip(np.ceil((cells[:, 0] - w / 2 - gx0) / res - 0.5), 0, len(rx)).astype(int)
+    i1 = np.clip(np.floor((cells[:, 0] + w / 2 - gx0) / res - 0.5) + 1, 0, len(rx)).astype(int)
+    j0 = np.clip(np.ceil((cells[:, 1] - h / 2 - gy0) / res - 0.5), 0, len(ry)).astype(int)
+    j1 = np.clip(np.floor((cells[:, 1] + h / 2 - gy0) / res - 0.5) + 1, 0, len(ry)).astype(int)
+    i1, j1 = np.maximum(i1, i0), np.maximum(j1, j0)
+    near = np.linalg.norm(cells[:, None] - cells[None], axis=-1) <= checker.max_range - 1e-9
+    if checker.line_of_sight:
+        I, J = np.nonzero(np.triu(near, 1))
+        clear = checker.sight_clear(shapely.linestrings(np.stack([cells[I], cells[J]], axis=1)))
+        near[I[~clear], J[~clear]] = near[J[~clear], I[~clear]] = False
+    every = checker.mode == "all"
+    count = np.zeros_like(inside)
+    free = np.ones(len(cells), dtype=bool)
+    linked = np.ones(len(cells), dtype=bool)
+    taken: list[int] = []
+    while len(taken) < n:
+        options = np.flatnonzero(free & linked)
+        if options.size == 0:
+            return None
+        # What each option adds, log2(2 + c) - log2(1 + c) over its block (an integral image).
+        table = np.zeros((len(rx) + 1, len(ry) + 1))
+        table[1:, 1:] = np.cumsum(np.cumsum(inside * (np.log2(2 + count) - np.log2(1 + count)), 0), 1)
+        a, b, c, e = i0[options], i1[options], j0[options], j1[options]
+        adds = table[b, e] - table[a, e] - table[b, c] + table[a, c]
+        top = options[adds >= adds.max() - 1e-9 * (1 + adds.max())]
+        k = int(top[np.argmin(score[top])])
+        taken.append(k)
+        free[k] = False
+        count[i0[k]:i1[k], j0[k]:j1[k]] += 1
+        linked = near[k] if len(taken) == 1 else (linked & near[k]) if every else (linked | near[k])
+    return np.array(taken)
 
 
 class _Routes:
@@ -618,7 +717,8 @@ def _shrunk(paths: ShortestPaths, checker, clearance: float) -> ShortestPaths:
 
 
 def deploy(scenario, checker, *, rng: np.random.Generator | None = None) -> PlanResult:
-    """Plan a feasible path to a formation of ideal coverage value (see module).
+    """Plan a feasible path to a formation of ideal coverage value, or where the goals are
+    too small for n footprints of the best coverage value it finds (see module).
 
     Raises
     ------
@@ -645,11 +745,14 @@ def deploy(scenario, checker, *, rng: np.random.Generator | None = None) -> Plan
         raise failure
     W = merge_steps(W)
     w, h = scenario.camera.footprint
-    value = metrics.coverage_value(scenario, W[-1])
+    value, ideal = metrics.coverage_value(scenario, W[-1]), scenario.n * w * h
+    status, kind = PlanStatus.IDEAL, "ideal coverage"
+    if value < ideal * (1 - 1e-9):  # the goals hold fewer than n footprints (best_coverage_end)
+        status, kind = PlanStatus.BEST_COVERAGE, f"the best coverage it found ({value:.3f} of ideal {ideal:.3f} m^2)"
     return PlanResult(
         W=W, tree_nodes=W.copy(), tree_parent=np.arange(len(W)) - 1, iterations=rounds, nodes=len(W),
         checks=checker.n_motion_checks - checks0, time_s=time.perf_counter() - t0, coverage_value=value,
-        ideal_value=scenario.n * w * h, reached_goal=True, status=PlanStatus.IDEAL,
-        message=f"deployed {scenario.n} MAVs to a formation of ideal coverage in {rounds} joint steps {how}",
+        ideal_value=ideal, reached_goal=True, status=status,
+        message=f"deployed {scenario.n} MAVs to a formation of {kind} in {rounds} joint steps {how}",
         planner="deploy",
     )

@@ -55,10 +55,24 @@ def test_deploy_path_is_certified_and_ends_ideal(name):
     assert metrics.length(W) == pytest.approx(metrics.lower_bound(scenario, W), rel=2e-3)
 
 
-def test_deploy_refuses_a_goal_too_small_in_one_line():
-    scenario = variant("corridor", world={"goal_areas": [[[24, 14], [25.5, 14], [25.5, 15.5], [24, 15.5]]]})
-    with pytest.raises(SwarmpathError, match="no connected formation of 3 disjoint footprints"):
+def test_deploy_refuses_a_goal_walled_off_in_one_line():
+    # Four walls round the goal: no cell in it or next to it can be reached.
+    walls = [[[28, 28], [36, 28], [36, 29], [28, 29]], [[28, 35], [36, 35], [36, 36], [28, 36]],
+             [[28, 29], [29, 29], [29, 35], [28, 35]], [[35, 29], [36, 29], [36, 35], [35, 35]]]
+    scenario = variant("fields-50", world={"bounds": [0, 0, 40, 40], "obstacles": walls,
+                                           "goal_areas": [[[30, 30], [34, 30], [34, 34], [30, 34]]]},
+                       team={"start": [[1.5, 1.5], [2.7, 1.5], [1.5, 2.7]], "mav_radius": 0.0})
+    with pytest.raises(SwarmpathError, match="no connected formation of 3 disjoint footprints .* no formation reaching"):
         deploy(scenario, FeasibilityChecker(scenario))
+
+
+def test_a_goal_too_small_gets_the_best_coverage_formation():
+    # Room for 1 footprint, not 3: both lattices are tried and the exact value decides.
+    scenario = variant("corridor", world={"goal_areas": [[[24, 14], [25.5, 14], [25.5, 15.5], [24, 15.5]]]})
+    checker = FeasibilityChecker(scenario)
+    end = choose_end(scenario, checker, route_space(checker))
+    assert checker.is_valid_config(end)
+    assert metrics.coverage(scenario, end) >= 0.8
 
 
 def test_coordinated_motion_waits_where_routes_meet():
@@ -182,3 +196,21 @@ def test_waypoint_formations_are_feasible_lattice_cells(x, y, n):
     assert checker.is_valid_config(cells)
     off = (cells - cells[0]) / spacing
     assert np.allclose(off, np.round(off), atol=1e-9)
+
+
+@settings(max_examples=8, deadline=None)
+@given(n=st.integers(17, 40), x=st.floats(24, 34), y=st.floats(24, 34))
+def test_a_team_larger_than_its_goal_watches_all_of_it(n, x, y):
+    # A 4 x 4 m goal holds 16 footprints of 1 m^2: the team cannot end at the ideal value;
+    # the best-coverage formation is worth at least watching the whole goal once (16 m^2:
+    # the footprint lattice tiles it) and keeps every rule.
+    cols = int(np.ceil(np.sqrt(n)))
+    start = [[1.5 + 1.2 * (k % cols), 1.5 + 1.2 * (k // cols)] for k in range(n)]
+    scenario = variant("fields-50", world={"bounds": [0, 0, 40, 40], "obstacles": [[[18, 18], [22, 18], [22, 22], [18, 22]]],
+                                           "goal_areas": [[[x, y], [x + 4, y], [x + 4, y + 4], [x, y + 4]]]},
+                       team={"start": start, "mav_radius": 0.0})
+    checker = FeasibilityChecker(scenario)
+    result = deploy(scenario, checker, rng=np.random.default_rng(0))
+    assert result.status.name == "BEST_COVERAGE" and checker.is_valid_path(result.W)
+    value = metrics.coverage_value(scenario, result.W[-1])
+    assert value >= 16 - 1e-6 and result.coverage_value == pytest.approx(value)

@@ -11,7 +11,9 @@ This planner decides the end first and plans the way to it after:
    cheapest first (mean shortest-path length from the starts), each next to one taken
    (within ``max_range``, in sight where the rules ask for it), so the team's graph at
    the end is connected and it ends at the near edge of the goal, where it arrives.
-   For large teams the cells fill the goal from that edge inwards.
+   For large teams the cells fill the goal from that edge inwards. Where the goals hold
+   fewer than n such cells, a formation of the best coverage value the greedy choice
+   finds (:func:`best_coverage_end`) replaces it.
 2. *Assignment.* MAVs go to cells by optimal assignment on their squared shortest-path
    lengths (``scipy.optimize.linear_sum_assignment``); the lattice of least total length
    is kept. Squares, not lengths: in free space MAVs moving in step along straight lines
@@ -48,9 +50,9 @@ This planner decides the end first and plans the way to it after:
    in step 3. The last hop goes to step 1's formation.
 
 The path is then shortcut and minimised as every planner's is (:mod:`swarmpath.pipeline`).
-Raises :class:`~swarmpath.errors.SwarmpathError` (one line) when the goals hold too few
-cells, no connected formation keeps the rules, or the team stalls on the way; the
-pipeline then falls back to the RRT.
+Raises :class:`~swarmpath.errors.SwarmpathError` (one line) when no connected formation
+reaching the goals keeps the rules, or the team stalls on the way; the pipeline then
+falls back to the RRT.
 """
 
 from __future__ import annotations

@@ -100,7 +100,9 @@ def case_mapping(family: str, seed: int, *, size=(20.0, 40.0), mavs=(2, 12), bou
 
 def classify(exc: BaseException) -> tuple[str, str]:
     """(kind, one-line message) of an exception raised by a stage."""
-    if isinstance(exc, _Timeout):
+    if isinstance(exc, _Timeout) or isinstance(exc.__context__, _Timeout):
+        # The timer's signal may land while compiled code calls into Python (Numba then
+        # returns with the _Timeout set: a SystemError whose context is the timeout).
         return "timeout", "timeout"
     if isinstance(exc, SwarmpathError):
         text = str(exc)

@@ -132,3 +132,18 @@ def test_cli_run_on_a_generated_file(tmp_path):
     check = subprocess.run([sys.executable, "-m", "swarmpath", "verify", path, tmp_path / "plan.json", "--json"],
                            capture_output=True, text=True)
     assert check.returncode == 0 and json.loads(check.stdout)["feasible"], check.stdout[-500:]
+
+
+def test_a_timeout_landing_in_compiled_code_counts_as_a_timeout():
+    # The CPU timer's handler raises while Numba calls into Python: it returns a
+    # SystemError whose context is the timeout (passages maps of 32-40 MAVs did).
+    import bench_fuzz
+
+    try:
+        try:
+            raise bench_fuzz._Timeout()
+        except bench_fuzz._Timeout:
+            raise SystemError("CPUDispatcher(<function solve>) returned a result with an exception set")
+    except SystemError as exc:
+        assert bench_fuzz.classify(exc) == ("timeout", "timeout")
+    assert bench_fuzz.classify(SystemError("other"))[0] == "traceback"

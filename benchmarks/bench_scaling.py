@@ -3,7 +3,7 @@
 Run from the project root::
 
     .venv/bin/python benchmarks/bench_scaling.py [--sizes 3,10,20,50,100,200] [--seed 1]
-        [--planner rrt|deploy] [--figure docs/figures/scaling.png] [--json FILE]
+        [--planner rrt|deploy] [--figure FILE] [--json FILE]
 
 Every size flies the fields-50 map (80 x 80 m, twelve obstacles, the goal in the far
 corner): a start grid 1.2 m apart from (1.5, 1.5) and a square goal area of about
@@ -147,7 +147,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sizes", default="3,10,20,50,100,200", help="team sizes, comma-separated")
     parser.add_argument("--seed", type=int, default=1, help="seed of every run (as swarmpath run --seed)")
-    parser.add_argument("--figure", default=str(ROOT / "docs" / "figures" / "scaling.png"), help="log-log figure (PNG)")
+    parser.add_argument("--figure", help="log-log figure (PNG; default docs/figures/scaling.png, "
+                                         "scaling-deploy.png with --planner deploy)")
     parser.add_argument("--planner", choices=("rrt", "deploy"), default="rrt", help="as swarmpath run --planner")
     parser.add_argument("--json", help="also write the rows as JSON here")
     parser.add_argument("--one", type=int, help=argparse.SUPPRESS)  # a child process: one size, JSON out
@@ -168,8 +169,8 @@ def main() -> None:
     print(table(rows, slopes))
     if args.json:
         Path(args.json).write_text(json.dumps(rows, indent=1))
-    if args.figure:
-        print(f"figure: {figure(rows, slopes, Path(args.figure), args.planner)}")
+    path = Path(args.figure or ROOT / "docs" / "figures" / ("scaling.png" if args.planner == "rrt" else f"scaling-{args.planner}.png"))
+    print(f"figure: {figure(rows, slopes, path, args.planner)}")
 
 
 if __name__ == "__main__":

@@ -151,32 +151,40 @@ def lattices(scenario, space: shapely.Geometry) -> list[np.ndarray]:
 
 
 def grow_formation(cells: np.ndarray, score: np.ndarray, n: int, checker) -> np.ndarray | None:
-    """Indices of n cells, cheapest first, each next to one already taken; None if too few.
-
-    "Next to" is the localization rule's edge: within ``max_range`` (and in sight when
-    the rules ask for it); for ``all`` a cell must be next to every cell taken.
-    """
+    """Indices of n cells, cheapest first, each next to one already taken; None if too few
+    (see :func:`_grow`)."""
     if len(cells) < n:
         return None
-    d = np.linalg.norm(cells[:, None] - cells[None], axis=-1)
-    near = d <= checker.max_range - 1e-9
+    return _grow(_links(cells, checker), n, checker, lambda options: options[np.argmin(score[options])])
+
+
+def _links(cells: np.ndarray, checker) -> np.ndarray:
+    """(m, m) bool: the localization rule's edges between cells, within ``max_range`` (and
+    in sight when the rules ask for it)."""
+    near = np.linalg.norm(cells[:, None] - cells[None], axis=-1) <= checker.max_range - 1e-9
     if checker.line_of_sight:
         I, J = np.nonzero(np.triu(near, 1))
         clear = checker.sight_clear(shapely.linestrings(np.stack([cells[I], cells[J]], axis=1)))
         near[I[~clear], J[~clear]] = near[J[~clear], I[~clear]] = False
-    taken = [int(np.argmin(score))]
+    return near
+
+
+def _grow(near: np.ndarray, n: int, checker, take) -> np.ndarray | None:
+    """Indices of n cells, each ``take(options)`` of the free cells next to one taken (any
+    at first; for ``all``, next to every one taken), so the formation's graph is connected;
+    None where no cell is left to take."""
     every = checker.mode == "all"
-    linked = near[taken[0]].copy()
-    free = np.ones(len(cells), dtype=bool)
-    free[taken[0]] = False
+    free = np.ones(len(near), dtype=bool)
+    linked = np.ones(len(near), dtype=bool)
+    taken: list[int] = []
     while len(taken) < n:
         options = np.flatnonzero(free & linked)
         if options.size == 0:
             return None
-        k = int(options[np.argmin(score[options])])
+        k = int(take(options))
         taken.append(k)
         free[k] = False
-        linked = (linked & near[k]) if every else (linked | near[k])
+        linked = near[k] if len(taken) == 1 else (linked & near[k]) if every else (linked | near[k])
     return np.array(taken)
 
 
@@ -274,20 +282,9 @@ def _greedy_cover(cells: np.ndarray, score: np.ndarray, goal, footprint, n: int,
     j0 = np.clip(np.ceil((cells[:, 1] - h / 2 - gy0) / res - 0.5), 0, len(ry)).astype(int)
     j1 = np.clip(np.floor((cells[:, 1] + h / 2 - gy0) / res - 0.5) + 1, 0, len(ry)).astype(int)
     i1, j1 = np.maximum(i1, i0), np.maximum(j1, j0)
-    near = np.linalg.norm(cells[:, None] - cells[None], axis=-1) <= checker.max_range - 1e-9
-    if checker.line_of_sight:
-        I, J = np.nonzero(np.triu(near, 1))
-        clear = checker.sight_clear(shapely.linestrings(np.stack([cells[I], cells[J]], axis=1)))
-        near[I[~clear], J[~clear]] = near[J[~clear], I[~clear]] = False
-    every = checker.mode == "all"
     count = np.zeros_like(inside)
-    free = np.ones(len(cells), dtype=bool)
-    linked = np.ones(len(cells), dtype=bool)
-    taken: list[int] = []
-    while len(taken) < n:
-        options = np.flatnonzero(free & linked)
-        if options.size == 0:
-            return None
+
+    def take(options):
         # What each option adds, log2(2 + c) - log2(1 + c) over its block (an integral image).
         table = np.zeros((len(rx) + 1, len(ry) + 1))
         table[1:, 1:] = np.cumsum(np.cumsum(inside * (np.log2(2 + count) - np.log2(1 + count)), 0), 1)
@@ -295,11 +292,10 @@ def _greedy_cover(cells: np.ndarray, score: np.ndarray, goal, footprint, n: int,
         adds = table[b, e] - table[a, e] - table[b, c] + table[a, c]
         top = options[adds >= adds.max() - 1e-9 * (1 + adds.max())]
         k = int(top[np.argmin(score[top])])
-        taken.append(k)
-        free[k] = False
         count[i0[k]:i1[k], j0[k]:j1[k]] += 1
-        linked = near[k] if len(taken) == 1 else (linked & near[k]) if every else (linked | near[k])
-    return np.array(taken)
+        return k
+
+    return _grow(_links(cells, checker), n, checker, take)
 
 
 class _Routes:

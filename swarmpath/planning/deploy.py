@@ -201,18 +201,22 @@ def choose_end(scenario, checker, paths: ShortestPaths, power: int = 2) -> np.nd
         taken = grow_formation(cells, D.mean(axis=0), n, checker)
         if taken is None:
             continue
-        rows, cols = linear_sum_assignment(D[:, taken] ** power)
-        cost = D[rows, taken[cols]].sum()
-        if cost < best_cost:
-            end = cells[taken[cols]]
-            if checker.is_valid_config(end):
-                best, best_cost = end, cost
+        end, cost = _assigned(cells[taken], D[:, taken], power)
+        if cost < best_cost and checker.is_valid_config(end):
+            best, best_cost = end, cost
     if best is None:
         best = best_coverage_end(scenario, checker, paths, power)
     if best is None:
         raise SwarmpathError(f"{scenario.source}: deploy planner: the goal areas hold no connected formation of "
                              f"{n} disjoint footprints that keeps the rules, and no formation reaching them does")
     return best
+
+
+def _assigned(cells: np.ndarray, D: np.ndarray, power: int) -> tuple[np.ndarray, float]:
+    """The n cells as the formation, row i MAV i's place on the optimal assignment of the
+    shortest-path lengths ``D`` (n, n) to the ``power``, and its total length."""
+    rows, cols = linear_sum_assignment(D ** power)
+    return cells[cols], float(D[rows, cols].sum())
 
 
 def best_coverage_end(scenario, checker, paths: ShortestPaths, power: int = 2) -> np.ndarray | None:
@@ -242,10 +246,8 @@ def best_coverage_end(scenario, checker, paths: ShortestPaths, power: int = 2) -
         taken = _greedy_cover(cells[reach], D[:, reach].mean(axis=0), goal, (w, h), n, checker)
         if taken is None:
             continue
-        cells, D = cells[reach][taken], D[:, reach][:, taken]
-        rows, cols = linear_sum_assignment(D ** power)
-        end = cells[cols]
-        key = (-round(metrics.coverage_value(scenario, end, goal=goal), 9), D[rows, cols].sum())
+        end, cost = _assigned(cells[reach][taken], D[:, reach][:, taken], power)
+        key = (-round(metrics.coverage_value(scenario, end, goal=goal), 9), cost)
         if key[0] < 0 and (best_key is None or key < best_key) and checker.is_valid_config(end):
             best, best_key = end, key
     return best

@@ -19,7 +19,7 @@ where it found no path and the RRT planned instead counts as ``fallback`` (certi
 the RRT's path; with ``--plan-only``: the RRT reached), so the table shows how often the
 planner itself arrives.
 
-``--full`` runs ``pipeline.run`` and ``verify.report`` instead, lower bounds included:
+``--full`` runs ``pipeline.run`` and ``verification.report`` instead, lower bounds included:
 their visibility graph grows with the square of the obstacle corners, minutes on maps of
 many small obstacles, so the default leaves them out. ``--plan-only`` measures the
 planner alone (its reach rate), ``--scenario`` runs seeds of given scenario files.
@@ -135,16 +135,17 @@ def run_case(mapping: dict, seed: int, *, profiles=PROFILES, timeout_s: float = 
     """Plan, shortcut, minimise ``mapping`` with ``seed``, then time and certify each profile.
 
     The stages are the pipeline's (``plan_stage``, ``smooth_stages``, ``schedule``); with
-    ``full``, ``pipeline.run`` (which adds the lower bound) and ``verify.report`` instead;
+    ``full``, ``pipeline.run`` (which adds the lower bound) and ``verification.report`` instead;
     with ``plan_only`` the planner alone (one outcome, profile ``plan``). ``planner`` as
     ``run --planner``; certified cases where ``deploy`` fell back to the RRT are ``fallback``.
     """
     from swarmpath import metrics
     from swarmpath.geometry.feasibility import FeasibilityChecker
-    from swarmpath.pipeline import SmoothingConfig, plan_stage, run, smooth_stages
-    from swarmpath.scenario.io import Plan, scenario_from_mapping
+    from swarmpath.pipeline import SmoothingConfig, check_start, plan_stage, run, smooth_stages
+    from swarmpath.plan import Plan
+    from swarmpath.scenario.io import scenario_from_mapping
     from swarmpath.timing.schedule import schedule
-    from swarmpath.verify import report
+    from swarmpath.verification import report
 
     family = mapping["name"].rsplit("-", 1)[0]
     out = lambda profile, kind, message="", **kw: Outcome(family, seed, profile, kind, message, **kw)  # noqa: E731
@@ -154,7 +155,7 @@ def run_case(mapping: dict, seed: int, *, profiles=PROFILES, timeout_s: float = 
     try:
         t0 = time.perf_counter()
         try:
-            scenario = scenario_from_mapping(mapping, label=f"{mapping['name']}.yaml")
+            scenario = check_start(scenario_from_mapping(mapping, label=f"{mapping['name']}.yaml"))
             checker = FeasibilityChecker(scenario)
             if plan_only:
                 planned = plan_stage(scenario, checker, seed=seed, planner=planner)
@@ -210,7 +211,7 @@ def _mapping(source: str, seed: int, shape: dict) -> dict:
         return case_mapping(source, seed, **shape)
     source = source[len("file:"):]
     from swarmpath.scenario.io import resolve_scenario
-    from swarmpath.scenario.io import read_mapping
+    from swarmpath.files import read_mapping
 
     path = resolve_scenario(source)
     data = dict(read_mapping(path))

@@ -9,7 +9,7 @@ Run from the project root::
 Each seed is one whole ``swarmpath run`` pipeline (plan, shortcut, minimise; ``--routes``
 candidates, default 1 so that each row is one planner's). Prints a Markdown table per map
 and planner: median and largest ``length / lower_bound_ideal_end`` (the bound of every plan
-that ends with the ideal coverage value, FORMATS.md), median ``length / lower_bound`` (the
+that ends with the ideal coverage value, docs/formats.md), median ``length / lower_bound`` (the
 plan's own end), coverage value over its ideal (median, least), seeds whose end is ideal,
 and the median wall-clock and CPU time of the whole run, s (on a shared machine the CPU
 time is the steadier figure). The issue's targets are printed beside:

@@ -61,7 +61,8 @@ def measure(n: int, seed: int, planner: str = "rrt") -> dict:
     """One size, in this process: the stages' times and the final path's figures."""
     from swarmpath import metrics
     from swarmpath.pipeline import planning_checker, run
-    from swarmpath.scenario.io import Plan, load_scenario, scenario_from_mapping
+    from swarmpath.plan import Plan
+    from swarmpath.scenario.io import load_scenario, scenario_from_mapping
     from swarmpath.timing.schedule import RUN_COMPARED, schedule
 
     scenario = load_scenario(FILES[n]) if n in FILES else scenario_from_mapping(fields_mapping(n))

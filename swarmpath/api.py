@@ -1,6 +1,6 @@
-"""The Python API: the command line's stages as functions (docs/api.md).
+"""The Python API, the one place the stages are put together (docs/api.md).
 
-Each wraps the stage the command calls and returns its result type::
+The command line, the experiments and the benchmarks are its clients::
 
     import swarmpath
 
@@ -10,7 +10,9 @@ Each wraps the stage the command calls and returns its result type::
     report = swarmpath.verify(scenario, timed)       # dict, as ``swarmpath verify --json``
     swarmpath.save_plan("plan.json", timed.plan)
 
-``import swarmpath`` imports none of this until a name is used (``swarmpath.__getattr__``).
+Errors name the API's arguments (``routes``, ``profile``) and the scenario's keys; the
+command line maps the arguments to its flags. ``import swarmpath`` imports none of this
+until a name is used (``swarmpath.__getattr__``).
 """
 
 from __future__ import annotations
@@ -23,10 +25,14 @@ from typing import Any, Union
 import numpy as np
 
 from swarmpath.errors import SwarmpathError
-from swarmpath.pipeline import RunResult, SmoothingConfig, planning_checker
-from swarmpath.scenario.io import MAX_SAMPLE_DT, Plan
+from swarmpath.pipeline import Progress, RunResult, SmoothingConfig, check_start, planning_checker
+from swarmpath.plan import MAX_SAMPLE_DT, Plan, load_plan, save_plan
 from swarmpath.scenario.model import Scenario
 from swarmpath.timing.parametrise import TimingResult
+from swarmpath.timing.profiles import PROFILES
+
+__all__ = ["load_scenario", "scenario_to_mapping", "load_plan", "save_plan", "run", "time", "verify", "simulate",
+           "view", "export_plan", "trajectory", "TimedPlan", "SimulationResult", "PlanLike"]
 
 
 @dataclass(frozen=True)
@@ -34,8 +40,8 @@ class TimedPlan:
     """What :func:`time` returns: ``plan``, the timed plan (``times``, ``pieces``,
     ``samples``, ``meta.timing``; save it with :func:`save_plan`); ``timing``, the timing
     stage's :class:`~swarmpath.timing.parametrise.TimingResult` (``timing.path`` is the
-    :class:`~swarmpath.timing.trajectory.TimedPath`); ``durations``, every profile's
-    mission duration, s."""
+    :class:`~swarmpath.timing.trajectory.TimedPath`); ``durations``, the mission duration
+    of the profile and of those compared, s."""
 
     plan: Plan
     timing: TimingResult
@@ -57,7 +63,11 @@ PlanLike = Union[Plan, TimedPlan, RunResult, np.ndarray]
 
 def load_scenario(source: str | os.PathLike | Mapping) -> Scenario:
     """A scenario from a YAML or JSON file, a bundled scenario's name (``"corridor"``), or a
-    mapping with the file's structure (FORMATS.md).
+    mapping with the file's structure (docs/formats.md, :func:`scenario_to_mapping`); its start
+    configuration judged feasible by the checker.
+
+    A file of the name wins over a bundled scenario; a folder of the name does not (it is no
+    scenario file).
 
     Raises
     ------
@@ -67,13 +77,28 @@ def load_scenario(source: str | os.PathLike | Mapping) -> Scenario:
     from swarmpath.scenario import io
 
     if isinstance(source, Mapping):
-        return io.scenario_from_mapping(source)
-    return io.load_scenario(io.resolve_scenario(os.fspath(source)))
+        scenario = io.scenario_from_mapping(source)
+    else:
+        scenario = io.load_scenario(io.resolve_scenario(os.fspath(source)))
+    return check_start(scenario)
+
+
+def scenario_to_mapping(scenario: Scenario) -> dict:
+    """The mapping of a scenario's file (docs/formats.md), to edit and load again with
+    :func:`load_scenario`, which validates it on the way back::
+
+        data = swarmpath.scenario_to_mapping(swarmpath.load_scenario("forest"))
+        data["team"]["mav_radius"] = 0.05
+        scenario = swarmpath.load_scenario(data)
+    """
+    from swarmpath.scenario.io import scenario_to_mapping as to_mapping
+
+    return to_mapping(scenario)
 
 
 def run(scenario: Scenario, *, seed: int = 0, planner: Mapping | None = None,
         smoothing: SmoothingConfig = SmoothingConfig(), planner_name: str = "auto",
-        routes: int | None = None) -> RunResult:
+        routes: int | None = None, progress: Progress | None = None) -> RunResult:
     """Plan, shortcut and minimise, as ``swarmpath run`` (keeping the safety margins).
 
     Parameters
@@ -81,54 +106,64 @@ def run(scenario: Scenario, *, seed: int = 0, planner: Mapping | None = None,
     scenario : Scenario
     seed : the planner's seed (the shortcut stage draws from ``seed + 1``)
     planner : overrides of the scenario's ``planner:`` section (step, branching, iterations, ...)
-    smoothing : :class:`~swarmpath.pipeline.SmoothingConfig` (min_points, shortcut_iterations, optimizer)
-    planner_name : ``auto``, ``rrt`` or ``deploy`` (``--planner``)
-    routes : candidate routes (``--routes``; ``None``: by the team's size)
+    smoothing : :class:`~swarmpath.pipeline.SmoothingConfig` (min_points, shortcut_iterations,
+        optimizer, fixed_end)
+    planner_name : ``auto``, ``rrt`` or ``deploy``
+    routes : candidate routes (``None``: chosen with the planner)
+    progress : called with each :class:`~swarmpath.pipeline.Stage` as it ends and its route's index
 
     Returns
     -------
     RunResult
         ``stages`` (raw, shortcut, minimised; each ``W`` (r, n, 2) m, length, time_s),
-        ``final``, ``lower_bound`` m, ``tree``.
+        ``final``, ``lower_bound`` m, ``lower_bound_ideal_end`` m, ``tree``, ``scenario``
+        (the problem solved, its margins the ones kept), ``options``.
     """
     from swarmpath import pipeline
 
     return pipeline.run(scenario, seed=seed, planner_options=dict(planner or {}), smoothing=smoothing,
-                        checker=planning_checker(scenario), planner=planner_name, routes=routes)
+                        checker=planning_checker(scenario), planner=planner_name, routes=routes, progress=progress)
 
 
 def time(scenario: Scenario, plan: PlanLike, *, profile: str = "smooth", dt: float = MAX_SAMPLE_DT,
-         with_margins: bool = False) -> TimedPlan:
+         with_margins: bool | None = None, compare: tuple[str, ...] = PROFILES) -> TimedPlan:
     """Time a plan, as ``swarmpath time``: fill ``times``, ``pieces`` and ``samples``.
 
     Parameters
     ----------
-    plan : a Plan, a RunResult (its final path), a TimedPlan, or waypoints (r, n, 2) m
-    profile : 'constant' | 'stop' | 'smooth' | 'blend' (:mod:`swarmpath.timing.parametrise`)
+    plan : a Plan, a RunResult (its final path; the plan's ``meta`` records the run), a
+        TimedPlan, or waypoints (r, n, 2) m
+    profile : one of :data:`swarmpath.timing.profiles.PROFILES`
     dt : sample spacing, s (at most 0.05)
-    with_margins : certify with the rules tightened by the safety margins (what ``swarmpath
-        run`` times with) instead of the rules as written
+    with_margins : certify with the rules tightened by the safety margins instead of the
+        rules as written; ``None``: a RunResult's own margins (what ``swarmpath run`` times
+        with), else the rules as written
+    compare : the profiles whose durations are computed beside (``durations``)
 
     Raises
     ------
     SwarmpathError
-        for a bad ``dt``, or waypoints that are infeasible.
+        for a bad ``profile`` or ``dt``, or waypoints that are infeasible.
     """
     from swarmpath.geometry.feasibility import FeasibilityChecker
     from swarmpath.timing.schedule import schedule
 
+    if with_margins is None:
+        with_margins = isinstance(plan, RunResult)
+    if isinstance(plan, RunResult) and plan.scenario is not None:
+        scenario = plan.scenario
     checker = planning_checker(scenario) if with_margins else FeasibilityChecker(scenario)
-    timed, timing, durations = schedule(_plan(scenario, plan), checker, profile=profile, dt=dt)
+    timed, timing, durations = schedule(_plan(scenario, plan), checker, profile=profile, dt=dt, compare=compare)
     return TimedPlan(plan=timed, timing=timing, durations=durations)
 
 
 def verify(scenario: Scenario, plan: PlanLike, *, with_margins: bool = False) -> dict:
     """Judge a plan exactly and compute its metrics, as ``swarmpath verify --json``.
 
-    Returns the report of :func:`swarmpath.verify.report`: ``feasible``, ``violations``,
-    ``length``, ``lower_bound``, ``clearance``, ``coverage``, ... (FORMATS.md).
+    Returns the report of :func:`swarmpath.verification.report`: ``feasible``,
+    ``violations``, ``length``, ``lower_bound``, ``clearance``, ``coverage``, ... (docs/formats.md).
     """
-    from swarmpath.verify import report
+    from swarmpath.verification import report
 
     return report(scenario, _plan(scenario, plan), with_margins=with_margins)
 
@@ -144,7 +179,8 @@ def simulate(scenario: Scenario, plan: PlanLike, *, vehicle: str = "crazyflie", 
     vehicle : 'crazyflie' | 'hummingbird'
     disturbance : :class:`~swarmpath.simulation.Disturbance` (default calm air, exact hardware)
     seed : seeds the start offsets and mass errors
-    options : passed to :func:`swarmpath.simulation.simulate_team` (dt, t_extra, engine, workers)
+    options : passed to :func:`swarmpath.simulation.simulate_team` (dt, t_extra, engine,
+        workers, controller)
 
     Raises
     ------
@@ -155,46 +191,48 @@ def simulate(scenario: Scenario, plan: PlanLike, *, vehicle: str = "crazyflie", 
     from swarmpath.simulation import judge, simulate_team
 
     checker = FeasibilityChecker(scenario)
-    if profile is not None:
-        plan = time(scenario, plan, profile=profile)
-    path, _ = _trajectory(scenario, plan)
+    path, _ = trajectory(scenario, plan, profile=profile)
     flight = simulate_team(scenario, path, vehicle=vehicle, disturbance=disturbance,
                            rng=np.random.default_rng(seed), **options)
     return SimulationResult(flight=flight, report=judge(flight, checker, scenario))
 
 
-def view(scenario: Scenario, plan: PlanLike, out: str | os.PathLike, *, flight=None, dt: float = 0.05):
+def view(scenario: Scenario, plan: PlanLike, out: str | os.PathLike, *, flight=None, dt: float = 0.05,
+         profile: str | None = None):
     """Write the replay page of a plan (and a :class:`~swarmpath.simulation.Flight` of it),
     as ``swarmpath view``; returns its path."""
     from swarmpath.replay.frames import make_replay
     from swarmpath.replay.html import write_page
 
-    path, profile = _trajectory(scenario, plan)
-    return write_page(make_replay(scenario, path, flight=flight, dt=dt, meta={"profile": profile}), out)
+    path, shown = trajectory(scenario, plan, profile=profile)
+    meta = {"profile": shown, **({"vehicle": flight.meta.get("vehicle")} if flight is not None else {})}
+    return write_page(make_replay(scenario, path, flight=flight, dt=dt, meta=meta), out)
 
 
 def export_plan(scenario: Scenario, plan: PlanLike, out: str | os.PathLike, *, format: str, flight=None,
-                dt: float | None = None) -> list:
+                dt: float | None = None, profile: str | None = None) -> list:
     """Export a plan as ``swarmpath export --format FORMAT`` (csv, mrs, crazyswarm, mcap)
     into the folder ``out``; returns the files written."""
     from pathlib import Path
 
     from swarmpath.export import export as export_files
 
-    path, _ = _trajectory(scenario, plan)
+    path, _ = trajectory(scenario, plan, profile=profile)
     return export_files(path, format, Path(out), altitude=scenario.motion.altitude, dt=dt, scenario=scenario,
                         flight=flight)
 
 
-def _trajectory(scenario: Scenario, plan: PlanLike):
-    """The TimedPath of a plan (its pieces, else timed with smooth) and its profile."""
+def trajectory(scenario: Scenario, plan: PlanLike, *, profile: str | None = None):
+    """``(path, profile)``: the :class:`~swarmpath.timing.trajectory.TimedPath` a plan flies
+    (its own pieces, what ``verify`` certified; or the waypoints timed with ``profile``, by
+    default the plan's ``meta.timing`` profile, else smooth) and that profile's name."""
     from swarmpath.export import plan_trajectory
     from swarmpath.geometry.feasibility import FeasibilityChecker
 
     timed = _plan(scenario, plan)
-    if timed.pieces is None:
-        timed = time(scenario, timed).plan
-    return plan_trajectory(timed, FeasibilityChecker(scenario))
+    if timed.pieces is None and profile is None:
+        timed = time(scenario, plan).plan
+    return plan_trajectory(timed, FeasibilityChecker(scenario), profile=profile)
 
 
 def _plan(scenario: Scenario, plan: PlanLike) -> Plan:
@@ -202,11 +240,13 @@ def _plan(scenario: Scenario, plan: PlanLike) -> Plan:
     if isinstance(plan, TimedPlan):
         return plan.plan
     if isinstance(plan, Plan):
+        if plan.scenario != scenario.name:
+            raise SwarmpathError(f"plan is of scenario '{plan.scenario}', not '{scenario.name}'", key="plan")
         return plan
     if isinstance(plan, RunResult):
-        W = plan.final.W
-    else:
-        W = np.asarray(plan, dtype=float)
+        return Plan(scenario=scenario.name, waypoints=plan.final.W, meta=plan.meta())
+    W = np.asarray(plan, dtype=float)
     if W.ndim != 3 or W.shape[1:] != (scenario.n, 2):
-        raise SwarmpathError(f"waypoints must have shape (r, {scenario.n}, 2) for {scenario.name} (got {W.shape})")
+        raise SwarmpathError(f"plan: waypoints must have shape (r, {scenario.n}, 2) for {scenario.name} "
+                             f"(got {W.shape})", key="plan")
     return Plan(scenario=scenario.name, waypoints=W)

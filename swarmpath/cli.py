@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import re
 import sys
 from pathlib import Path
 
@@ -18,10 +19,23 @@ from swarmpath.scenario.io import resolve_scenario
 from swarmpath.scenario.model import SAFETY_KEYS
 
 
-def _verify(args: argparse.Namespace) -> int:
-    from swarmpath.verify import verify_plan
+def _scenario(name: str):
+    """``api.load_scenario`` of a command's SCENARIO argument; says when a folder of that
+    name was passed over for the bundled scenario."""
+    from swarmpath import api
+    from swarmpath.scenario.io import is_shadowed_name
 
-    report = verify_plan(resolve_scenario(args.scenario), Path(args.plan), with_margins=args.with_margins)
+    if is_shadowed_name(name):
+        print(f"swarmpath: {name}: using the bundled scenario '{name}' ({name}/ here is a folder, not a scenario "
+              "file; give ./FILE.yaml for a file)", file=sys.stderr)
+    return api.load_scenario(name)
+
+
+def _verify(args: argparse.Namespace) -> int:
+    from swarmpath import api
+
+    scenario = _scenario(args.scenario)
+    report = api.verify(scenario, api.load_plan(args.plan, scenario), with_margins=args.with_margins)
     if args.json:
         print(json.dumps(report))
     else:
@@ -30,65 +44,58 @@ def _verify(args: argparse.Namespace) -> int:
 
 
 def _run(args: argparse.Namespace) -> int:
+    import io
+
     import numpy as np
 
-    from swarmpath import __version__, metrics
-    from swarmpath.pipeline import SmoothingConfig, planning_checker, run, summary_table
-    from swarmpath.scenario.io import Plan, load_scenario, save_plan, with_safety, write_atomic
-    from swarmpath.timing.schedule import RUN_COMPARED, schedule
+    from swarmpath import api
+    from swarmpath.files import check_folder, staged_folder, write_atomic
+    from swarmpath.pipeline import SmoothingConfig, summary_table
+    from swarmpath.scenario.io import with_safety
+    from swarmpath.timing.schedule import RUN_COMPARED
 
-    scenario = with_safety(load_scenario(resolve_scenario(args.scenario)),
+    scenario = with_safety(_scenario(args.scenario),
                            {k: getattr(args, k) for k in SAFETY_KEYS if getattr(args, k) is not None})
-    out = Path(args.out)
-    _make_folder(out)
+    check_folder(args.out)
     smoothing = SmoothingConfig(min_points=args.min_points, shortcut_iterations=args.shortcut_iterations,
                                 optimizer=args.optimizer, fixed_end=args.fixed_end)
     planner_options = {k: getattr(args, k) for k in PLANNER_OPTIONS}
-    checker = planning_checker(scenario)  # the rules tightened by the safety margins
-    result = run(scenario, seed=args.seed, planner_options=planner_options, smoothing=smoothing, checker=checker,
-                 planner=args.planner, routes=args.routes)
+    result = api.run(scenario, seed=args.seed, planner=planner_options, smoothing=smoothing,
+                     planner_name=args.planner, routes=args.routes, progress=_stage_progress)
+    timed = api.time(scenario, result, profile=args.profile, compare=RUN_COMPARED)
+    plan, timing, durations = timed.plan, timed.timing, timed.durations
+    plan.meta["tree_file"] = "tree.npz"
     final = result.final.W
-    stages = {s.name: {"configurations": s.configurations, "length": s.length, "time_s": s.time_s, **s.info}
-              for s in result.stages}
-    meta = {
-        "swarmpath": __version__,
-        "seed": args.seed,
-        "planner": {k: v for k, v in planner_options.items() if v is not None},
-        "smoothing": {"min_points": smoothing.min_points, "shortcut_iterations": smoothing.shortcut_iterations,
-                      "optimizer": smoothing.optimizer},
-        "stages": stages,
-        "safety": {k: getattr(scenario.safety, k) for k in SAFETY_KEYS},
-        "lower_bound": result.lower_bound,
-        "lower_bound_ideal_end": result.lower_bound_ideal_end,
-        "coverage": metrics.coverage(scenario, final[-1]),
-        "coverage_value": metrics.coverage_value(scenario, final[-1]),
-        "raw_path": result.stage("raw").W,
-        "shortcut_path": result.stage("shortcut").W,
-        "tree_file": "tree.npz",
-    }
-    plan = Plan(scenario=scenario.name, waypoints=final, meta=meta)
-    plan, timing, durations = schedule(plan, checker, profile=args.profile, compare=RUN_COMPARED)
-    save_plan(out / "plan.json", plan)
-    nodes, parent = result.tree
-    import io
+    with staged_folder(args.out) as stage:
+        api.save_plan(stage / "plan.json", plan)
+        nodes, parent = result.tree
+        buf = io.BytesIO()
+        np.savez_compressed(buf, nodes=nodes, parent=parent)
+        write_atomic(stage / "tree.npz", buf.getvalue())
+        figure = None
+        if not args.no_figure:
+            from swarmpath.plots.paths import plan_figure
 
-    buf = io.BytesIO()
-    np.savez_compressed(buf, nodes=nodes, parent=parent)
-    write_atomic(out / "tree.npz", buf.getvalue())
+            figure = plan_figure(scenario, stage / "plan.png", final=final, raw=result.stage("raw").W,
+                                 shortcut=result.stage("shortcut").W, tree=result.tree if args.tree else None,
+                                 title=f"{scenario.name}: {scenario.n} MAVs, seed {args.seed}")
+    out = Path(args.out)
     print(summary_table(result))
     fallback = plan.meta["timing"].get("fallback")
-    timed = f"{args.profile} timing" if not fallback else f"{args.profile} timing refused, {fallback} instead:"
-    print(f"coverage {meta['coverage']:.3f}, coverage value {meta['coverage_value']:.3f} m^2; "
-          f"{timed} {timing.duration:.2f} s (stop {durations['stop']:.2f} s, blend {durations['blend']:.2f} s)")
+    timed_text = f"{args.profile} timing" if not fallback else f"{args.profile} timing refused, {fallback} instead:"
+    print(f"coverage {plan.meta['coverage']:.3f}, coverage value {plan.meta['coverage_value']:.3f} m^2; "
+          f"{timed_text} {timing.duration:.2f} s (stop {durations['stop']:.2f} s, blend {durations['blend']:.2f} s)")
     print(f"wrote {out / 'plan.json'}")
-    if not args.no_figure:
-        from swarmpath.plots.paths import plan_figure
-
-        file = plan_figure(scenario, out / "plan.png", final=final, raw=result.stage("raw").W,
-                           shortcut=result.stage("shortcut").W, tree=result.tree if args.tree else None,
-                           title=f"{scenario.name}: {scenario.n} MAVs, seed {args.seed}")
-        print(f"wrote {file}")
+    if figure is not None:
+        print(f"wrote {out / Path(figure).name}")
     return 0
+
+
+def _stage_progress(stage, route: int) -> None:
+    """One line on stderr as each stage of ``run`` ends (the summary table follows on stdout)."""
+    planner = f" ({stage.info['planner']}, seed {stage.info['seed']})" if stage.name == "raw" else ""
+    print(f"  route {route + 1} {stage.name:9s}{planner}: {stage.configurations} configurations, "
+          f"{stage.length:.2f} m, {stage.time_s:.2f} s", file=sys.stderr, flush=True)
 
 
 def _experiment(args: argparse.Namespace) -> int:
@@ -116,12 +123,10 @@ def _experiment(args: argparse.Namespace) -> int:
 
 def _scenario_texts(names: list[str]) -> list[tuple[str, str]]:
     """(label, file text) of each scenario, validated here so errors name the file."""
-    from swarmpath.scenario.io import load_scenario
-
     out = []
     for name in names:
+        _scenario(name)
         path = resolve_scenario(name)
-        load_scenario(path)
         out.append((str(path), path.read_text(encoding="utf-8")))
     return out
 
@@ -177,8 +182,9 @@ def _robust(args: argparse.Namespace) -> int:
                controller=args.controller, profile=args.profile, seed=args.seed, calibration=args.calibration,
                max_flights=args.max_flights, rounds=args.rounds, factor=args.factor, allowance=args.allowance,
                max_length_cost=args.max_length_cost, chunk=args.chunk, planner_options=planner_options)
-    out = Path(args.out)
-    _make_folder(out)
+    from swarmpath.files import make_folder
+
+    out = make_folder(args.out)
     with open_store(args.db or out / "robust.sqlite") as store:
         executor = make_executor(workers=args.workers, scheduler=args.scheduler)
         try:
@@ -203,10 +209,10 @@ def _robust(args: argparse.Namespace) -> int:
 def _report(args: argparse.Namespace) -> int:
     from swarmpath.experiments.report import reliability_summary, summary, write_report
     from swarmpath.experiments.store import open_store
+    from swarmpath.files import make_folder
 
-    out = Path(args.out)
-    _make_folder(out)
     with open_store(args.db, must_exist=True) as store:
+        out = make_folder(args.out)
         files = write_report(store, out, trajectory=args.trajectory)
         tables = [summary(store), reliability_summary(store)]
         if args.html:
@@ -231,28 +237,32 @@ def _pair(text: str) -> tuple[float, float]:
 
 
 def _simulate(args: argparse.Namespace) -> int:
-    from swarmpath.simulation import Disturbance, fly, judge, load_flight
-    from swarmpath.plots.flight import flight_figures
+    import numpy as np
 
-    scenario, plan, checker = _load_feasible(args)
-    out = Path(args.out)
-    _make_folder(out)
+    from swarmpath import api
+    from swarmpath.files import check_folder, staged_folder
+    from swarmpath.plots.flight import flight_figures
+    from swarmpath.simulation import Disturbance, save_flight, summarise
+
+    scenario, plan = _load_feasible(args)
+    check_folder(args.out)
     disturbance = Disturbance(wind=args.wind, gust=args.gust, gust_frequency=args.gust_frequency,
                               gust_spread=args.gust_spread, start_offset=args.start_offset,
                               mass_error=args.mass_error, mass_spread=args.mass_spread)
     if args.level is not None:
-        import numpy as np
-
         if disturbance != Disturbance():
             raise SwarmpathError("give --level or the disturbance fields (--wind, --gust, ...), not both")
         disturbance = Disturbance.draw_level(np.random.default_rng([args.seed, 1]), args.level)
-    profile = args.profile or plan.meta.get("timing", {}).get("profile", "smooth")
-    import os
-
     # Per-MAV stepping splits the team over processes: a 3-MAV minute flies in about 7 s on 2 cores.
     workers = args.workers or min(os.cpu_count() or 1, scenario.n)
-    result = fly(scenario, plan.waypoints, profile=profile, vehicle=args.vehicle, disturbance=disturbance,
-                 seed=args.seed, engine=args.engine, workers=workers, out=out, controller=args.controller)
+    sim = api.simulate(scenario, plan, vehicle=args.vehicle, disturbance=disturbance, seed=args.seed,
+                       profile=args.profile, engine=args.engine, workers=workers, controller=args.controller)
+    flight, report = sim.flight, sim.report
+    profile = flight.meta.get("profile") or args.profile or plan.meta.get("timing", {}).get("profile", "pieces")
+    result = summarise(report, flight, scenario, profile=profile, seed=args.seed)
+    with staged_folder(args.out) as stage:
+        save_flight(stage, flight, result)
+        figures = flight_figures(flight, scenario, stage, report=report, animate=not args.no_animation)
     state = "no violation" if result["feasible"] else f"{result['n_violations']} violations"
     air = f"{args.level} level" if args.level else ("calm air" if disturbance.is_calm else "wind")
     print(f"{scenario.name}: {args.vehicle}, {profile} profile, {args.controller} controller, {air}, "
@@ -267,20 +277,19 @@ def _simulate(args: argparse.Namespace) -> int:
     print(f"  tracking error  max per MAV [m]: {errors}")
     for v in result["violations"][:10]:
         print(f"  - {v['text']}")
-    flight = load_flight(out)
-    for f in flight_figures(flight, scenario, out, report=judge(flight, checker), animate=not args.no_animation):
-        print(f"wrote {f}")
+    for f in ["flight.npz", "flight.json", *(Path(f).name for f in figures)]:
+        print(f"wrote {Path(args.out) / f}")
     return 0 if result["feasible"] else 1
 
 
 def _plot(args: argparse.Namespace) -> int:
     import numpy as np
 
+    from swarmpath import api
     from swarmpath.plots.paths import plan_figure
-    from swarmpath.scenario.io import load_plan, load_scenario
 
-    scenario = load_scenario(resolve_scenario(args.scenario))
-    plan = load_plan(args.plan, scenario)
+    scenario = _scenario(args.scenario)
+    plan = api.load_plan(args.plan, scenario)
     tree = None
     if args.tree:
         tree_file = Path(args.plan).parent / plan.meta.get("tree_file", "tree.npz")
@@ -296,59 +305,46 @@ def _plot(args: argparse.Namespace) -> int:
     return 0
 
 
-def _make_folder(path: Path) -> None:
-    try:
-        path.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise SwarmpathError(f"{path}: cannot create the output folder ({exc.strerror})") from None
-
-
 PLANNER_OPTIONS = ("step", "branching", "heading_spread", "iterations", "coverage_start", "goal_bias")
 
 
 def _time(args: argparse.Namespace) -> int:
-    from swarmpath.scenario.io import save_plan
-    from swarmpath.timing.schedule import schedule
+    from swarmpath import api
 
-    scenario, plan, checker = _load_feasible(args)
-    timed, result, durations = schedule(plan, checker, profile=args.profile, dt=args.dt)
+    scenario, plan = _load_feasible(args)
+    timed = api.time(scenario, plan, profile=args.profile, dt=args.dt)
     out = Path(args.out or args.plan)
-    save_plan(out, timed)
-    print(format_durations(scenario.name, durations, args.profile))
-    print(f"wrote {out} ({len(timed.samples_t)} samples, {args.dt:g} s apart)")
+    api.save_plan(out, timed.plan)
+    print(format_durations(scenario.name, timed.durations, args.profile))
+    print(f"wrote {out} ({len(timed.plan.samples_t)} samples, {args.dt:g} s apart)")
     if args.figures:
+        from swarmpath.files import make_folder
         from swarmpath.plots.timing import timing_figures
 
-        Path(args.figures).mkdir(parents=True, exist_ok=True)
-        for f in timing_figures(result.path, scenario, Path(args.figures), label=args.profile):
+        for f in timing_figures(timed.timing.path, scenario, make_folder(args.figures), label=args.profile):
             print(f"wrote {f}")
     return 0
 
 
 def _export(args: argparse.Namespace) -> int:
-    from swarmpath.export import export, plan_trajectory
+    from swarmpath import api
 
-    scenario, plan, checker = _load_feasible(args)
-    path, profile = plan_trajectory(plan, checker, profile=args.profile)
+    scenario, plan = _load_feasible(args)
     flight = _load_flight_arg(args)
-    files = export(path, args.format, Path(args.out), altitude=scenario.motion.altitude, dt=args.dt,
-                   scenario=scenario, flight=flight)
+    path, profile = api.trajectory(scenario, plan, profile=args.profile)
+    files = api.export_plan(scenario, plan, args.out, format=args.format, flight=flight, dt=args.dt,
+                            profile=args.profile)
     print(f"{scenario.name}: {profile} profile, {path.duration:.2f} s; wrote {len(files)} {args.format} "
           f"file{'s' if len(files) > 1 else ''} to {args.out}")
     return 0
 
 
 def _view(args: argparse.Namespace) -> int:
-    from swarmpath.export import plan_trajectory
-    from swarmpath.replay.frames import make_replay
-    from swarmpath.replay.html import write_page
+    from swarmpath import api
 
-    scenario, plan, checker = _load_feasible(args)
-    path, profile = plan_trajectory(plan, checker, profile=args.profile)
+    scenario, plan = _load_feasible(args)
     flight = _load_flight_arg(args)
-    meta = {"profile": profile, **({"vehicle": flight.meta.get("vehicle")} if flight is not None else {})}
-    replay = make_replay(scenario, path, flight=flight, dt=args.dt, meta=meta)
-    print(f"wrote {write_page(replay, Path(args.out))}")
+    print(f"wrote {api.view(scenario, plan, Path(args.out), flight=flight, dt=args.dt, profile=args.profile)}")
     return 0
 
 
@@ -362,17 +358,16 @@ def _load_flight_arg(args: argparse.Namespace):
 
 
 def _load_feasible(args: argparse.Namespace):
-    """Scenario, plan and checker from ``args.scenario`` and ``args.plan``; the plan must be feasible."""
+    """Scenario and plan from ``args.scenario`` and ``args.plan``; the plan's waypoints must be feasible."""
+    from swarmpath import api
     from swarmpath.geometry.feasibility import FeasibilityChecker
-    from swarmpath.scenario.io import load_plan, load_scenario
 
-    scenario = load_scenario(resolve_scenario(args.scenario))
-    plan = load_plan(args.plan, scenario)
-    checker = FeasibilityChecker(scenario)
-    found = checker.violations(plan.waypoints)
+    scenario = _scenario(args.scenario)
+    plan = api.load_plan(args.plan, scenario)
+    found = FeasibilityChecker(scenario).violations(plan.waypoints)
     if found:
         raise SwarmpathError(f"{args.plan}: the waypoint path is infeasible ({found[0]}); nothing timed")
-    return scenario, plan, checker
+    return scenario, plan
 
 
 def format_durations(name: str, durations: dict, chosen: str) -> str:
@@ -595,7 +590,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="judge the rules tightened by the scenario's safety margins (what run plans with)")
     p.set_defaults(func=_verify)
 
-    p = sub.add_parser("time", help="time a plan: fill its times and samples (FORMATS.md)")
+    p = sub.add_parser("time", help="time a plan: fill its times and samples (docs/formats.md)")
     _scenario_and_plan(p, "plan file; rewritten in place unless --out is given")
     p.add_argument("--profile", choices=PROFILES, default="smooth",
                    help="constant (thesis baseline), stop (time-optimal rest to rest), smooth "
@@ -626,13 +621,27 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+#: API arguments whose flag is not ``--`` and the name with dashes for underscores.
+FLAGS = {"planner_name": "--planner"}
+
+
+def error_text(exc: SwarmpathError) -> str:
+    """The message of an error, the API argument it names (``exc.key``) put as its flag:
+    stage code names keys, only the command line knows flags."""
+    text = str(exc)
+    for key in exc.keys:
+        flag = FLAGS.get(key, "--" + key.replace("_", "-"))
+        text = re.sub(rf"(?<![\w.-]){re.escape(key)}(?![\w-])", flag, text, count=1)
+    return text
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
         return args.func(args)
     except SwarmpathError as exc:
-        print(f"swarmpath: error: {exc}", file=sys.stderr)
+        print(f"swarmpath: error: {error_text(exc)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("swarmpath: interrupted", file=sys.stderr)

@@ -20,7 +20,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from swarmpath.errors import SwarmpathError
-from swarmpath.scenario.io import write_atomic
+from swarmpath.files import write_atomic
 
 if TYPE_CHECKING:  # annotations only: the command line imports FORMATS at every start, without SciPy
     from swarmpath.timing.trajectory import TimedPath
@@ -36,13 +36,13 @@ def export(path: TimedPath, fmt: str, out_dir: Path, *, altitude: float, dt: flo
     """Write one file per MAV into ``out_dir`` (created), or for ``mcap`` one file of the
     whole team (needs ``scenario``; ``flight`` adds the flown team); returns the files written."""
     if fmt not in FORMATS:
-        raise SwarmpathError(f"--format must be one of {', '.join(FORMATS)} (got {fmt!r})")
+        raise SwarmpathError(f"format must be one of {', '.join(FORMATS)} (got {fmt!r})", key="format")
     if dt is not None and not dt > 0:
-        raise SwarmpathError(f"--dt must be > 0 (got {dt:g})")
+        raise SwarmpathError(f"dt must be > 0 (got {dt:g})", key="dt")
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     if fmt != "mcap" and flight is not None:
-        raise SwarmpathError("--flight goes with --format mcap only")
+        raise SwarmpathError("flight goes with format mcap only", key=("flight", "format"))
     if fmt == "mcap":
         from swarmpath.replay.frames import make_replay
         from swarmpath.replay.mcap import write_mcap

@@ -1,4 +1,4 @@
-"""Plan metrics exactly as FORMATS.md defines them: length, lower bounds, margins, coverage.
+"""Plan metrics exactly as docs/formats.md defines them: length, lower bounds, margins, coverage.
 
 Metrics are measurements, not verdicts: the feasibility checker alone decides rules 1 to 4;
 the margins here say by how much a plan keeps them (>= 0, up to the slack, when feasible).
@@ -154,7 +154,7 @@ def erode_by_box(region: shapely.Geometry, hw: float, hh: float) -> shapely.Geom
 
 
 def ideal_centres(scenario: Scenario, space: shapely.Geometry) -> shapely.Geometry:
-    """C of FORMATS.md: free centres (in ``space``) whose footprint lies inside the goal union.
+    """C of docs/formats.md: free centres (in ``space``) whose footprint lies inside the goal union.
 
     The footprint is shrunk by the slack on each side, so C holds every centre within
     the slack of the exact set (and a goal exactly one footprint wide keeps its centre):

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field, replace
+from typing import Any, Callable, Mapping
 
 import numpy as np
 
@@ -16,7 +17,7 @@ from swarmpath import metrics
 from swarmpath.errors import SwarmpathError
 from swarmpath.geometry.feasibility import FeasibilityChecker
 from swarmpath.geometry.visibility import ShortestPaths
-from swarmpath.scenario.model import Scenario
+from swarmpath.scenario.model import SAFETY_KEYS, Scenario
 
 
 #: Rounds of moving the free end and minimising again, at most (each usually gains less).
@@ -45,11 +46,12 @@ class SmoothingConfig:
 
     def __post_init__(self):
         if self.min_points < 2:
-            raise SwarmpathError(f"--min-points must be >= 2 (got {self.min_points})")
+            raise SwarmpathError(f"min_points must be >= 2 (got {self.min_points})", key="min_points")
         if self.shortcut_iterations < 0:
-            raise SwarmpathError(f"--shortcut-iterations must be >= 0 (got {self.shortcut_iterations})")
+            raise SwarmpathError(f"shortcut_iterations must be >= 0 (got {self.shortcut_iterations})",
+                                 key="shortcut_iterations")
         if self.optimizer not in ("fast", "nelder-mead"):
-            raise SwarmpathError(f"--optimizer must be fast or nelder-mead (got {self.optimizer!r})")
+            raise SwarmpathError(f"optimizer must be fast or nelder-mead (got {self.optimizer!r})", key="optimizer")
 
 
 @dataclass(frozen=True)
@@ -69,12 +71,19 @@ class Stage:
 
 @dataclass(frozen=True)
 class RunResult:
-    """All stages of one run, the lower bound of the final path, and the planner's tree."""
+    """All stages of one run, the lower bounds of the final path, and the planner's tree.
+
+    ``scenario`` is the problem the stages solved: its safety margins are the ones every
+    stage kept (the timing keeps them too); ``options`` what the run was asked (seed,
+    planner options, smoothing), recorded in the plan file's ``meta``.
+    """
 
     stages: tuple[Stage, ...]
     lower_bound: float
     tree: tuple[np.ndarray, np.ndarray]
     lower_bound_ideal_end: float | None = None
+    scenario: Scenario | None = None
+    options: Mapping[str, Any] = field(default_factory=dict)
 
     @property
     def final(self) -> Stage:
@@ -82,6 +91,27 @@ class RunResult:
 
     def stage(self, name: str) -> Stage:
         return next(s for s in self.stages if s.name == name)
+
+    def meta(self) -> dict[str, Any]:
+        """The plan file's ``meta`` of this run: options, each stage's figures, the bounds,
+        the coverage of the end, the raw and shortcut paths (docs/formats.md leaves ``meta`` free)."""
+        from swarmpath import __version__
+
+        final = self.final.W
+        scenario = self.scenario
+        return {
+            "swarmpath": __version__,
+            **self.options,
+            "stages": {s.name: {"configurations": s.configurations, "length": s.length, "time_s": s.time_s, **s.info}
+                       for s in self.stages},
+            "safety": {k: getattr(scenario.safety, k) for k in SAFETY_KEYS},
+            "lower_bound": self.lower_bound,
+            "lower_bound_ideal_end": self.lower_bound_ideal_end,
+            "coverage": metrics.coverage(scenario, final[-1]),
+            "coverage_value": metrics.coverage_value(scenario, final[-1]),
+            "raw_path": self.stage("raw").W,
+            "shortcut_path": self.stage("shortcut").W,
+        }
 
 
 PLANNERS = ("rrt", "deploy")
@@ -99,7 +129,8 @@ def choose_planner(planner: str, routes: int | None, n: int) -> tuple[str, int]:
     if planner == "auto":
         planner = "deploy" if n >= LARGE_TEAM else "rrt"
     if planner not in PLANNERS:
-        raise SwarmpathError(f"--planner must be auto or one of {', '.join(PLANNERS)} (got {planner!r})")
+        raise SwarmpathError(f"planner_name must be auto or one of {', '.join(PLANNERS)} (got {planner!r})",
+                             key="planner_name")
     if routes is None:
         routes = 1 if n >= LARGE_TEAM else 2
     return planner, routes
@@ -114,7 +145,7 @@ def plan_stage(scenario: Scenario, checker: FeasibilityChecker, *, seed: int, pl
     from swarmpath.planning.deploy import deploy
 
     if planner not in PLANNERS:
-        raise SwarmpathError(f"--planner must be one of {', '.join(PLANNERS)} (got {planner!r})")
+        raise SwarmpathError(f"planner_name must be one of {', '.join(PLANNERS)} (got {planner!r})", key="planner_name")
     config = PlannerConfig.from_scenario(scenario, **(planner_options or {}))
     result = None
     if planner == "deploy":
@@ -130,8 +161,13 @@ def plan_stage(scenario: Scenario, checker: FeasibilityChecker, *, seed: int, pl
     return result
 
 
-def smooth_stages(W: np.ndarray, checker: FeasibilityChecker, *, seed: int, config: SmoothingConfig) -> tuple[Stage, Stage]:
-    """Shortcut then minimise the raw path W; both results certified."""
+#: Called with each stage as it ends and the index of its candidate route (``run(progress=)``).
+Progress = Callable[[Stage, int], None]
+
+
+def smooth_stages(W: np.ndarray, checker: FeasibilityChecker, *, seed: int, config: SmoothingConfig,
+                  progress: Callable[[Stage], None] | None = None) -> tuple[Stage, Stage]:
+    """Shortcut then minimise the raw path W; both results certified (``progress`` hears of each)."""
     from swarmpath.optimisation import optimise_length
     from swarmpath.optimisation.fast import warm_up
     from swarmpath.optimisation.free_end import relax_end
@@ -142,6 +178,10 @@ def smooth_stages(W: np.ndarray, checker: FeasibilityChecker, *, seed: int, conf
     short = shortcut(W, checker, rng=np.random.default_rng(seed), min_points=config.min_points,
                      max_iters=config.shortcut_iterations)
     _certify(checker, short.W, "shortcut")
+    shortcut_stage = Stage("shortcut", short.W, metrics.length(short.W), short.time_s,
+                           {"accepted": short.n_accepted, "permuted": short.n_permuted, "checks": short.n_motion_checks})
+    if progress:
+        progress(shortcut_stage)
     best = optimise_length(short.W, checker, method=config.optimizer)
     _certify(checker, best.W, "minimise")
     spent, moves = best.time_s, 0
@@ -159,13 +199,21 @@ def smooth_stages(W: np.ndarray, checker: FeasibilityChecker, *, seed: int, conf
         if not moved:
             break
     best = replace(best, time_s=spent)  # the free end's tries count, moved or not
-    return (
-        Stage("shortcut", short.W, metrics.length(short.W), short.time_s,
-              {"accepted": short.n_accepted, "permuted": short.n_permuted, "checks": short.n_motion_checks}),
-        Stage("minimised", best.W, metrics.length(best.W), best.time_s,
-              {"optimizer": config.optimizer, "status": best.status.name, "iterations": best.n_iter,
-               "checks": best.n_motion_checks, "end_moves": moves}),
-    )
+    minimised = Stage("minimised", best.W, metrics.length(best.W), best.time_s,
+                      {"optimizer": config.optimizer, "status": best.status.name, "iterations": best.n_iter,
+                       "checks": best.n_motion_checks, "end_moves": moves})
+    if progress:
+        progress(minimised)
+    return shortcut_stage, minimised
+
+
+def check_start(scenario: Scenario) -> Scenario:
+    """The scenario, once the checker has found its start configuration feasible under the
+    rules as written (docs/formats.md: an infeasible start is an input error naming ``team.start``)."""
+    found = FeasibilityChecker(scenario).config_violations(scenario.team.start)
+    if found:
+        raise SwarmpathError(f"{scenario.source}: team.start is infeasible: {found[0].describe(with_index=False)}")
+    return scenario
 
 
 def planning_checker(scenario: Scenario) -> FeasibilityChecker:
@@ -182,7 +230,7 @@ def planning_checker(scenario: Scenario) -> FeasibilityChecker:
 
 def run(scenario: Scenario, *, seed: int = 0, planner_options: dict | None = None,
         smoothing: SmoothingConfig = SmoothingConfig(), checker: FeasibilityChecker | None = None,
-        planner: str = "rrt", routes: int | None = 1) -> RunResult:
+        planner: str = "rrt", routes: int | None = 1, progress: Progress | None = None) -> RunResult:
     """Plan, shortcut and minimise ``routes`` candidate routes; keep the best certified one.
 
     ``planner="auto"`` and ``routes=None`` are decided by the team's size
@@ -193,11 +241,11 @@ def run(scenario: Scenario, *, seed: int = 0, planner_options: dict | None = Non
     run is). A candidate whose planner fails is skipped; if all fail, the first error is
     raised. Every stage keeps the rules tightened by the safety margins
     (:func:`planning_checker`, unless a checker is given); the lower bounds are of the
-    rules as written.
+    rules as written. ``progress`` is called with each stage as it ends and its route's index.
     """
     planner, routes = choose_planner(planner, routes, scenario.n)
     if routes < 1:
-        raise SwarmpathError(f"--routes must be >= 1 (got {routes})")
+        raise SwarmpathError(f"routes must be >= 1 (got {routes})", key="routes")
     checker = checker or planning_checker(scenario)
     best, error, trials = None, None, []
     for k, (name, plan_seed) in enumerate(candidates(planner, seed, routes)):
@@ -210,6 +258,8 @@ def run(scenario: Scenario, *, seed: int = 0, planner_options: dict | None = Non
                     {"iterations": planned.iterations, "nodes": planned.nodes, "checks": planned.checks,
                      "status": planned.status.name, "planner": planned.planner, "seed": plan_seed,
                      "message": planned.message})
+        if progress:
+            progress(raw, k)
         if best is not None and -best[0][0] >= planned.ideal_value * (1 - 1e-9) > planned.coverage_value:
             # A route whose end is short of the ideal value, when one at the ideal is kept, is not
             # smoothed: the shortcut and the minimiser keep the end, and the free end only moves
@@ -218,7 +268,8 @@ def run(scenario: Scenario, *, seed: int = 0, planner_options: dict | None = Non
             trials.append({"planner": planned.planner, "seed": plan_seed, "length": raw.length,
                            "coverage_value": planned.coverage_value, "time_s": raw.time_s, "smoothed": False})
             continue
-        stages = (raw, *smooth_stages(planned.W, checker, seed=plan_seed + 1, config=smoothing))
+        stages = (raw, *smooth_stages(planned.W, checker, seed=plan_seed + 1, config=smoothing,
+                                      progress=progress and (lambda stage, k=k: progress(stage, k))))
         value = metrics.coverage_value(scenario, stages[-1].W[-1])
         key = (-round(value, 6), stages[-1].length)
         if best is None or key < best[0]:
@@ -232,7 +283,10 @@ def run(scenario: Scenario, *, seed: int = 0, planner_options: dict | None = Non
     paths = ShortestPaths(scenario)
     bound = metrics.lower_bound(scenario, stages[-1].W, paths=paths)
     ideal = metrics.lower_bound_ideal_end(scenario, stages[-1].W, paths=paths)
-    return RunResult(stages, bound, (planned.tree_nodes, planned.tree_parent), ideal)
+    options = {"seed": seed, "planner": {k: v for k, v in (planner_options or {}).items() if v is not None},
+               "smoothing": {"min_points": smoothing.min_points, "shortcut_iterations": smoothing.shortcut_iterations,
+                             "optimizer": smoothing.optimizer, "fixed_end": smoothing.fixed_end}}
+    return RunResult(stages, bound, (planned.tree_nodes, planned.tree_parent), ideal, scenario=scenario, options=options)
 
 
 def candidates(planner: str, seed: int, routes: int) -> list[tuple[str, int]]:
@@ -252,7 +306,7 @@ def summary_table(result: RunResult) -> str:
     """Stage, configurations, length, ratios to raw and to both lower bounds, time.
 
     ``/ bound`` judges the path to the final path's own end, ``/ ideal`` (the ideal-end
-    bound, FORMATS.md) the choice of end and route too; ``-`` where a bound is undefined.
+    bound, docs/formats.md) the choice of end and route too; ``-`` where a bound is undefined.
     """
     raw = result.stages[0].length
     lb, ideal = result.lower_bound, result.lower_bound_ideal_end

@@ -1,6 +1,6 @@
 """Independent reference implementation (test oracle) of the swarmpath contract.
 
-Written from ``shared/FORMATS.md`` alone, without reading or importing anything
+Written from ``shared/docs/formats.md`` alone, without reading or importing anything
 from the ``swarmpath`` package, so that the two can be checked against each
 other.  Clarity is preferred over speed: feasibility is checked by brute-force
 dense sampling of every synchronized segment, the lower bound by an all-vertex
@@ -50,7 +50,7 @@ _VIS_TOL = 1e-9
 
 
 # --------------------------------------------------------------------------
-# Scenario with FORMATS.md defaults applied
+# Scenario with docs/formats.md defaults applied
 # --------------------------------------------------------------------------
 
 
@@ -73,7 +73,7 @@ class _Scenario:
     union_boundary: object  # boundary of the union, for the depth of points inside it
     eroded_union: object  # union shrunk by TOL (points of depth >= TOL); None if empty
     tree: object  # STRtree of the obstacle polygons
-    # for mav_radius = 0 the outside of the bounds joins the union (FORMATS.md rule 2: no slit)
+    # for mav_radius = 0 the outside of the bounds joins the union (docs/formats.md rule 2: no slit)
     solid_union: object = None
     solid_boundary: object = None
 
@@ -87,7 +87,7 @@ def _polygon(coords) -> Polygon:
 
 
 def parse_scenario(scn: dict) -> _Scenario:
-    """Apply the FORMATS.md defaults to a raw scenario dict."""
+    """Apply the docs/formats.md defaults to a raw scenario dict."""
     if isinstance(scn, _Scenario):
         return scn
     world = scn["world"]

@@ -11,7 +11,7 @@ import pytest
 import swarmpath
 from conftest import ROOT, scenario_dict
 from swarmpath.pipeline import RunResult
-from swarmpath.scenario.io import load_plan
+from swarmpath.plan import load_plan
 from swarmpath.timing.parametrise import TimingResult
 
 CORRIDOR = ROOT / "swarmpath" / "scenarios" / "corridor.yaml"
@@ -55,10 +55,7 @@ def test_verify_and_time_agree_with_the_commands(tmp_path):
                          capture_output=True, text=True)
     report = swarmpath.verify(scenario, plan)
     assert json.loads(cli.stdout) == json.loads(json.dumps(report))
-    # the module swarmpath.verify keeps working beside the function of the same name
-    import swarmpath.verify as module
-
-    assert swarmpath.verify is module and module.report(scenario, plan)["length"] == report["length"]
+    assert not isinstance(swarmpath.verify, type(swarmpath))  # the function, never a module
 
     timed = swarmpath.time(scenario, plan.waypoints, profile="stop")
     assert isinstance(timed, swarmpath.TimedPlan) and isinstance(timed.timing, TimingResult)

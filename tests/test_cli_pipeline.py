@@ -10,7 +10,8 @@ import pytest
 
 from conftest import ROOT
 from swarmpath.geometry.feasibility import FeasibilityChecker
-from swarmpath.scenario.io import load_plan, load_scenario
+from swarmpath.plan import load_plan
+from swarmpath.scenario.io import load_scenario
 
 EXAMPLE = ROOT / "swarmpath" / "examples" / "corridor-plan.json"
 

@@ -27,6 +27,7 @@ from swarmpath.scenario.generate import (
     required_width,
     warehouse_scenario,
 )
+from swarmpath.pipeline import check_start
 from swarmpath.scenario.io import load_scenario, scenario_from_mapping
 
 sys.path.insert(0, str(ROOT / "benchmarks"))
@@ -41,7 +42,7 @@ def test_generated_maps_load_and_keep_their_promise(family):
     seen_los, seen_radius0, seen_flush = set(), False, False
     for seed in range(12):
         m = random_scenario(np.random.default_rng(seed), family=family, mavs=(2, 12))
-        scn = scenario_from_mapping(m)  # the start is feasible, or this raises
+        scn = check_start(scenario_from_mapping(m))  # the start is feasible, or this raises
         assert 2 <= scn.n <= 12 and 0 <= scn.team.mav_radius <= 0.3
         assert is_passable(m)
         goals = scn.world.goal_areas

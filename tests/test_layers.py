@@ -11,8 +11,14 @@ from pathlib import Path
 import swarmpath
 
 ROOT = Path(swarmpath.__file__).parent
-#: Deliberate: ``swarmpath.verify`` (the module) is callable as the API's ``verify``.
-ALLOWED = {("swarmpath.verify", "swarmpath.api")}
+#: The layers, lowest first (docs/architecture.md): a module imports its own package and the
+#: layers below it, never one above or beside it.
+LAYERS = (
+    ("errors",), ("files",), ("scenario",), ("plan",), ("geometry",), ("metrics",),
+    ("planning", "smoothing", "optimisation"), ("pipeline",), ("timing",), ("verification", "plots"),
+    ("simulation", "replay"), ("export",), ("api",), ("experiments",), ("cli",), ("__main__",),
+)
+LAYER = {f"swarmpath.{name}": k for k, names in enumerate(LAYERS) for name in names}
 
 
 def module_graph() -> dict[str, set[str]]:
@@ -30,7 +36,6 @@ def module_graph() -> dict[str, set[str]]:
             elif isinstance(node, ast.Import):
                 graph[name].update(a.name for a in node.names if a.name in mods)
         graph[name] -= {name, "swarmpath"}  # the package's own lazy names are not a layer
-        graph[name] = {t for t in graph[name] if (name, t) not in ALLOWED}
     return graph
 
 
@@ -50,10 +55,35 @@ def test_no_import_circles():
     assert not circles, f"imports on a circle: {circles}"
 
 
+def package(module: str) -> str:
+    return ".".join(module.split(".")[:2])
+
+
+def test_every_module_has_a_layer():
+    packages = {package(m) for m in module_graph() if m != "swarmpath"}  # the root's lazy names load any layer
+    assert packages <= set(LAYER), packages - set(LAYER)
+
+
+def upward_imports(graph) -> list[tuple[str, str]]:
+    return sorted((a, b) for a in graph if a != "swarmpath" for b in graph[a]
+                  if package(a) != package(b) and LAYER[package(b)] >= LAYER[package(a)])
+
+
+def test_imports_point_down_the_layers():
+    upward = upward_imports(module_graph())
+    assert not upward, f"imports of a layer above or beside: {upward}"
+
+
+def test_the_layer_test_sees_upward_and_sideways_imports():
+    assert upward_imports({"swarmpath.scenario.io": {"swarmpath.geometry.feasibility"}})
+    assert upward_imports({"swarmpath.simulation.run": {"swarmpath.replay.frames"}})
+    assert not upward_imports({"swarmpath.api": {"swarmpath.pipeline", "swarmpath.api"}})
+
+
 def test_the_scenario_package_imports_no_algorithm():
     graph = module_graph()
-    # the start's feasibility is judged by the checker when a file is loaded (FORMATS.md)
-    allowed = {"swarmpath.errors", "swarmpath.geometry.feasibility"}
+    # whether the start is feasible is the checker's to say, above (pipeline.check_start)
+    allowed = {"swarmpath.errors", "swarmpath.files"}
     below = {t for name in graph if name.startswith("swarmpath.scenario") for t in graph[name]
              if not t.startswith("swarmpath.scenario")}
     assert below <= allowed, below - allowed
@@ -78,3 +108,16 @@ def test_lazily_exported_names_are_never_shadowed_by_their_modules():
         importlib.import_module(f"swarmpath.simulation.{module}")
     for name in simulation.__all__:
         assert not isinstance(getattr(simulation, name), types.ModuleType), name
+
+
+def test_no_exported_name_is_shadowed_by_a_module():
+    # ``swarmpath.verify`` is the API's function; once every submodule is imported, each
+    # name of the package's API is still what the API says, never a module.
+    import importlib
+    import types
+
+    for name in module_graph():
+        if name != "swarmpath.__main__":  # it runs the command line
+            importlib.import_module(name)
+    for name in swarmpath.__all__:
+        assert not isinstance(getattr(swarmpath, name), types.ModuleType), name

@@ -1,4 +1,4 @@
-"""The ideal-end lower bound and the margins a plan keeps (FORMATS.md, Metrics).
+"""The ideal-end lower bound and the margins a plan keeps (docs/formats.md, Metrics).
 
 Hand-built cases with values known in closed form, and property tests against brute force:
 dense sampling of instants for the margins (the metric is never above the sampled least
@@ -14,6 +14,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import oracle
+import swarmpath
 from conftest import ROOT, make_scenario, scenario_dict, seg
 from swarmpath import metrics
 from swarmpath.errors import SwarmpathError
@@ -23,7 +24,6 @@ from swarmpath.geometry.visibility import ShortestPaths
 from swarmpath.cli import main
 from swarmpath.pipeline import run
 from swarmpath.scenario.io import load_scenario, scenario_from_mapping
-from swarmpath.verify import verify_plan
 
 SEEDS = st.integers(0, 2**32 - 1)
 
@@ -256,7 +256,7 @@ def random_case(seed, make_map, **options):
     rng = np.random.default_rng(seed)
     data = make_map(rng, **options)
     try:
-        return rng, data, scenario_from_mapping(data)
+        return rng, data, swarmpath.load_scenario(data)
     except SwarmpathError:
         return None
 
@@ -400,7 +400,8 @@ def test_lower_bounds_never_exceed_length_of_feasible_plans(seed):
 
 def test_verify_reports_the_margins(capsys):
     scenario, plan = ROOT / "swarmpath" / "scenarios" / "corridor.yaml", ROOT / "swarmpath" / "examples" / "corridor-plan.json"
-    report = verify_plan(scenario, plan)
+    loaded = swarmpath.load_scenario(scenario)
+    report = swarmpath.verify(loaded, swarmpath.load_plan(plan, loaded))
     assert report["feasible"]
     assert 0 < report["lower_bound_ideal_end"] <= report["lower_bound"] <= report["length"]
     for key in ("clearance", "separation_slack", "range_slack"):

@@ -7,7 +7,7 @@ from swarmpath import metrics
 from swarmpath.geometry.feasibility import FeasibilityChecker
 import pytest
 
-from swarmpath.cli import build_parser
+from swarmpath.cli import build_parser, error_text
 from swarmpath.errors import SwarmpathError
 from swarmpath.pipeline import LARGE_TEAM, candidates, choose_planner, run, summary_table
 from swarmpath.scenario.io import load_scenario, scenario_from_mapping
@@ -27,8 +27,9 @@ def test_auto_plans_large_teams_with_deploy_and_one_route():
     assert choose_planner("auto", None, LARGE_TEAM) == ("deploy", 1)
     assert choose_planner("auto", 3, 200) == ("deploy", 3)  # what is given is kept
     assert choose_planner("rrt", None, 200) == ("rrt", 1)
-    with pytest.raises(SwarmpathError, match="--planner must be auto or one of rrt, deploy"):
+    with pytest.raises(SwarmpathError, match="^planner_name must be auto or one of rrt, deploy") as info:
         choose_planner("prm", None, 3)
+    assert error_text(info.value).startswith("--planner must be")  # only the command line names flags
     run_help = build_parser()._subparsers._group_actions[0].choices["run"].format_help()
     assert f"teams of {LARGE_TEAM} MAVs" in " ".join(run_help.split())  # the help states the constant
 

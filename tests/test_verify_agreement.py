@@ -10,8 +10,9 @@ import pytest
 
 import oracle
 from conftest import bundled_dict
-from swarmpath.scenario.io import Plan, load_scenario
-from swarmpath.verify import report
+from swarmpath.plan import Plan
+from swarmpath.scenario.io import load_scenario
+from swarmpath.verification import report
 
 
 def plans(scn, rng, count):

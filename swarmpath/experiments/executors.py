@@ -30,7 +30,7 @@ class LocalExecutor:
     def __init__(self, workers: int | None = None):
         workers = workers or os.cpu_count() or 1
         if workers < 1:
-            raise SwarmpathError(f"--workers must be >= 1 (got {workers})")
+            raise SwarmpathError(f"workers must be >= 1 (got {workers})", key="workers")
         self.pool = cf.ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"))
 
     def submit(self, fn, *args):
@@ -69,12 +69,12 @@ class DaskExecutor:
         try:
             import distributed
         except ImportError:
-            raise SwarmpathError("--scheduler needs Dask: pip install 'swarmpath[dask]'") from None
+            raise SwarmpathError("scheduler needs Dask: pip install 'swarmpath[dask]'", key="scheduler") from None
         self._distributed = distributed
         try:
             self.client = distributed.Client(address, timeout=timeout_s, set_as_default=False)
         except (OSError, TimeoutError) as exc:
-            raise SwarmpathError(f"--scheduler {address}: cannot reach the Dask scheduler ({exc})") from None
+            raise SwarmpathError(f"scheduler {address}: cannot reach the Dask scheduler ({exc})", key="scheduler") from None
 
     def submit(self, fn, *args):
         return self.client.submit(fn, *args, pure=False)

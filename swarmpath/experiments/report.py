@@ -11,7 +11,7 @@ import numpy as np
 
 from swarmpath.errors import SwarmpathError
 from swarmpath.experiments.store import Store
-from swarmpath.scenario.io import write_atomic
+from swarmpath.files import write_atomic
 
 
 def _median_iqr(values) -> str:

@@ -75,14 +75,15 @@ class Robust:
     planner_options: dict = field(default_factory=dict)
 
     def __post_init__(self):
-        checks = (("--target", 0 < self.target < 1, "in (0, 1)"), ("--calibration", self.calibration >= 1, ">= 1"),
-                  ("--max-flights", self.max_flights >= self.calibration, ">= --calibration"),
-                  ("--rounds", self.rounds >= 1, ">= 1"), ("--factor", self.factor >= 1, ">= 1"),
-                  ("--allowance", 0 <= self.allowance <= 0.5, "in [0, 0.5] m"),
-                  ("--max-length-cost", self.max_length_cost > 0, "> 0"), ("--chunk", self.chunk >= 1, ">= 1"))
+        checks = (("target", 0 < self.target < 1, "in (0, 1)"), ("calibration", self.calibration >= 1, ">= 1"),
+                  ("max_flights", self.max_flights >= self.calibration, ">= calibration"),
+                  ("rounds", self.rounds >= 1, ">= 1"), ("factor", self.factor >= 1, ">= 1"),
+                  ("allowance", 0 <= self.allowance <= 0.5, "in [0, 0.5] m"),
+                  ("max_length_cost", self.max_length_cost > 0, "> 0"), ("chunk", self.chunk >= 1, ">= 1"))
         for name, ok, rule in checks:
             if not ok:
-                raise SwarmpathError(f"{name} must be {rule} (got {getattr(self, name[2:].replace('-', '_'))})")
+                raise SwarmpathError(f"{name} must be {rule} (got {getattr(self, name)})",
+                                     key=(name, "calibration") if name == "max_flights" else name)
 
     @property
     def config(self) -> dict:
@@ -216,7 +217,7 @@ def run_robust(b: Robust, store: Store, executor: Executor, *, progress: bool = 
                        "duration_cost": durations[b.profile] / baseline["durations"][b.profile] - 1}
             if summary["length_cost"] > b.max_length_cost:
                 rounds.append(summary)
-                reason = (f"length cost {100 * summary['length_cost']:.1f} % exceeds --max-length-cost "
+                reason = (f"length cost {100 * summary['length_cost']:.1f} % exceeds max_length_cost "
                           f"{100 * b.max_length_cost:g} % at margins {_margins_text(margins)}")
                 break
             rows, verdict = _fly_round(b, store, executor, eid, r, plan["final_path"], margins, flown, bar)
@@ -316,7 +317,9 @@ def write_outputs(b: Robust, result: dict, out: Path, *, figures: bool = True) -
     DIR/robust.json and the figures; the files written."""
     from swarmpath import __version__
     from swarmpath.pipeline import planning_checker
-    from swarmpath.scenario.io import Plan, save_plan, scenario_from_text, with_safety, write_atomic
+    from swarmpath.files import write_atomic
+    from swarmpath.plan import Plan, save_plan
+    from swarmpath.scenario.io import scenario_from_text, with_safety
     from swarmpath.timing.schedule import schedule
 
     scenario = scenario_from_text(b.scenario_text, b.label)

@@ -1,4 +1,4 @@
-"""Conservative certificates of polynomial motion (FORMATS.md, rules 1 to 4 at every instant).
+"""Conservative certificates of polynomial motion (docs/formats.md, rules 1 to 4 at every instant).
 
 A timed plan is a list of pieces, each ``p(tau) = sum_m C[m] tau^m`` for tau in [0, T]
 with ``C`` of shape (d + 1, n, 2). Most pieces fly a straight synchronized segment: all

@@ -1,4 +1,4 @@
-"""The single source of truth for feasibility (FORMATS.md, section Feasibility).
+"""The single source of truth for feasibility (docs/formats.md, section Feasibility).
 
 :class:`FeasibilityChecker` plays OMPL's ``SpaceInformation``: the planner, the
 shortcutter, the optimiser, timing, the simulation check, ``swarmpath verify`` and the
@@ -111,7 +111,7 @@ class FeasibilityChecker:
         # Free space is closed: with a radius the segment keeps its distance; without one
         # it may touch a boundary but not enter the interior (deeper than the slack), and
         # the outside of the bounds joins the union, so that an obstacle touching the
-        # bounds leaves no zero-width slit along them (FORMATS.md rule 2).
+        # bounds leaves no zero-width slit along them (docs/formats.md rule 2).
         self.clearance = r - SLACK
         self._blocking = None
         self._solid = None

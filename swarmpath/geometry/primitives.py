@@ -122,7 +122,7 @@ def is_connected(A: np.ndarray) -> np.ndarray:
 
 
 def graph_ok(A: np.ndarray, mode: str, min_neighbors: int) -> np.ndarray:
-    """FORMATS.md rule 4 on each graph of an adjacency stack (..., n, n)."""
+    """docs/formats.md rule 4 on each graph of an adjacency stack (..., n, n)."""
     if mode == "connected":
         return is_connected(A)
     degree = A.sum(axis=-1)
@@ -134,6 +134,6 @@ def graph_ok(A: np.ndarray, mode: str, min_neighbors: int) -> np.ndarray:
 
 
 def lerp(Q0: np.ndarray, Q1: np.ndarray, s: np.ndarray | float) -> np.ndarray:
-    """Positions ``(1 - s) Q0 + s Q1`` (FORMATS.md motion semantics)."""
+    """Positions ``(1 - s) Q0 + s Q1`` (docs/formats.md motion semantics)."""
     s = np.asarray(s, dtype=float)
     return Q0 + s[..., None, None] * (Q1 - Q0) if s.ndim else Q0 + float(s) * (Q1 - Q0)

@@ -1,4 +1,4 @@
-"""Numerical tolerances shared by every feasibility rule (FORMATS.md)."""
+"""Numerical tolerances shared by every feasibility rule (docs/formats.md)."""
 
 #: Slack on every distance rule, in metres: a value within SLACK of its limit is allowed.
 SLACK = 1e-6

@@ -6,7 +6,7 @@ so the polygon we search is inside the true inflation and every path length foun
 lower bound of the true one (the error is below ``r (1 - cos(pi / 64))`` per corner).
 Shortest paths bend only at reflex vertices of free space, so only those become nodes.
 For ``mav_radius = 0`` an obstacle touching the bounds shares an edge with the box, and the
-difference leaves no zero-width slit along it (FORMATS.md rule 2): GEOS results are regular.
+difference leaves no zero-width slit along it (docs/formats.md rule 2): GEOS results are regular.
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Exact ``coverage_value`` (FORMATS.md, section Metrics), fast enough to steer a search.
+"""Exact ``coverage_value`` (docs/formats.md, section Metrics), fast enough to steer a search.
 
 :func:`swarmpath.metrics.coverage_value` is exact but builds Shapely boxes for every
 cell, about a millisecond per configuration. The planner asks for the value of many

@@ -203,7 +203,7 @@ class _Search:
         self.guide = None
         if config.guide > 0:
             # Half the separation off the walls: the guide keeps to the middle of the
-            # passages a team can use two abreast (FORMATS.md's narrowest promise).
+            # passages a team can use two abreast (docs/formats.md's narrowest promise).
             self.guide = Guide(scenario, clearance=scenario.constraints.min_separation / 2, start=start.mean(axis=0))
         self._record(np.array([0]))
 

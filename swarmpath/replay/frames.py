@@ -115,7 +115,7 @@ def make_replay(scenario: Scenario, path, *, flight=None, dt: float = DEFAULT_DT
         for ``dt <= 0``, or a plan or flight for another team size.
     """
     if not dt > 0:
-        raise SwarmpathError(f"--dt must be > 0 (got {dt:g})")
+        raise SwarmpathError(f"dt must be > 0 (got {dt:g})", key="dt")
     checker = FeasibilityChecker(scenario)
     if path.n != scenario.n:
         raise SwarmpathError(f"the plan has {path.n} MAVs but {scenario.source} has {scenario.n}")

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from swarmpath.replay.frames import Replay, edge_intervals, palette
-from swarmpath.scenario.io import write_atomic
+from swarmpath.files import write_atomic
 
 HERE = Path(__file__).parent
 #: Teams this small get every pair's distance curve in the panel (45 pairs).

@@ -26,7 +26,7 @@ import shapely
 
 from swarmpath.errors import SwarmpathError
 from swarmpath.replay.frames import Replay, Track, palette
-from swarmpath.scenario.io import write_atomic
+from swarmpath.files import write_atomic
 
 #: The JSON schema of the ``.../distances`` messages.
 DISTANCES_SCHEMA = {
@@ -51,7 +51,7 @@ def _foxglove():
         import foxglove
         from foxglove import channels, messages
     except ImportError:
-        raise SwarmpathError("--format mcap needs foxglove-sdk: pip install 'swarmpath[mcap]'") from None
+        raise SwarmpathError("format mcap needs foxglove-sdk: pip install 'swarmpath[mcap]'") from None
     return foxglove, channels, messages
 
 

@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from swarmpath.replay.html import page, page_data, viewer_block
-from swarmpath.scenario.io import write_atomic
+from swarmpath.files import write_atomic
 
 
 def _table(csv_file: Path) -> str:

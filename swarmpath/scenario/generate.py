@@ -1,7 +1,7 @@
 """Random scenarios for fuzzing and benchmarks: maps nobody tuned the planner for.
 
 Every function here is pure: it draws from the ``numpy.random.Generator`` it is given
-and returns a plain scenario mapping (FORMATS.md) that
+and returns a plain scenario mapping (docs/formats.md) that
 :func:`~swarmpath.scenario.io.scenario_from_mapping` accepts, so tests, benchmarks and
 files share one source of maps.
 

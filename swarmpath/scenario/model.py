@@ -1,4 +1,4 @@
-"""Immutable scenario objects, every default of FORMATS.md applied.
+"""Immutable scenario objects, every default of docs/formats.md applied.
 
 Arrays held here are read-only float64 copies, so a scenario can be shared by every
 stage (and sent to worker processes) without anyone changing it underneath the others.
@@ -78,7 +78,7 @@ class Motion:
 
 @dataclass(frozen=True)
 class Safety:
-    """Margins the planning stages keep beyond the rules (FORMATS.md ``safety:``), m."""
+    """Margins the planning stages keep beyond the rules (docs/formats.md ``safety:``), m."""
 
     obstacle_margin: float = 0.0
     separation_margin: float = 0.0
@@ -91,7 +91,7 @@ class Safety:
 
 @dataclass(frozen=True)
 class Scenario:
-    """One planning problem (FORMATS.md, section Scenario).
+    """One planning problem (docs/formats.md, section Scenario).
 
     ``source`` is the file it came from (for messages), ``planner`` the raw
     implementation-specific options, validated by the planning stage.

@@ -11,7 +11,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from swarmpath.errors import SwarmpathError
-from swarmpath.scenario.io import jsonable, write_atomic
+from swarmpath.files import jsonable, write_atomic
 
 FLIGHT_FORMAT = "swarmpath.flight/1"
 _ARRAYS = ("t", "positions", "planned", "velocities", "lost_at")

@@ -1,6 +1,6 @@
 """A flown mission judged by the feasibility checker, at every simulation sample.
 
-The checker alone decides feasibility (rules 1 to 4 of FORMATS.md, with the plan's own
+The checker alone decides feasibility (rules 1 to 4 of docs/formats.md, with the plan's own
 ``min_separation`` and ``max_range``); the figures beside it (closest approach, share
 of time localized, obstacle clearance, tracking errors) are measurements for the
 reader and for the reliability statistics, not a second opinion. The rules are planar:

@@ -6,7 +6,7 @@ synchronized segment ``W[i] -> W[j]`` when the exact checker passes it. Because 
 are interchangeable in the mission, a segment that fails only on MAV-to-MAV rules
 (separation, localization) may still be taken with another assignment of MAVs to the
 positions of ``W[j]``: MAV ``a`` flies to where MAV ``b`` would have been and then follows
-``b``'s remaining path, so the columns of ``W[j:]`` are permuted (FORMATS.md: a column is
+``b``'s remaining path, so the columns of ``W[j:]`` are permuted (docs/formats.md: a column is
 always the same physical MAV).
 
 The thesis tries all ``n!`` assignments; that is kept for small teams. Larger teams start

@@ -137,7 +137,7 @@ def parametrise(
     started = time.perf_counter()
     W = np.asarray(W, dtype=float)
     if profile not in PROFILES:
-        raise SwarmpathError(f"--profile must be one of {', '.join(PROFILES)} (got {profile!r})")
+        raise SwarmpathError(f"profile must be one of {', '.join(PROFILES)} (got {profile!r})", key="profile")
     motion = checker.scenario.motion if checker is not None else None
     v = float(max_speed if max_speed is not None else motion.max_speed)
     a = float(max_acceleration if max_acceleration is not None else motion.max_acceleration)

@@ -1,4 +1,4 @@
-"""Put a timing on a plan: fill ``times``, ``pieces`` and ``samples`` (FORMATS.md) and record it in ``meta``."""
+"""Put a timing on a plan: fill ``times``, ``pieces`` and ``samples`` (docs/formats.md) and record it in ``meta``."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import numpy as np
 
 from swarmpath.errors import SwarmpathError
 from swarmpath.geometry.curves import pieces_certified
-from swarmpath.scenario.io import MAX_SAMPLE_DT, Plan
+from swarmpath.plan import MAX_SAMPLE_DT, Plan
 from swarmpath.timing.parametrise import PROFILES, TimingResult, parametrise
 
 #: The profiles ``swarmpath run`` states its timing against (``snap``'s certification costs
@@ -31,7 +31,7 @@ def schedule(plan: Plan, checker, *, profile: str = "smooth", dt: float = MAX_SA
         for a bad ``dt``, or a waypoint path that is itself infeasible.
     """
     if not 0 < dt <= MAX_SAMPLE_DT:
-        raise SwarmpathError(f"--dt must be in (0, {MAX_SAMPLE_DT}] s (got {dt:g})")
+        raise SwarmpathError(f"dt must be in (0, {MAX_SAMPLE_DT}] s (got {dt:g})", key="dt")
     durations = {p: parametrise(plan.waypoints, checker, profile=p).duration for p in PROFILES
                  if p in compare and p != profile}
     result = parametrise(plan.waypoints, checker, profile=profile)

@@ -55,7 +55,7 @@ class TimedPath:
 
     def pieces(self) -> tuple[np.ndarray, np.ndarray]:
         """Durations (J,) s and coefficients (J, order + 1, n, 2), ascending powers of the
-        local time, m: the plan file's ``pieces`` (FORMATS.md)."""
+        local time, m: the plan file's ``pieces`` (docs/formats.md)."""
         return np.diff(self.poly.x), np.moveaxis(self.poly.c[::-1], 0, 1)
 
     def sample(self, dt: float) -> tuple[np.ndarray, np.ndarray]:

@@ -1,4 +1,4 @@
-"""Exact line of sight (FORMATS.md rule 4) and closed boundary slits (rule 2).
+"""Exact line of sight (docs/formats.md rule 4) and closed boundary slits (rule 2).
 
 Line of sight used to be sampled every 0.05 m of motion; these cases are blocked for
 less than one such step, so only the event analysis finds them. The property test

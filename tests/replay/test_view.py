@@ -13,7 +13,8 @@ import pytest
 from conftest import ROOT
 from swarmpath.cli import main
 from swarmpath.geometry.feasibility import FeasibilityChecker
-from swarmpath.scenario.io import load_plan, load_scenario, save_plan
+from swarmpath.plan import load_plan, save_plan
+from swarmpath.scenario.io import load_scenario
 from swarmpath.simulation.flight import Flight, save_flight
 from swarmpath.timing.schedule import schedule
 

@@ -1,18 +1,22 @@
-"""Scenario and plan files: every rule of FORMATS.md enforced, errors naming file and key."""
+"""Scenario and plan files: every rule of docs/formats.md enforced, errors naming file and key."""
 
 import json
 
 import numpy as np
 import pytest
 
+import swarmpath
 from conftest import BUNDLED, bundled_dict, scenario_dict
 from swarmpath.errors import SwarmpathError
-from swarmpath.scenario.io import Plan, load_plan, load_scenario, plan_from_mapping, save_plan, scenario_from_mapping
+from swarmpath.pipeline import check_start
+from swarmpath.plan import Plan, load_plan, plan_from_mapping, save_plan
+from swarmpath.scenario.io import load_scenario, scenario_from_mapping
 
 
 def error_of(data) -> str:
+    # what load_scenario does: the file's keys, then the start judged by the checker
     with pytest.raises(SwarmpathError) as info:
-        scenario_from_mapping(data, label="forest.yaml")
+        check_start(scenario_from_mapping(data, label="forest.yaml"))
     message = str(info.value)
     assert "\n" not in message and message.startswith("forest.yaml: ")
     return message
@@ -93,8 +97,14 @@ def test_missing_sections_and_keys():
 
 
 def test_start_with_disconnected_team_is_rejected():
-    message = error_of(scenario_dict(world={"obstacles": []}, team={"start": [[1, 1], [9, 9]]}))
-    assert "team.start is infeasible: localization" in message
+    # the file's keys are the loader's to judge; the start's feasibility is the checker's
+    data = scenario_dict(world={"obstacles": []}, team={"start": [[1, 1], [9, 9]]})
+    scenario_from_mapping(data, label="forest.yaml")
+    with pytest.raises(SwarmpathError) as info:
+        check_start(scenario_from_mapping(data, label="forest.yaml"))
+    assert str(info.value).startswith("forest.yaml: team.start is infeasible: localization")
+    with pytest.raises(SwarmpathError, match="team.start is infeasible: localization"):
+        swarmpath.load_scenario(data)
 
 
 def test_unreadable_files(tmp_path):

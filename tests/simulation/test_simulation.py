@@ -11,7 +11,8 @@ import pytest
 from conftest import make_scenario
 from swarmpath.errors import SwarmpathError
 from swarmpath.geometry.feasibility import FeasibilityChecker
-from swarmpath.scenario.io import load_plan, load_scenario
+from swarmpath.plan import load_plan
+from swarmpath.scenario.io import load_scenario
 from swarmpath.simulation import Disturbance, fly, judge, simulate_team, simulate_teams
 from swarmpath.simulation.run import flat_outputs
 from swarmpath.timing.parametrise import parametrise

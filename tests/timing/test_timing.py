@@ -8,7 +8,8 @@ from hypothesis import strategies as st
 
 from conftest import ROOT, make_scenario, seg
 from swarmpath.geometry.feasibility import FeasibilityChecker
-from swarmpath.scenario.io import load_plan, load_scenario
+from swarmpath.plan import load_plan
+from swarmpath.scenario.io import load_scenario
 from swarmpath.timing.parametrise import PROFILES, parametrise, trapezoid
 
 EXAMPLE = ROOT / "swarmpath" / "examples" / "corridor-plan.json"
@@ -124,5 +125,5 @@ def test_hover_segments_and_errors():
 
     with pytest.raises(SwarmpathError, match="single configuration"):
         parametrise(W[:1], profile="stop", max_speed=2, max_acceleration=1)
-    with pytest.raises(SwarmpathError, match="--profile must be one of"):
+    with pytest.raises(SwarmpathError, match="^profile must be one of"):
         parametrise(W, profile="fast", max_speed=2, max_acceleration=1)

@@ -1,25 +1,17 @@
-"""`swarmpath verify`: a plan judged by the exact checker, with its metrics (FORMATS.md)."""
+"""A plan judged by the exact checker, with its metrics (docs/formats.md): the report of
+``swarmpath verify --json`` and :func:`swarmpath.api.verify`."""
 
 from __future__ import annotations
 
 import math
-import sys
-import types
 from dataclasses import asdict
-from pathlib import Path
 
 from swarmpath import metrics
 from swarmpath.geometry.curves import piece_violations
 from swarmpath.geometry.feasibility import FeasibilityChecker
 from swarmpath.geometry.visibility import ShortestPaths
-from swarmpath.scenario.io import Plan, load_plan, load_scenario
+from swarmpath.plan import Plan
 from swarmpath.scenario.model import Scenario
-
-
-def verify_plan(scenario_path: Path, plan_path: Path, *, with_margins: bool = False) -> dict:
-    """Load both files and return the verification report of :func:`report`."""
-    scenario = load_scenario(scenario_path)
-    return report(scenario, load_plan(plan_path, scenario), with_margins=with_margins)
 
 
 def report(scenario: Scenario, plan: Plan, checker: FeasibilityChecker | None = None, *,
@@ -67,19 +59,3 @@ def report(scenario: Scenario, plan: Plan, checker: FeasibilityChecker | None = 
         "samples": 0 if plan.samples_t is None else int(plan.samples_t.shape[0]),
         "duration": None if plan.times is None else float(plan.times[-1]),
     }
-
-
-class _VerifyModule(types.ModuleType):
-    """This module, callable as the API's :func:`swarmpath.api.verify`.
-
-    ``swarmpath.verify`` names both this module and the API function; importing the
-    module rebinds the package attribute to it, so the module itself answers the call.
-    """
-
-    def __call__(self, scenario: Scenario, plan, *, with_margins: bool = False) -> dict:
-        from swarmpath.api import verify
-
-        return verify(scenario, plan, with_margins=with_margins)
-
-
-sys.modules[__name__].__class__ = _VerifyModule

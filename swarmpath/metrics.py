@@ -299,22 +299,53 @@ def slacks_at(scenario: Scenario, P: np.ndarray, *, checker: FeasibilityChecker 
     (negative when only longer edges would keep it, -inf when none can, line of sight).
     """
     P = np.asarray(P, dtype=float)
-    m, n = P.shape[:2]
-    r = scenario.team.mav_radius
-    xmin, ymin, xmax, ymax = scenario.world.bounds
-    x, y = P[..., 0], P[..., 1]
-    clear = np.minimum.reduce([x - xmin, xmax - x, y - ymin, ymax - y]).min(axis=1)
-    union = obstacle_union(scenario)
-    if union is not None:
-        clear = np.minimum(clear, signed_distance(union, P.reshape(-1, 2)).reshape(m, n).min(axis=1))
+    n = P.shape[1]
+    clear = clearances_at(scenario, P).min(axis=1)
     c = scenario.constraints
     d = pair_distances(P)
-    if c.line_of_sight and union is not None:
+    if c.line_of_sight and scenario.world.obstacles:
         checker = checker or FeasibilityChecker(scenario)
         I, J = pair_indices(n)
         sight = checker.sight_clear(shapely.linestrings(np.stack([P[:, I], P[:, J]], axis=2).reshape(-1, 2, 2)))
         d = np.where(sight.reshape(d.shape), d, np.inf)
-    return np.stack([clear - r, d.min(axis=1) - c.min_separation, c.max_range - _best_edge_set(d, n, c)], axis=1)
+    return np.stack([clear, d.min(axis=1) - c.min_separation, c.max_range - _best_edge_set(d, n, c)], axis=1)
+
+
+def clearances_at(scenario: Scenario, P: np.ndarray) -> np.ndarray:
+    """Each MAV's clearance at each configuration of P (m, n, 2): (m, n), m.
+
+    The distance of its centre to the bounds or an obstacle, whichever is nearer, minus
+    mav_radius; negative outside the bounds or inside an obstacle (by the depth).
+    """
+    P = np.asarray(P, dtype=float)
+    xmin, ymin, xmax, ymax = scenario.world.bounds
+    x, y = P[..., 0], P[..., 1]
+    clear = np.minimum.reduce([x - xmin, xmax - x, y - ymin, ymax - y])
+    union = obstacle_union(scenario)
+    if union is not None:
+        clear = np.minimum(clear, signed_distance(union, P.reshape(-1, 2)).reshape(P.shape[:-1]))
+    return clear - scenario.team.mav_radius
+
+
+def clearance_points(scenario: Scenario, points: np.ndarray) -> np.ndarray:
+    """Where :func:`clearances_at` measures each point (k, 2) to: the nearest point of the
+    bounds' edge or of an obstacle's boundary, whichever is nearer, (k, 2) m."""
+    p = np.asarray(points, dtype=float).reshape(-1, 2)
+    xmin, ymin, xmax, ymax = scenario.world.bounds
+    sides = np.stack([p[:, 0] - xmin, xmax - p[:, 0], p[:, 1] - ymin, ymax - p[:, 1]], axis=1)
+    side = sides.argmin(axis=1)
+    out = np.clip(p, [xmin, ymin], [xmax, ymax])  # outside the bounds: the nearest point of the box
+    inside = sides.min(axis=1) > 0
+    out[inside & (side == 0), 0], out[inside & (side == 1), 0] = xmin, xmax
+    out[inside & (side == 2), 1], out[inside & (side == 3), 1] = ymin, ymax
+    union = obstacle_union(scenario)
+    if union is not None:
+        d = signed_distance(union, p)
+        target = np.where(d > 0, union, union.boundary)  # inside: the way out
+        ends = shapely.get_coordinates(shapely.shortest_line(shapely.points(p), target)).reshape(-1, 2, 2)[:, 1]
+        nearer = d < sides.min(axis=1)
+        out[nearer] = ends[nearer]
+    return out
 
 
 def _sight_filtered(checker, A, B, da, db, du):

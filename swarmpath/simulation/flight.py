@@ -72,15 +72,48 @@ def save_flight(directory: str | Path, flight: Flight, summary: Mapping[str, Any
     return [npz, js]
 
 
-def load_flight(directory: str | Path) -> Flight:
-    """Read a flight written by :func:`save_flight`."""
+def load_flight(directory: str | Path, scenario=None) -> Flight:
+    """Read a flight written by :func:`save_flight`; with ``scenario``, refuse a flight of
+    another scenario or team (:func:`check_flight_of`, naming the file)."""
     directory = Path(directory)
     try:
         with np.load(directory / "flight.npz") as data:
             arrays = {k: data[k] for k in _ARRAYS}
-        meta = json.loads((directory / "flight.json").read_text(encoding="utf-8")).get("meta", {})
+        doc = json.loads((directory / "flight.json").read_text(encoding="utf-8"))
     except FileNotFoundError as exc:
         raise SwarmpathError(f"{exc.filename}: no such file") from None
     except (KeyError, ValueError, OSError) as exc:
         raise SwarmpathError(f"{directory}: not a flight written by swarmpath ({exc})") from None
-    return Flight(meta=meta, **arrays)
+    flight = Flight(meta=doc.get("meta", {}), **arrays)
+    if scenario is not None:
+        name = (doc.get("summary") or {}).get("scenario")
+        if name is not None and name != scenario.name:
+            raise SwarmpathError(f"{directory / 'flight.json'}: a flight of scenario '{name}', "
+                                 f"not of {scenario.source} ('{scenario.name}')")
+        check_flight_of(flight, scenario, label=str(directory / "flight.npz"))
+    return flight
+
+
+#: A flight of a scenario's team starts its planned trajectory at ``team.start``, within this, m.
+START_TOL = 1e-6
+
+
+def check_flight_of(flight: Flight, scenario, *, label: str = "the flight") -> None:
+    """Refuse a flight of another team: its size, or its planned start, is not the scenario's.
+
+    A flight's planned trajectory begins at the ``team.start`` of the scenario it was
+    flown in (FORMATS.md), so a flight of another map or team is told apart before it is
+    drawn through this one's obstacles (:func:`load_flight` also compares the scenario
+    name that ``swarmpath simulate`` records).
+
+    Raises
+    ------
+    SwarmpathError
+        naming ``label``.
+    """
+    if flight.n != scenario.n:
+        raise SwarmpathError(f"{label}: a flight of {flight.n} MAVs, but {scenario.source} has {scenario.n}")
+    gap = float(np.abs(np.asarray(flight.planned)[0, :, :2] - scenario.team.start).max())
+    if not gap <= START_TOL:
+        raise SwarmpathError(f"{label}: a flight of another team: its planned start is {gap:.3g} m from "
+                             f"team.start of {scenario.source}")

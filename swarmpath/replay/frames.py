@@ -1,5 +1,7 @@
 """What a replay shows, as plain arrays: the team's positions on a time grid, the
-localization edges the checker finds there, and the pair distances beside their limits.
+localization edges the checker finds there, the pair distances beside their limits, each
+instant's closest pair and least clearance, and the violations the checker found
+(:mod:`swarmpath.replay.marks`).
 
 The MCAP file (:mod:`swarmpath.replay.mcap`) and the HTML page
 (:mod:`swarmpath.replay.html`) both draw this, so they show the same thing. Edges come
@@ -13,10 +15,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from swarmpath import metrics
 from swarmpath.errors import SwarmpathError
 from swarmpath.geometry.feasibility import FeasibilityChecker
 from swarmpath.geometry.primitives import pair_distances, pair_indices
+from swarmpath.replay.marks import Mark
 from swarmpath.scenario.model import Scenario
+from swarmpath.simulation.flight import check_flight_of
 
 #: Replay frames are this far apart by default, s (a plan's samples are at most 0.05 s apart).
 DEFAULT_DT = 0.05
@@ -37,8 +42,13 @@ class Track:
         (in range and, with line of sight, in sight), as the checker judges them
     localized : (m,) bool, rule 4 holds
     closest : (m,) m, the least pair distance (against ``min_separation``)
+    closest_pair : (m,) int, which pair (an index into ``pairs``)
     nearest : (m, n) m, each MAV's nearest-neighbour distance; its maximum over MAVs is the
         least range at which no MAV is left without an edge (against ``max_range``)
+    clearance : (m,) m, the least clearance of a MAV (:func:`swarmpath.metrics.clearances_at`,
+        negative inside an obstacle or outside the bounds)
+    clearance_mav : (m,) int, whose
+    clearance_to : (m, 2) m, the point of the bounds or an obstacle it is measured to
     """
 
     label: str
@@ -47,7 +57,11 @@ class Track:
     edges: np.ndarray
     localized: np.ndarray
     closest: np.ndarray
+    closest_pair: np.ndarray
     nearest: np.ndarray
+    clearance: np.ndarray
+    clearance_mav: np.ndarray
+    clearance_to: np.ndarray
 
     @property
     def n(self) -> int:
@@ -64,12 +78,14 @@ class Track:
 
 @dataclass(frozen=True)
 class Replay:
-    """A scenario, its planned track and, optionally, a flown one; ``meta`` is free (profile, ...)."""
+    """A scenario, its planned track and, optionally, a flown one; ``marks``, the
+    violations the checker found (of the plan and the flight); ``meta`` is free (profile, ...)."""
 
     scenario: Scenario
     plan: Track
     flight: Track | None = None
     meta: dict | None = None
+    marks: tuple[Mark, ...] = ()
 
     @property
     def tracks(self) -> tuple[Track, ...]:
@@ -95,11 +111,17 @@ def track(label: str, t: np.ndarray, positions: np.ndarray, checker: Feasibility
     square = np.full((m, n, n), np.inf)
     square[:, I, J] = d
     square[:, J, I] = d
+    clear = metrics.clearances_at(checker.scenario, P)
+    who = clear.argmin(axis=1)
+    frames = np.arange(m)
     return Track(label=label, t=t, positions=positions, edges=edges, localized=localized,
-                 closest=d.min(axis=1), nearest=square.min(axis=2))
+                 closest=d.min(axis=1), closest_pair=d.argmin(axis=1), nearest=square.min(axis=2),
+                 clearance=clear[frames, who], clearance_mav=who,
+                 clearance_to=metrics.clearance_points(checker.scenario, P[frames, who]))
 
 
-def make_replay(scenario: Scenario, path, *, flight=None, dt: float = DEFAULT_DT, meta: dict | None = None) -> Replay:
+def make_replay(scenario: Scenario, path, *, flight=None, dt: float = DEFAULT_DT, meta: dict | None = None,
+                marks=()) -> Replay:
     """The replay of a timed plan and, optionally, of a flight of it.
 
     Parameters
@@ -108,11 +130,13 @@ def make_replay(scenario: Scenario, path, *, flight=None, dt: float = DEFAULT_DT
     path : TimedPath, the timed plan (e.g. ``parametrise(W, checker).path``)
     flight : Flight (``swarmpath.simulation.load_flight``), optional; resampled to ``dt``
     dt : s, frame spacing (default 0.05); the last frame is at the end of the plan (flight)
+    marks : the checker's violations (:mod:`swarmpath.replay.marks`), optional
 
     Raises
     ------
     SwarmpathError
-        for ``dt <= 0``, or a plan or flight for another team size.
+        for ``dt <= 0``, a plan for another team size, or a flight of another team
+        (:func:`swarmpath.simulation.flight.check_flight_of`).
     """
     if not dt > 0:
         raise SwarmpathError(f"--dt must be > 0 (got {dt:g})")
@@ -124,11 +148,13 @@ def make_replay(scenario: Scenario, path, *, flight=None, dt: float = DEFAULT_DT
     plan = track("plan", t, positions, checker)
     flown = None
     if flight is not None:
+        check_flight_of(flight, scenario)
         end = float(flight.t[-1])
         grid = np.append(np.arange(int(np.ceil(end / dt - 1e-9))) * dt, end)
         idx = np.clip(np.searchsorted(flight.t, grid - 1e-9), 0, len(flight.t) - 1)
         flown = track("flight", flight.t[idx], flight.positions[idx], checker)
-    return Replay(scenario=scenario, plan=plan, flight=flown, meta=dict(meta or {}))
+    return Replay(scenario=scenario, plan=plan, flight=flown, meta=dict(meta or {}),
+                  marks=tuple(sorted(marks, key=lambda k: (k.t, k.source))))
 
 
 def edge_intervals(edges: np.ndarray) -> np.ndarray:
@@ -151,9 +177,11 @@ _TAB10 = ("1f77b4", "ff7f0e", "2ca02c", "d62728", "9467bd", "8c564b", "e377c2", 
 
 
 def palette(n: int) -> np.ndarray:
-    """One colour per MAV, (n, 3) RGB in [0, 1]: tab10 up to 10 MAVs, else hues around the wheel."""
+    """One colour per MAV, (n, 3) RGB in [0, 1]: tab10 up to 10 MAVs, else hues a golden
+    angle apart in three shades, so MAVs of neighbouring ids never look alike."""
     if n <= len(_TAB10):
         return np.array([[int(h[k:k + 2], 16) / 255 for k in (0, 2, 4)] for h in _TAB10[:n]])
     import colorsys
 
-    return np.array([colorsys.hsv_to_rgb(i / n, 0.75, 0.9) for i in range(n)])
+    shades = ((0.85, 0.95), (0.95, 0.65), (0.55, 0.8))  # (saturation, value)
+    return np.array([colorsys.hsv_to_rgb((i * 0.381966) % 1.0, *shades[i % 3]) for i in range(n)])

@@ -1,9 +1,13 @@
 """A replay as one self-contained HTML page: script, style and data inline, no network.
 
-The page (``viewer.js`` and ``viewer.css`` beside this module) draws the map, the paths,
-and the team at the slider's time with its footprints and localization edges, and a
-pair-distance panel with the limits and a marker at that time; a play button moves the
-slider. The data are :func:`page_data` of a :class:`~swarmpath.replay.frames.Replay`.
+The page (``viewer.js`` and ``viewer.css`` beside this module) draws the map (axes, a
+metre scale, zoom and pan), the planned and flown paths, and the team at the slider's time
+with ids, footprints and localization edges, that instant's closest pair and least
+clearance, and the violations the checker found at their place and time; beside it a
+pair-distance panel with the limits, a colour key and the list of violations. A play
+button moves the slider; the URL's ``#t=`` holds the time. The data are
+:func:`page_data` of a :class:`~swarmpath.replay.frames.Replay`: the page computes no
+distance and judges no rule.
 """
 
 from __future__ import annotations
@@ -20,6 +24,8 @@ from swarmpath.scenario.io import write_atomic
 HERE = Path(__file__).parent
 #: Teams this small get every pair's distance curve in the panel (45 pairs).
 ALL_PAIRS_UP_TO = 10
+#: The page marks and lists at most this many violations (the first in time), and counts the rest.
+MAX_MARKS = 500
 
 
 def _mm(a) -> list:
@@ -28,8 +34,9 @@ def _mm(a) -> list:
 
 
 def page_data(replay: Replay, *, title: str | None = None) -> dict:
-    """The JSON the viewer draws: map, limits, colours and, per track, times, flat
-    positions (m, n, 2) row-major, edge runs, closest pair, farthest nearest neighbour."""
+    """The JSON the viewer draws: map, limits, colours, marks and, per track, times, flat
+    positions (m, n, 2) row-major, edge runs, closest pair (distance, pair index), farthest
+    nearest neighbour, least clearance (m, MAV, the point measured to)."""
     sc = replay.scenario
     c = sc.constraints
     I, J = replay.plan.pairs
@@ -58,9 +65,16 @@ def page_data(replay: Replay, *, title: str | None = None) -> dict:
             "P": _mm(tr.positions[..., :2].reshape(-1)),
             "edges": edge_intervals(tr.edges).tolist(),
             "closest": _mm(tr.closest),
+            "pair": tr.closest_pair.tolist(),
             "farthest": _mm(tr.nearest.max(axis=1)),
             "localized": tr.localized.astype(int).tolist(),
+            "clear": _mm(tr.clearance),
+            "clear_mav": tr.clearance_mav.tolist(),
+            "clear_to": _mm(tr.clearance_to.reshape(-1)),
         } for tr in replay.tracks],
+        "marks": [{"rule": m.rule, "mavs": list(m.mavs), "t": round(m.t, 3), "until": round(m.until, 3),
+                   "place": _mm(m.place), "source": m.source, "text": m.text} for m in replay.marks[:MAX_MARKS]],
+        "marks_total": len(replay.marks),
     }
     if sc.n <= ALL_PAIRS_UP_TO:
         data["pair_distances"] = _mm(replay.plan.distances().T)

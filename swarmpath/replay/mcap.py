@@ -83,7 +83,7 @@ def write_mcap(replay: Replay, file: str | Path) -> Path:
             edges = ch.SceneUpdateChannel(f"{prefix}/localization", context=ctx)
             distances = foxglove.Channel(f"{prefix}/distances", schema=DISTANCES_SCHEMA, context=ctx)
             I, J = tr.pairs
-            arg = tr.distances().argmin(axis=1)
+            arg = tr.closest_pair
             for k, t in enumerate(tr.t):
                 ns = int(round(t * 1e9))
                 tf.log(scene.transforms(tr, frames, k), log_time=ns)

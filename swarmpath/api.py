@@ -163,14 +163,15 @@ def simulate(scenario: Scenario, plan: PlanLike, *, vehicle: str = "crazyflie", 
     return SimulationResult(flight=flight, report=judge(flight, checker, scenario))
 
 
-def view(scenario: Scenario, plan: PlanLike, out: str | os.PathLike, *, flight=None, dt: float = 0.05):
+def view(scenario: Scenario, plan: PlanLike, out: str | os.PathLike, *, flight=None, dt: float = 0.05,
+         profile: str | None = None):
     """Write the replay page of a plan (and a :class:`~swarmpath.simulation.Flight` of it),
-    as ``swarmpath view``; returns its path."""
-    from swarmpath.replay.frames import make_replay
+    as ``swarmpath view``; returns its path. An infeasible plan is shown with the
+    violations the checker finds marked; a flight of another team is refused."""
     from swarmpath.replay.html import write_page
+    from swarmpath.replay.plans import plan_replay
 
-    path, profile = _trajectory(scenario, plan)
-    return write_page(make_replay(scenario, path, flight=flight, dt=dt, meta={"profile": profile}), out)
+    return write_page(plan_replay(scenario, _plan(scenario, plan), profile=profile, flight=flight, dt=dt), out)
 
 
 def export_plan(scenario: Scenario, plan: PlanLike, out: str | os.PathLike, *, format: str, flight=None,

@@ -339,35 +339,45 @@ def _export(args: argparse.Namespace) -> int:
 
 
 def _view(args: argparse.Namespace) -> int:
-    from swarmpath.export import plan_trajectory
-    from swarmpath.replay.frames import make_replay
     from swarmpath.replay.html import write_page
+    from swarmpath.replay.plans import plan_replay
 
-    scenario, plan, checker = _load_feasible(args)
-    path, profile = plan_trajectory(plan, checker, profile=args.profile)
-    flight = _load_flight_arg(args)
-    meta = {"profile": profile, **({"vehicle": flight.meta.get("vehicle")} if flight is not None else {})}
-    replay = make_replay(scenario, path, flight=flight, dt=args.dt, meta=meta)
+    scenario, plan = _load_plan(args)  # an infeasible plan is shown, its violations marked
+    flight = _load_flight_arg(args, scenario)
+    replay = plan_replay(scenario, plan, profile=args.profile, flight=flight, dt=args.dt)
     print(f"wrote {write_page(replay, Path(args.out))}")
+    for source, what in (("waypoints", "the waypoint path is infeasible"), ("trajectory", "the timed trajectory is infeasible"),
+                         ("flight", "the flight broke the rules")):
+        found = [m for m in replay.marks if m.source == source]
+        if found:
+            print(f"{args.flight if source == 'flight' else args.plan}: {what} ({len(found)} violation"
+                  f"{'s' if len(found) > 1 else ''}, first: {found[0].text}); the page marks them", file=sys.stderr)
     return 0
 
 
-def _load_flight_arg(args: argparse.Namespace):
-    """The flight of ``--flight DIR`` (flight.npz and flight.json of ``swarmpath simulate``), or None."""
+def _load_flight_arg(args: argparse.Namespace, scenario=None):
+    """The flight of ``--flight DIR`` (flight.npz and flight.json of ``swarmpath simulate``), or None;
+    with ``scenario``, refused unless it is a flight of that scenario's team."""
     if not getattr(args, "flight", None):
         return None
     from swarmpath.simulation.flight import load_flight
 
-    return load_flight(args.flight)
+    return load_flight(args.flight, scenario)
+
+
+def _load_plan(args: argparse.Namespace):
+    """Scenario and plan from ``args.scenario`` and ``args.plan``."""
+    from swarmpath.scenario.io import load_plan, load_scenario
+
+    scenario = load_scenario(resolve_scenario(args.scenario))
+    return scenario, load_plan(args.plan, scenario)
 
 
 def _load_feasible(args: argparse.Namespace):
     """Scenario, plan and checker from ``args.scenario`` and ``args.plan``; the plan must be feasible."""
     from swarmpath.geometry.feasibility import FeasibilityChecker
-    from swarmpath.scenario.io import load_plan, load_scenario
 
-    scenario = load_scenario(resolve_scenario(args.scenario))
-    plan = load_plan(args.plan, scenario)
+    scenario, plan = _load_plan(args)
     checker = FeasibilityChecker(scenario)
     found = checker.violations(plan.waypoints)
     if found:

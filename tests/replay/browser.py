@@ -126,6 +126,36 @@ class Browser:
             raise RuntimeError(f"{expression}: {result['exceptionDetails']}")
         return result["result"].get("value")
 
+    def wait_until(self, expression: str, timeout: float = TIMEOUT_S):
+        """The first truthy value of ``expression``, polled until ``timeout`` (a condition, not a sleep)."""
+        deadline = time.monotonic() + timeout
+        while True:
+            value = self.evaluate(expression)
+            if value:
+                return value
+            if time.monotonic() > deadline:
+                raise TimeoutError(f"never true: {expression}")
+            time.sleep(0.02)
+
+    def mouse(self, kind: str, x: float, y: float, **params) -> None:
+        """One real input event at CSS pixel (x, y) of the page: ``mousePressed``,
+        ``mouseReleased``, ``mouseMoved`` or ``mouseWheel`` (give ``deltaY``)."""
+        params.setdefault("button", "left" if kind in ("mousePressed", "mouseReleased") else "none")
+        if kind == "mouseWheel":
+            params.setdefault("deltaX", 0)
+        self.call("Input.dispatchMouseEvent", type=kind, x=x, y=y, **params)
+
+    def click(self, x: float, y: float) -> None:
+        self.mouse("mousePressed", x, y, clickCount=1)
+        self.mouse("mouseReleased", x, y, clickCount=1)
+
+    def drag(self, start: tuple[float, float], end: tuple[float, float], steps: int = 5) -> None:
+        self.mouse("mousePressed", *start, clickCount=1)
+        for k in range(1, steps + 1):
+            f = k / steps
+            self.mouse("mouseMoved", start[0] + f * (end[0] - start[0]), start[1] + f * (end[1] - start[1]), buttons=1)
+        self.mouse("mouseReleased", *end, clickCount=1)
+
     def screenshot(self) -> bytes:
         return base64.b64decode(self.call("Page.captureScreenshot", format="png")["data"])
 

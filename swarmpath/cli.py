@@ -330,7 +330,7 @@ def _export(args: argparse.Namespace) -> int:
 
     scenario, plan, checker = _load_feasible(args)
     path, profile = plan_trajectory(plan, checker, profile=args.profile)
-    flight = _load_flight_arg(args)
+    flight = _load_flight_arg(args, scenario)
     files = export(path, args.format, Path(args.out), altitude=scenario.motion.altitude, dt=args.dt,
                    scenario=scenario, flight=flight)
     print(f"{scenario.name}: {profile} profile, {path.duration:.2f} s; wrote {len(files)} {args.format} "

@@ -15,7 +15,7 @@ import time
 from pathlib import Path
 
 from swarmpath.scenario.io import resolve_scenario
-from swarmpath.export import plan_trajectory
+from swarmpath.timing.schedule import plan_trajectory
 from swarmpath.geometry.feasibility import FeasibilityChecker
 from swarmpath.replay.frames import make_replay
 from swarmpath.replay.html import write_page

@@ -32,7 +32,7 @@ from swarmpath.timing.parametrise import TimingResult
 from swarmpath.timing.profiles import PROFILES
 
 __all__ = ["load_scenario", "scenario_to_mapping", "load_plan", "save_plan", "run", "time", "verify", "simulate",
-           "view", "export_plan", "trajectory", "TimedPlan", "SimulationResult", "PlanLike"]
+           "view", "replay", "export_plan", "trajectory", "TimedPlan", "SimulationResult", "PlanLike"]
 
 
 @dataclass(frozen=True)
@@ -200,13 +200,27 @@ def simulate(scenario: Scenario, plan: PlanLike, *, vehicle: str = "crazyflie", 
 def view(scenario: Scenario, plan: PlanLike, out: str | os.PathLike, *, flight=None, dt: float = 0.05,
          profile: str | None = None):
     """Write the replay page of a plan (and a :class:`~swarmpath.simulation.Flight` of it),
-    as ``swarmpath view``; returns its path."""
-    from swarmpath.replay.frames import make_replay
+    as ``swarmpath view``; returns its path. An infeasible plan is shown with the
+    violations the checker finds marked; a flight of another team is refused."""
     from swarmpath.replay.html import write_page
 
-    path, shown = trajectory(scenario, plan, profile=profile)
-    meta = {"profile": shown, **({"vehicle": flight.meta.get("vehicle")} if flight is not None else {})}
-    return write_page(make_replay(scenario, path, flight=flight, dt=dt, meta=meta), out)
+    return write_page(replay(scenario, plan, profile=profile, flight=flight, dt=dt), out)
+
+
+def replay(scenario: Scenario, plan: PlanLike, *, flight=None, dt: float = 0.05, profile: str | None = None):
+    """What :func:`view` draws: the :class:`~swarmpath.replay.frames.Replay` of a plan (its
+    own pieces, or timed with ``profile``) and of a flight of it: positions on a time grid,
+    the checker's localization edges, the readouts, and ``marks``, every violation the
+    checker finds in the plan and the flight (none for a feasible plan and a clean flight).
+
+    Raises
+    ------
+    SwarmpathError
+        for a flight of another scenario or team, a bad ``dt`` or ``profile``.
+    """
+    from swarmpath.replay.plans import plan_replay
+
+    return plan_replay(scenario, _plan(scenario, plan), profile=profile, flight=flight, dt=dt)
 
 
 def export_plan(scenario: Scenario, plan: PlanLike, out: str | os.PathLike, *, format: str, flight=None,
@@ -226,7 +240,7 @@ def trajectory(scenario: Scenario, plan: PlanLike, *, profile: str | None = None
     """``(path, profile)``: the :class:`~swarmpath.timing.trajectory.TimedPath` a plan flies
     (its own pieces, what ``verify`` certified; or the waypoints timed with ``profile``, by
     default the plan's ``meta.timing`` profile, else smooth) and that profile's name."""
-    from swarmpath.export import plan_trajectory
+    from swarmpath.timing.schedule import plan_trajectory
     from swarmpath.geometry.feasibility import FeasibilityChecker
 
     timed = _plan(scenario, plan)

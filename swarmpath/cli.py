@@ -330,7 +330,7 @@ def _export(args: argparse.Namespace) -> int:
     from swarmpath import api
 
     scenario, plan = _load_feasible(args)
-    flight = _load_flight_arg(args)
+    flight = _load_flight_arg(args, scenario)
     path, profile = api.trajectory(scenario, plan, profile=args.profile)
     files = api.export_plan(scenario, plan, args.out, format=args.format, flight=flight, dt=args.dt,
                             profile=args.profile)
@@ -341,29 +341,44 @@ def _export(args: argparse.Namespace) -> int:
 
 def _view(args: argparse.Namespace) -> int:
     from swarmpath import api
+    from swarmpath.replay.html import write_page
 
-    scenario, plan = _load_feasible(args)
-    flight = _load_flight_arg(args)
-    print(f"wrote {api.view(scenario, plan, Path(args.out), flight=flight, dt=args.dt, profile=args.profile)}")
+    scenario, plan = _load_plan(args)  # an infeasible plan is shown, its violations marked
+    flight = _load_flight_arg(args, scenario)
+    replay = api.replay(scenario, plan, profile=args.profile, flight=flight, dt=args.dt)
+    print(f"wrote {write_page(replay, Path(args.out))}")
+    for source, what in (("waypoints", "the waypoint path is infeasible"), ("trajectory", "the timed trajectory is infeasible"),
+                         ("flight", "the flight broke the rules")):
+        found = [m for m in replay.marks if m.source == source]
+        if found:
+            print(f"{args.flight if source == 'flight' else args.plan}: {what} ({len(found)} violation"
+                  f"{'s' if len(found) > 1 else ''}, first: {found[0].text}); the page marks them", file=sys.stderr)
     return 0
 
 
-def _load_flight_arg(args: argparse.Namespace):
-    """The flight of ``--flight DIR`` (flight.npz and flight.json of ``swarmpath simulate``), or None."""
+def _load_flight_arg(args: argparse.Namespace, scenario=None):
+    """The flight of ``--flight DIR`` (flight.npz and flight.json of ``swarmpath simulate``), or None;
+    with ``scenario``, refused unless it is a flight of that scenario's team."""
     if not getattr(args, "flight", None):
         return None
     from swarmpath.simulation.flight import load_flight
 
-    return load_flight(args.flight)
+    return load_flight(args.flight, scenario)
+
+
+def _load_plan(args: argparse.Namespace):
+    """Scenario and plan from ``args.scenario`` and ``args.plan``."""
+    from swarmpath import api
+
+    scenario = _scenario(args.scenario)
+    return scenario, api.load_plan(args.plan, scenario)
 
 
 def _load_feasible(args: argparse.Namespace):
     """Scenario and plan from ``args.scenario`` and ``args.plan``; the plan's waypoints must be feasible."""
-    from swarmpath import api
     from swarmpath.geometry.feasibility import FeasibilityChecker
 
-    scenario = _scenario(args.scenario)
-    plan = api.load_plan(args.plan, scenario)
+    scenario, plan = _load_plan(args)
     found = FeasibilityChecker(scenario).violations(plan.waypoints)
     if found:
         raise SwarmpathError(f"{args.plan}: the waypoint path is infeasible ({found[0]}); nothing timed")

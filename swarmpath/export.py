@@ -77,23 +77,6 @@ def export(path: TimedPath, fmt: str, out_dir: Path, *, altitude: float, dt: flo
     return files
 
 
-def plan_trajectory(plan, checker, *, profile: str | None = None) -> tuple[TimedPath, str]:
-    """The timed trajectory of a plan and its profile's name.
-
-    Without ``profile``, the plan's own ``pieces`` (what ``verify`` certified) where it has
-    them; else the waypoints timed with ``profile`` (default: the plan's meta.timing
-    profile, else smooth).
-    """
-    from swarmpath.timing.parametrise import Piece, parametrise, pieces_to_path
-
-    timing = plan.meta.get("timing", {})
-    if profile is None and plan.pieces:
-        path = pieces_to_path([Piece(float(T), np.asarray(C, dtype=float)) for T, C in plan.pieces])
-        return path, timing.get("fallback") or timing.get("profile", "pieces")
-    profile = profile or timing.get("profile", "smooth")
-    return parametrise(plan.waypoints, checker, profile=profile).path, profile
-
-
 def crazyswarm_tables(path: TimedPath, altitude: float) -> list[np.ndarray]:
     """Per MAV, the (pieces, 33) table of durations and ascending 8-coefficient polynomials."""
     pieces = path.poly.c.shape[1]

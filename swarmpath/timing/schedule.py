@@ -9,7 +9,8 @@ import numpy as np
 from swarmpath.errors import SwarmpathError
 from swarmpath.geometry.curves import pieces_certified
 from swarmpath.plan import MAX_SAMPLE_DT, Plan
-from swarmpath.timing.parametrise import PROFILES, TimingResult, parametrise
+from swarmpath.timing.parametrise import PROFILES, Piece, TimingResult, parametrise, pieces_to_path
+from swarmpath.timing.trajectory import TimedPath
 
 #: The profiles ``swarmpath run`` states its timing against (``snap``'s certification costs
 #: as much as the timing itself: half of a 50-MAV run's timing stage when compared too).
@@ -73,3 +74,18 @@ def _certified(result: TimingResult, checker, dt: float):
     if pieces_certified(*result.path.pieces(), checker).all() and checker.is_valid_samples(P):
         return t, P
     return None, None
+
+
+def plan_trajectory(plan, checker, *, profile: str | None = None) -> tuple[TimedPath, str]:
+    """The timed trajectory of a plan and its profile's name.
+
+    Without ``profile``, the plan's own ``pieces`` (what ``verify`` certified) where it has
+    them; else the waypoints timed with ``profile`` (default: the plan's meta.timing
+    profile, else smooth).
+    """
+    timing = plan.meta.get("timing", {})
+    if profile is None and plan.pieces:
+        path = pieces_to_path([Piece(float(T), np.asarray(C, dtype=float)) for T, C in plan.pieces])
+        return path, timing.get("fallback") or timing.get("profile", "pieces")
+    profile = profile or timing.get("profile", "smooth")
+    return parametrise(plan.waypoints, checker, profile=profile).path, profile

@@ -9,7 +9,7 @@ import shapely
 
 from conftest import ROOT
 from swarmpath.cli import main
-from swarmpath.export import plan_trajectory
+from swarmpath.timing.schedule import plan_trajectory
 from swarmpath.geometry.feasibility import FeasibilityChecker
 from swarmpath.plan import load_plan, save_plan
 from swarmpath.scenario.io import load_scenario

@@ -474,7 +474,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     from swarmpath.simulation.disturbance import LEVELS
     from swarmpath.simulation.options import CONTROLLERS
-    from swarmpath.timing.profiles import PROFILES
+    from swarmpath.timing.profiles import PROFILES, profiles_help
 
     LEVEL_NAMES = tuple(LEVELS)
     LEVEL_HELP = ("named disturbances: calm; light (wind up to 1.5 m/s, gusts 0.5 m/s, start errors 3 cm, mass "
@@ -497,7 +497,7 @@ def build_parser() -> argparse.ArgumentParser:
     for key in SAFETY_KEYS:
         g.add_argument(f"--{key.replace('_', '-')}", dest=key, type=float, help=f"safety.{key}")
     g = p.add_argument_group("timing and output")
-    g.add_argument("--profile", choices=PROFILES, default="smooth", help="speed profile for times and samples")
+    g.add_argument("--profile", choices=PROFILES, default="smooth", help="speed profile: " + profiles_help("smooth"))
     g.add_argument("--tree", action="store_true", help="draw the RRT tree in plan.png")
     g.add_argument("--no-figure", action="store_true", help="do not draw plan.png")
     p.set_defaults(func=_run)
@@ -506,7 +506,8 @@ def build_parser() -> argparse.ArgumentParser:
     _scenario_and_plan(p, "plan file (its waypoints are timed with --profile)")
     p.add_argument("--out", required=True, metavar="DIR", help="flight.npz, flight.json and figures go here")
     p.add_argument("--vehicle", choices=("crazyflie", "hummingbird"), default="crazyflie")
-    p.add_argument("--profile", choices=PROFILES, help="timing profile (default: the plan's own, else smooth)")
+    p.add_argument("--profile", choices=PROFILES,
+                   help="re-time the plan with a profile: " + profiles_help() + "; default: fly the plan's own pieces")
     p.add_argument("--seed", type=int, default=0, help="seed of start offsets and mass errors (and of the --level draw)")
     p.add_argument("--controller", choices=CONTROLLERS, default="integral",
                    help="RotorPy's SE3Control as it is (plain), fed drag, jerk and snap (feedforward), "
@@ -565,7 +566,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="the Wilson lower bound (95 %%) of the success rate to confirm (0.99)")
     p.add_argument("--vehicle", choices=("crazyflie", "hummingbird"), default="crazyflie")
     p.add_argument("--controller", choices=CONTROLLERS, default="integral", help="flight controller (integral)")
-    p.add_argument("--profile", choices=PROFILES, default="snap", help="timing profile flown (snap)")
+    p.add_argument("--profile", choices=PROFILES, default="snap", help="timing profile flown: " + profiles_help("snap"))
     p.add_argument("--db", help="results database (default DIR/robust.sqlite); a re-run skips the flights stored")
     p.add_argument("--seed", type=int, default=0, help="planner seed and base of the disturbance draws")
     p.add_argument("--workers", type=int, help="local worker processes (default: CPU count; 0 runs inline)")
@@ -607,9 +608,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("time", help="time a plan: fill its times and samples (docs/formats.md)")
     _scenario_and_plan(p, "plan file; rewritten in place unless --out is given")
-    p.add_argument("--profile", choices=PROFILES, default="smooth",
-                   help="constant (thesis baseline), stop (time-optimal rest to rest), smooth "
-                        "(minimum-jerk rest to rest, default), blend (through waypoints)")
+    p.add_argument("--profile", choices=PROFILES, default="smooth", help=profiles_help("smooth"))
     p.add_argument("--dt", type=float, default=0.05, help="sample spacing, s (at most 0.05)")
     p.add_argument("--out", help="write the timed plan here instead")
     p.add_argument("--figures", metavar="DIR", help="also draw speed/acceleration and pair distances")
@@ -621,7 +620,8 @@ def build_parser() -> argparse.ArgumentParser:
     _scenario_and_plan(p, "plan file")
     p.add_argument("--format", required=True, choices=FORMATS)
     p.add_argument("--out", required=True, metavar="DIR", help="folder for one file per MAV (mcap: SCENARIO.mcap)")
-    p.add_argument("--profile", choices=PROFILES, help="default: the plan's own pieces, else meta.timing's profile, else smooth")
+    p.add_argument("--profile", choices=PROFILES, help="re-time the plan with a profile: " + profiles_help()
+                   + "; default: the plan's own pieces, else meta.timing's profile, else smooth")
     p.add_argument("--dt", type=float, help="sample spacing for csv (0.05 s), mrs (0.2 s) and mcap (0.05 s)")
     p.add_argument("--flight", metavar="FLIGHT_DIR", help="mcap: also the flown team (a swarmpath simulate --out folder)")
     p.set_defaults(func=_export)
@@ -630,7 +630,8 @@ def build_parser() -> argparse.ArgumentParser:
     _scenario_and_plan(p, "plan file")
     p.add_argument("--out", required=True, metavar="PAGE", help="the HTML file to write")
     p.add_argument("--flight", metavar="FLIGHT_DIR", help="also the flown team (a swarmpath simulate --out folder)")
-    p.add_argument("--profile", choices=PROFILES, help="default: the plan's own pieces, else meta.timing's profile, else smooth")
+    p.add_argument("--profile", choices=PROFILES, help="re-time the plan with a profile: " + profiles_help()
+                   + "; default: the plan's own pieces, else meta.timing's profile, else smooth")
     p.add_argument("--dt", type=float, default=0.05, help="frame spacing, s (0.05)")
     p.set_defaults(func=_view)
     return parser

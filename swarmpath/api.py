@@ -252,7 +252,7 @@ def trajectory(scenario: Scenario, plan: PlanLike, *, profile: str | None = None
 def _plan(scenario: Scenario, plan: PlanLike) -> Plan:
     """A Plan of the scenario's team from any :data:`PlanLike`."""
     if isinstance(plan, TimedPlan):
-        return plan.plan
+        plan = plan.plan
     if isinstance(plan, Plan):
         if plan.scenario != scenario.name:
             raise SwarmpathError(f"plan is of scenario '{plan.scenario}', not '{scenario.name}'", key="plan")

@@ -142,7 +142,7 @@ def run_case(mapping: dict, seed: int, *, profiles=PROFILES, timeout_s: float = 
     from swarmpath import metrics
     from swarmpath.geometry.feasibility import FeasibilityChecker
     from swarmpath.pipeline import SmoothingConfig, check_start, plan_stage, run, smooth_stages
-    from swarmpath.plan import Plan
+    from swarmpath.plans import Plan
     from swarmpath.scenario.io import scenario_from_mapping
     from swarmpath.timing.schedule import schedule
     from swarmpath.verification import report

@@ -20,7 +20,7 @@ from swarmpath.geometry.feasibility import FeasibilityChecker
 from swarmpath.replay.frames import make_replay
 from swarmpath.replay.html import write_page
 from swarmpath.replay.mcap import write_mcap
-from swarmpath.plan import load_plan
+from swarmpath.plans import load_plan
 from swarmpath.scenario.io import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]

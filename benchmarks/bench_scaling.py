@@ -61,7 +61,7 @@ def measure(n: int, seed: int, planner: str = "rrt") -> dict:
     """One size, in this process: the stages' times and the final path's figures."""
     from swarmpath import metrics
     from swarmpath.pipeline import planning_checker, run
-    from swarmpath.plan import Plan
+    from swarmpath.plans import Plan
     from swarmpath.scenario.io import load_scenario, scenario_from_mapping
     from swarmpath.timing.schedule import RUN_COMPARED, schedule
 

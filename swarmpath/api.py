@@ -26,13 +26,13 @@ import numpy as np
 
 from swarmpath.errors import SwarmpathError
 from swarmpath.pipeline import Progress, RunResult, SmoothingConfig, check_start, planning_checker
-from swarmpath.plan import MAX_SAMPLE_DT, Plan, load_plan, save_plan
+from swarmpath.plans import MAX_SAMPLE_DT, Plan, load_plan, save_plan
 from swarmpath.scenario.model import Scenario
 from swarmpath.timing.parametrise import TimingResult
 from swarmpath.timing.profiles import PROFILES
 
-__all__ = ["load_scenario", "scenario_to_mapping", "load_plan", "save_plan", "run", "time", "verify", "simulate",
-           "view", "replay", "export_plan", "trajectory", "TimedPlan", "SimulationResult", "PlanLike"]
+__all__ = ["load_scenario", "scenario_to_mapping", "load_plan", "save_plan", "run", "plan", "smooth", "time", "verify", "simulate",
+           "view", "replay_of", "export_plan", "trajectory", "TimedPlan", "SimulationResult", "PlanLike"]
 
 
 @dataclass(frozen=True)
@@ -125,6 +125,27 @@ def run(scenario: Scenario, *, seed: int = 0, planner: Mapping | None = None,
                         checker=planning_checker(scenario), planner=planner_name, routes=routes, progress=progress)
 
 
+def plan(scenario: Scenario, *, seed: int = 0, planner: Mapping | None = None, planner_name: str = "rrt"):
+    """The plan stage alone, as ``run``'s first: the raw path of ``planner_name`` (``rrt`` or
+    ``deploy``, which falls back to the RRT where it finds no path), certified, keeping the
+    scenario's safety margins as they are (the experiments' protocol: plan once, smooth many
+    times). Returns a :class:`~swarmpath.planning.PlanResult` (``W`` (r, n, 2) m, counters,
+    ``message``)."""
+    from swarmpath.pipeline import plan_stage
+
+    return plan_stage(scenario, planning_checker(scenario), seed=seed, planner_options=dict(planner or {}),
+                      planner=planner_name)
+
+
+def smooth(scenario: Scenario, W: np.ndarray, *, seed: int = 0, smoothing: SmoothingConfig = SmoothingConfig()):
+    """Shortcut then minimise a raw path ``W`` (r, n, 2) m, as ``run``'s later stages, each
+    certified, keeping the scenario's safety margins as they are: ``(shortcut, minimised)``
+    :class:`~swarmpath.pipeline.Stage` s."""
+    from swarmpath.pipeline import smooth_stages
+
+    return smooth_stages(np.asarray(W, dtype=float), planning_checker(scenario), seed=seed, config=smoothing)
+
+
 def time(scenario: Scenario, plan: PlanLike, *, profile: str = "smooth", dt: float = MAX_SAMPLE_DT,
          with_margins: bool | None = None, compare: tuple[str, ...] = PROFILES) -> TimedPlan:
     """Time a plan, as ``swarmpath time``: fill ``times``, ``pieces`` and ``samples``.
@@ -204,10 +225,10 @@ def view(scenario: Scenario, plan: PlanLike, out: str | os.PathLike, *, flight=N
     violations the checker finds marked; a flight of another team is refused."""
     from swarmpath.replay.html import write_page
 
-    return write_page(replay(scenario, plan, profile=profile, flight=flight, dt=dt), out)
+    return write_page(replay_of(scenario, plan, profile=profile, flight=flight, dt=dt), out)
 
 
-def replay(scenario: Scenario, plan: PlanLike, *, flight=None, dt: float = 0.05, profile: str | None = None):
+def replay_of(scenario: Scenario, plan: PlanLike, *, flight=None, dt: float = 0.05, profile: str | None = None):
     """What :func:`view` draws: the :class:`~swarmpath.replay.frames.Replay` of a plan (its
     own pieces, or timed with ``profile``) and of a flight of it: positions on a time grid,
     the checker's localization edges, the readouts, and ``marks``, every violation the

@@ -345,7 +345,7 @@ def _view(args: argparse.Namespace) -> int:
 
     scenario, plan = _load_plan(args)  # an infeasible plan is shown, its violations marked
     flight = _load_flight_arg(args, scenario)
-    replay = api.replay(scenario, plan, profile=args.profile, flight=flight, dt=args.dt)
+    replay = api.replay_of(scenario, plan, profile=args.profile, flight=flight, dt=args.dt)
     print(f"wrote {write_page(replay, Path(args.out))}")
     for source, what in (("waypoints", "the waypoint path is infeasible"), ("trajectory", "the timed trajectory is infeasible"),
                          ("flight", "the flight broke the rules")):

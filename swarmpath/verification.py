@@ -10,7 +10,7 @@ from swarmpath import metrics
 from swarmpath.geometry.curves import piece_violations
 from swarmpath.geometry.feasibility import FeasibilityChecker
 from swarmpath.geometry.visibility import ShortestPaths
-from swarmpath.plan import Plan
+from swarmpath.plans import Plan
 from swarmpath.scenario.model import Scenario
 
 

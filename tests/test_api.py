@@ -11,7 +11,7 @@ import pytest
 import swarmpath
 from conftest import ROOT, scenario_dict
 from swarmpath.pipeline import RunResult
-from swarmpath.plan import load_plan
+from swarmpath.plans import load_plan
 from swarmpath.timing.parametrise import TimingResult
 
 CORRIDOR = ROOT / "swarmpath" / "scenarios" / "corridor.yaml"

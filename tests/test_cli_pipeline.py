@@ -10,7 +10,7 @@ import pytest
 
 from conftest import ROOT
 from swarmpath.geometry.feasibility import FeasibilityChecker
-from swarmpath.plan import load_plan
+from swarmpath.plans import load_plan
 from swarmpath.scenario.io import load_scenario
 
 EXAMPLE = ROOT / "swarmpath" / "examples" / "corridor-plan.json"

@@ -11,7 +11,7 @@ import yaml
 import swarmpath
 from conftest import ROOT
 from swarmpath.planning.config import PlannerConfig
-from swarmpath.plan import plan_from_mapping
+from swarmpath.plans import plan_from_mapping
 from swarmpath.scenario.io import _SECTIONS
 from swarmpath.simulation.flight import FLIGHT_FORMAT
 from swarmpath.simulation.verdict import FlightReport

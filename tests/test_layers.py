@@ -14,7 +14,7 @@ ROOT = Path(swarmpath.__file__).parent
 #: The layers, lowest first (docs/architecture.md): a module imports its own package and the
 #: layers below it, never one above or beside it.
 LAYERS = (
-    ("errors",), ("files",), ("scenario",), ("plan",), ("geometry",), ("metrics",),
+    ("errors",), ("files",), ("scenario",), ("plans",), ("geometry",), ("metrics",),
     ("planning", "smoothing", "optimisation"), ("pipeline",), ("timing",), ("verification", "plots"),
     ("simulation",), ("replay",), ("export",), ("api",), ("experiments",), ("cli",), ("__main__",),
 )
@@ -121,3 +121,10 @@ def test_no_exported_name_is_shadowed_by_a_module():
             importlib.import_module(name)
     for name in swarmpath.__all__:
         assert not isinstance(getattr(swarmpath, name), types.ModuleType), name
+
+
+def test_no_api_name_is_also_a_module_of_the_package():
+    from swarmpath import api
+
+    modules = {name.split(".")[1] for name in module_graph() if name.count(".") >= 1}
+    assert not set(api.__all__) & modules, set(api.__all__) & modules

@@ -10,7 +10,7 @@ import pytest
 
 import oracle
 from conftest import bundled_dict
-from swarmpath.plan import Plan
+from swarmpath.plans import Plan
 from swarmpath.scenario.io import load_scenario
 from swarmpath.verification import report
 

@@ -318,7 +318,7 @@ def write_outputs(b: Robust, result: dict, out: Path, *, figures: bool = True) -
     from swarmpath import __version__
     from swarmpath.pipeline import planning_checker
     from swarmpath.files import write_atomic
-    from swarmpath.plan import Plan, save_plan
+    from swarmpath.plans import Plan, save_plan
     from swarmpath.scenario.io import scenario_from_text, with_safety
     from swarmpath.timing.schedule import schedule
 

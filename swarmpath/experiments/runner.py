@@ -62,14 +62,12 @@ class Experiment:
 
 def plan_task(scenario_text: str, label: str, seed: int, planner_options: dict, planner: str = "rrt") -> dict:
     """Worker: plan one raw path with ``planner``; a row of the ``trajectories`` table (without keys)."""
-    from swarmpath import metrics
-    from swarmpath.pipeline import plan_stage, planning_checker
+    from swarmpath import api, metrics
     from swarmpath.scenario.io import scenario_from_text
 
     scenario = scenario_from_text(scenario_text, label)
-    checker = planning_checker(scenario)
     try:
-        result = plan_stage(scenario, checker, seed=seed, planner_options=planner_options, planner=planner)
+        result = api.plan(scenario, seed=seed, planner=planner_options, planner_name=planner)
     except SwarmpathError as exc:
         return {"status": "failed", "message": str(exc)}
     W = result.W
@@ -90,18 +88,16 @@ def plan_task(scenario_text: str, label: str, seed: int, planner_options: dict, 
 
 def smooth_task(scenario_text: str, label: str, raw_path: str, seed: int, smoothing: dict) -> dict:
     """Worker: shortcut and minimise one raw path; a row of the ``runs`` table (without keys)."""
-    from swarmpath import metrics
+    from swarmpath import api, metrics
     from swarmpath.geometry.feasibility import FeasibilityChecker
     from swarmpath.geometry.visibility import ShortestPaths
-    from swarmpath.pipeline import planning_checker, smooth_stages
     from swarmpath.scenario.io import scenario_from_text
 
     started = time.perf_counter()
     scenario = scenario_from_text(scenario_text, label)
-    checker = planning_checker(scenario)
     W = np.array(json.loads(raw_path), dtype=float)
     try:
-        short, best = smooth_stages(W, checker, seed=seed, config=SmoothingConfig(**smoothing))
+        short, best = api.smooth(scenario, W, seed=seed, smoothing=SmoothingConfig(**smoothing))
     except SwarmpathError as exc:
         return {"status": "failed", "message": str(exc)}
     final = best.W

@@ -8,7 +8,7 @@ from swarmpath.timing.schedule import plan_trajectory
 from swarmpath.geometry.feasibility import FeasibilityChecker
 from swarmpath.replay.frames import DEFAULT_DT, Replay, make_replay
 from swarmpath.replay.marks import flight_marks, plan_marks
-from swarmpath.plan import Plan
+from swarmpath.plans import Plan
 from swarmpath.scenario.model import Scenario
 from swarmpath.simulation.flight import check_flight_of
 from swarmpath.simulation.verdict import judge

@@ -8,7 +8,7 @@ import numpy as np
 
 from swarmpath.errors import SwarmpathError
 from swarmpath.geometry.curves import pieces_certified
-from swarmpath.plan import MAX_SAMPLE_DT, Plan
+from swarmpath.plans import MAX_SAMPLE_DT, Plan
 from swarmpath.timing.parametrise import PROFILES, Piece, TimingResult, parametrise, pieces_to_path
 from swarmpath.timing.trajectory import TimedPath
 

@@ -14,7 +14,7 @@ from swarmpath.experiments.reliability import wilson
 from swarmpath.experiments.robust import Robust, decide, needed_flights, run_robust, write_outputs
 from swarmpath.experiments.store import open_store
 from swarmpath.geometry.feasibility import FeasibilityChecker
-from swarmpath.plan import load_plan
+from swarmpath.plans import load_plan
 from swarmpath.scenario.io import scenario_from_text
 
 pytest.importorskip("rotorpy")

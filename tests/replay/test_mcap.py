@@ -11,7 +11,7 @@ from conftest import ROOT
 from swarmpath.cli import main
 from swarmpath.timing.schedule import plan_trajectory
 from swarmpath.geometry.feasibility import FeasibilityChecker
-from swarmpath.plan import load_plan, save_plan
+from swarmpath.plans import load_plan, save_plan
 from swarmpath.scenario.io import load_scenario
 from swarmpath.simulation.flight import Flight, save_flight
 from swarmpath.timing.schedule import schedule

@@ -19,7 +19,7 @@ from conftest import ROOT
 from swarmpath.cli import main
 from swarmpath.errors import SwarmpathError
 from swarmpath.geometry.feasibility import FeasibilityChecker
-from swarmpath.plan import load_plan, save_plan
+from swarmpath.plans import load_plan, save_plan
 from swarmpath.scenario.io import load_scenario, scenario_from_mapping
 from swarmpath.simulation.flight import Flight, save_flight
 from swarmpath.timing.schedule import schedule

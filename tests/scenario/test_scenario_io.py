@@ -9,7 +9,7 @@ import swarmpath
 from conftest import BUNDLED, bundled_dict, scenario_dict
 from swarmpath.errors import SwarmpathError
 from swarmpath.pipeline import check_start
-from swarmpath.plan import Plan, load_plan, plan_from_mapping, save_plan
+from swarmpath.plans import Plan, load_plan, plan_from_mapping, save_plan
 from swarmpath.scenario.io import load_scenario, scenario_from_mapping
 
 

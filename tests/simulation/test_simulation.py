@@ -11,7 +11,7 @@ import pytest
 from conftest import make_scenario
 from swarmpath.errors import SwarmpathError
 from swarmpath.geometry.feasibility import FeasibilityChecker
-from swarmpath.plan import load_plan
+from swarmpath.plans import load_plan
 from swarmpath.scenario.io import load_scenario
 from swarmpath.simulation import Disturbance, fly, judge, simulate_team, simulate_teams
 from swarmpath.simulation.run import flat_outputs

@@ -5,7 +5,7 @@ import pytest
 
 from conftest import ROOT, make_scenario, seg
 from swarmpath.geometry.feasibility import FeasibilityChecker
-from swarmpath.plan import load_plan
+from swarmpath.plans import load_plan
 from swarmpath.scenario.io import load_scenario
 from swarmpath.timing import blend as B
 from swarmpath.timing.parametrise import parametrise

@@ -7,7 +7,7 @@ from conftest import ROOT
 from swarmpath.errors import SwarmpathError
 from swarmpath.export import export
 from swarmpath.geometry.feasibility import FeasibilityChecker
-from swarmpath.plan import load_plan
+from swarmpath.plans import load_plan
 from swarmpath.scenario.io import load_scenario
 from swarmpath.timing.parametrise import parametrise
 

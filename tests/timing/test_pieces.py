@@ -10,7 +10,7 @@ from conftest import ROOT, make_scenario, seg
 from swarmpath.errors import SwarmpathError
 from swarmpath.geometry.curves import piece_violations, pieces_certified
 from swarmpath.geometry.feasibility import FeasibilityChecker
-from swarmpath.plan import Plan, load_plan, plan_from_mapping, plan_to_mapping, save_plan
+from swarmpath.plans import Plan, load_plan, plan_from_mapping, plan_to_mapping, save_plan
 from swarmpath.scenario.io import load_scenario
 from swarmpath.timing import blend as B
 from swarmpath.timing.schedule import schedule

@@ -8,7 +8,7 @@ from hypothesis import strategies as st
 
 from conftest import ROOT, make_scenario, seg
 from swarmpath.geometry.feasibility import FeasibilityChecker
-from swarmpath.plan import load_plan
+from swarmpath.plans import load_plan
 from swarmpath.scenario.io import load_scenario
 from swarmpath.timing.parametrise import PROFILES, parametrise, trapezoid
 

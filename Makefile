@@ -8,7 +8,7 @@ STAMP   = $(VENV)/.installed
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
-	$(PY) -m pip install --quiet --disable-pip-version-check -e '.[test,plots,dask,simulation-batched,mcap]'
+	$(PY) -m pip install --quiet --disable-pip-version-check -e '.[test,plots,dask,simulation-batched,mcap,crazyflie]'
 	# Compile the minimiser's kernels once, into Numba's on-disk cache (about 20 s).
 	$(PY) -c 'from swarmpath.optimisation.fast import warm_up; warm_up()'
 	touch $(STAMP)

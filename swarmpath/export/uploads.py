@@ -116,10 +116,13 @@ def plan_uploads(path: TimedPath, checker, *, tolerance: float = TOLERANCE) -> U
         raise SwarmpathError(f"tolerance must be > 0 m (got {tolerance:g})", key="tolerance")
     degree = path.poly.c.shape[0] - 1
     if degree > DEGREE:
-        raise SwarmpathError(f"the plan's pieces are of degree {degree}; the Crazyflie flies degree {DEGREE} at most")
+        raise SwarmpathError(f"the plan's pieces are of degree {degree}, the Crazyflie's at most {DEGREE}: export it "
+                             "re-timed with profile='snap' (--profile snap)")
     found = certify(path, checker)
     if found:
-        raise SwarmpathError(f"the plan's pieces are infeasible ({found[0]}); nothing exported")
+        raise SwarmpathError(f"the timed trajectory is not certified ({found[0]}); nothing exported: time the plan "
+                             "with swarmpath.time(scenario, plan, profile='snap') (swarmpath time SCENARIO PLAN "
+                             "--profile snap), which certifies it or falls back to stop, and export that")
     motion = checker.scenario.motion
     judge = _Judge(path, checker, tolerance, motion.max_speed * (1 + LIMIT_SLACK),
                    motion.max_acceleration * (1 + LIMIT_SLACK))

@@ -107,10 +107,10 @@ def test_an_infeasible_plan_or_a_degree_above_7_is_refused(corridor):
     path = parametrise(W, checker, profile="blend").path
     moved = TimedPath(type(path.poly)(path.poly.c + 0.0, path.poly.x))
     moved.poly.c[-1, :, 1, :] = moved.poly.c[-1, :, 0, :]  # MAV 1 on top of MAV 0
-    with pytest.raises(SwarmpathError, match="infeasible"):
+    with pytest.raises(SwarmpathError, match="not certified.*profile='snap'.*--profile snap"):
         plan_uploads(moved, checker)
     high = TimedPath(type(path.poly)(np.concatenate([np.zeros((3,) + path.poly.c.shape[1:]), path.poly.c]), path.poly.x))
-    with pytest.raises(SwarmpathError, match="degree 8"):
+    with pytest.raises(SwarmpathError, match="degree 8.*profile='snap' \\(--profile snap\\)"):
         plan_uploads(high, checker)
     with pytest.raises(SwarmpathError, match="tolerance"):
         plan_uploads(path, checker, tolerance=0)

@@ -187,3 +187,19 @@ def test_the_script_reads_uris_from_a_template_or_a_file(tmp_path):
         radio_uris(str(tmp_path / "none.txt"), 2)
     with pytest.raises(SwarmpathError, match="needs 2 different"):
         radio_uris(["a", "a"], 2)
+
+
+def test_export_plan_of_the_api_writes_the_cflib_folder(tmp_path, corridor):
+    import swarmpath
+
+    scn, checker, plan = corridor
+    uris = [f"radio://0/80/2M/E7E7E7E7{k}" for k in "ABC"]
+    files = swarmpath.export_plan(scn, plan, tmp_path / "cf", format="cflib", uris=uris)
+    assert {f.name for f in files} >= {"cf1.csv", "cf2.csv", "cf3.csv", "trajectories.json", "fly_cflib.py"}
+    assert json.loads((tmp_path / "cf" / "trajectories.json").read_text())["uris"] == uris
+    # waypoints alone are timed with smooth first, as the API's other functions do
+    files = swarmpath.export_plan(scn, plan.waypoints, tmp_path / "wp", format="crazyswarm")
+    assert json.loads((tmp_path / "wp" / "trajectories.json").read_text())["profile"] == "smooth"
+    with pytest.raises(swarmpath.SwarmpathError, match="uris go with format='cflib' only"):
+        swarmpath.export_plan(scn, plan, tmp_path / "x", format="crazyswarm", uris=uris)
+    assert not (tmp_path / "x").exists()

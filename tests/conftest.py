@@ -59,3 +59,20 @@ def bundled_path(request) -> Path:
 def seg(*configs) -> np.ndarray:
     """A joint path from nested lists."""
     return np.array(configs, dtype=float)
+
+
+@pytest.fixture(scope="session")
+def zigzag():
+    """Scenario, checker and a 2-MAV plan timed with stop: a zigzag of 23 corners, a stop at
+    each, 2 pieces a segment (accelerate, brake), 46 in all: more than one upload, met at rest."""
+    from swarmpath.geometry.feasibility import FeasibilityChecker
+    from swarmpath.plan import Plan
+    from swarmpath.timing.schedule import schedule
+
+    k = np.arange(24)
+    line = np.stack([1.0 + k * 2.0, 2.0 + (k % 2)], axis=-1)
+    W = np.stack([line, line + [0.0, 1.5]], axis=1)
+    scn = make_scenario(world={"bounds": [0, 0, 50, 10], "obstacles": [], "goal_areas": [[[20, 5], [25, 5], [25, 8], [20, 8]]]},
+                        team={"start": W[0].tolist()})
+    checker = FeasibilityChecker(scn)
+    return scn, checker, schedule(Plan(scenario=scn.name, waypoints=W), checker, profile="stop")[0]

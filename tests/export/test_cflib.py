@@ -9,14 +9,14 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from conftest import ROOT, make_scenario
+from conftest import ROOT
 from firmware_oracle import positions, unpack_poly4d
 from swarmpath.errors import SwarmpathError
 from swarmpath.export import export
 from swarmpath.export.crazyflie import pack, radio_uris
 from swarmpath.export.uploads import MEMORY_BYTES, PIECE_BYTES
 from swarmpath.geometry.feasibility import FeasibilityChecker
-from swarmpath.plan import Plan, load_plan
+from swarmpath.plan import load_plan
 from swarmpath.scenario.io import load_scenario
 from swarmpath.timing.schedule import plan_trajectory, schedule
 
@@ -30,17 +30,6 @@ def corridor():
     checker = FeasibilityChecker(scn)
     return scn, checker, schedule(load_plan(ROOT / "swarmpath" / "examples" / "corridor-plan.json", scn), checker,
                                   profile="snap")[0]
-
-
-def zigzag():
-    """A 2-MAV plan flown with a stop at each of 23 corners: several uploads met at rest."""
-    k = np.arange(24)
-    line = np.stack([1.0 + k * 2.0, 2.0 + (k % 2)], axis=-1)
-    W = np.stack([line, line + [0.0, 1.5]], axis=1)
-    scn = make_scenario(world={"bounds": [0, 0, 50, 10], "obstacles": [], "goal_areas": [[[20, 5], [25, 5], [25, 8], [20, 8]]]},
-                        team={"start": W[0].tolist()})
-    checker = FeasibilityChecker(scn)
-    return scn, checker, schedule(Plan(scenario=scn.name, waypoints=W), checker, profile="stop")[0]
 
 
 def test_pack_is_cflibs_poly4d_layout():
@@ -135,8 +124,8 @@ class Swarm:
 
 
 @pytest.mark.parametrize("case", ["refit", "chain", "stops"])
-def test_fly_cflib_uploads_starts_and_lands_flying_the_plan(tmp_path, corridor, case):
-    scn, checker, plan = zigzag() if case == "stops" else corridor
+def test_fly_cflib_uploads_starts_and_lands_flying_the_plan(tmp_path, corridor, zigzag, case):
+    scn, checker, plan = zigzag if case == "stops" else corridor
     out = tmp_path / "cflib"
     exported = export(plan, "cflib", out, scenario=scn, tolerance=1e-9 if case == "chain" else None)
     manifest = json.loads((out / "trajectories.json").read_text())

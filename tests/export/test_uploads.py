@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from conftest import ROOT, make_scenario
+from conftest import ROOT
 from swarmpath.errors import SwarmpathError
 from swarmpath.export.uploads import HALF_PIECES, MEMORY_BYTES, MEMORY_PIECES, PIECE_BYTES, certify, plan_uploads
 from swarmpath.geometry.feasibility import FeasibilityChecker
@@ -11,6 +11,7 @@ from swarmpath.plan import load_plan
 from swarmpath.scenario.io import load_scenario
 from swarmpath.timing import refit as R
 from swarmpath.timing.parametrise import parametrise
+from swarmpath.timing.schedule import plan_trajectory
 from swarmpath.timing.trajectory import TimedPath
 
 
@@ -86,15 +87,9 @@ def test_where_no_refit_is_close_enough_the_plans_own_pieces_fly_as_a_chain(corr
     check_invariants(uploads, path, checker)
 
 
-def test_stops_let_the_next_upload_fill_the_memory():
-    # a zigzag flown with stops at every corner: 2 pieces a segment (accelerate, brake), 46 in all
-    k = np.arange(24)
-    zigzag = np.stack([1.0 + k * 2.0, 2.0 + (k % 2)], axis=-1)
-    W = np.stack([zigzag, zigzag + [0.0, 1.5]], axis=1)
-    scn = make_scenario(world={"bounds": [0, 0, 50, 10], "obstacles": [], "goal_areas": [[[20, 5], [25, 5], [25, 8], [20, 8]]]},
-                        team={"start": W[0].tolist()})
-    checker = FeasibilityChecker(scn)
-    path = parametrise(W, checker, profile="stop").path
+def test_stops_let_the_next_upload_fill_the_memory(zigzag):
+    scn, checker, plan = zigzag
+    path = plan_trajectory(plan, checker)[0]
     assert path.poly.c.shape[1] > MEMORY_PIECES
     uploads = plan_uploads(path, checker)
     starts = [u.start for u in uploads.uploads]

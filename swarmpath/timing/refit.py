@@ -103,6 +103,19 @@ def count(path: TimedPath, t0: float, t1: float) -> int:
     return int(np.argmin(np.abs(x - t1)) - np.argmin(np.abs(x - t0)))
 
 
+def halve(path: TimedPath) -> TimedPath:
+    """The same trajectory with every piece cut in two at its middle (Taylor coefficients there)."""
+    x = path.breaks
+    mid = (x[:-1] + x[1:]) / 2
+    fine = np.sort(np.concatenate([x, mid]))
+    d = path.poly.c.shape[0] - 1
+    # each half's coefficients from the derivatives inside it (polynomials: exact up to rounding)
+    at = np.stack([x[:-1], mid], axis=1).ravel()
+    coef = np.stack([(path.poly.derivative(m)(at) if m else path.poly(at)) / factorial(m) for m in range(d + 1)])
+    # at a break, PPoly takes the piece to the right, the half beginning there
+    return TimedPath(PPoly(coef[::-1].copy(), fine))
+
+
 def to_float32(path: TimedPath) -> TimedPath:
     """``path`` as firmware stores it: durations and ascending coefficients in float32."""
     T, C = path.pieces()

@@ -127,3 +127,16 @@ def test_float32_rounding_moves_a_plan_by_micrometres(snap_path):
     f = R.to_float32(snap_path)
     assert np.all(f.pieces()[1] == f.pieces()[1].astype(np.float32))
     assert 0 < R.distance(f, snap_path).max() < 1e-5
+
+
+def test_halve_keeps_the_trajectory_on_twice_the_breaks(snap_path):
+    part = R.stretch(snap_path, snap_path.breaks[3], snap_path.breaks[4])
+    halves = R.halve(part)
+    assert halves.poly.c.shape[1] == 2 and halves.duration == part.duration
+    assert R.distance(halves, part).max() < 1e-12
+    assert R.distance(R.halve(snap_path), snap_path).max() < 1e-9
+    # velocities jump at the constant profile's breaks: each half takes its own piece's
+    scn = load_scenario(ROOT / "swarmpath" / "scenarios" / "corridor.yaml")
+    W = load_plan(ROOT / "swarmpath" / "examples" / "corridor-plan.json", scn).waypoints
+    constant = parametrise(W, FeasibilityChecker(scn), profile="constant").path
+    assert R.distance(R.halve(constant), constant).max() < 1e-9

@@ -140,7 +140,7 @@ def plan_uploads(path: TimedPath, checker, *, tolerance: float = TOLERANCE) -> U
         x = x[(x >= rests[i] - 1e-12) & (x <= rests[i + 1] + 1e-12)]
         a = 0
         while a < x.size - 1:
-            b, part, refit = judge.farthest(x, a, HALF_PIECES)
+            b, part, refit = judge.farthest(x, a, HALF_PIECES, balance=True)
             first = a == 0
             start = ("takeoff" if not uploads else "rest") if first else "flying"
             offset = 0 if first else HALF_PIECES - uploads[-1].offset
@@ -169,12 +169,20 @@ class _Judge:
         self.path, self.checker, self.tolerance = path, checker, tolerance
         self.speed, self.acceleration = speed, acceleration
 
-    def farthest(self, bounds: np.ndarray, i: int, capacity: int) -> tuple[int, TimedPath | None, bool]:
+    def farthest(self, bounds: np.ndarray, i: int, capacity: int, *,
+                 balance: bool = False) -> tuple[int, TimedPath | None, bool]:
         """(j, pieces, re-fitted) for the farthest bounds[j] whose stretch from bounds[i] one
         upload of ``capacity`` pieces holds: the plan's own, else a re-fit; (i + 1, None,
-        False) if none does (bounds at the plan's breaks always find one)."""
+        False) if none does (bounds at the plan's breaks always find one). With ``balance``
+        (bounds at every break), the plan's own pieces are shared evenly among the uploads
+        the rest needs, so none is left with a piece or two."""
         counts = np.array([fit.count(self.path, bounds[i], b) for b in bounds])
         exact = int(np.flatnonzero(counts <= capacity).max())
+        if balance and exact < bounds.size - 1:
+            even = -(-counts[-1] // -(-counts[-1] // capacity))  # ceil(R / ceil(R / capacity))
+            even_at = int(np.flatnonzero(counts <= even).max())
+        else:
+            even_at = exact
         if exact == bounds.size - 1:
             return exact, fit.stretch(self.path, bounds[i], bounds[exact]), False
         # Bisection between the farthest exact stretch and the farthest one a re-fit may hold.
@@ -189,8 +197,8 @@ class _Judge:
                 hi = mid - 1
         if best is not None:
             return best
-        if exact > i:
-            return exact, fit.stretch(self.path, bounds[i], bounds[exact]), False
+        if even_at > i:
+            return even_at, fit.stretch(self.path, bounds[i], bounds[even_at]), False
         return i + 1, None, False
 
     def refit(self, t0: float, t1: float, capacity: int) -> TimedPath | None:
@@ -204,5 +212,7 @@ class _Judge:
 
 
 def _upload(part: TimedPath, refit: bool, t0: float, t1: float, start: str, offset: int, plan: TimedPath) -> Upload:
+    if part.poly.c.shape[1] == 1:  # Crazyswarm's loader reads a one-row table as one number
+        part = fit.halve(part)
     distance = fit.distance(fit.to_float32(part), plan, offset=t0)
     return Upload(float(t0), float(t1), part, refit, start, int(offset), distance)

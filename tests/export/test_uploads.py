@@ -44,6 +44,7 @@ def check_invariants(uploads, path: TimedPath, checker) -> None:
         else:  # beside the one in flight, in the other half of the memory
             assert up.offset != before.offset and up.pieces <= HALF_PIECES and before.pieces <= HALF_PIECES
     for up in ups:
+        assert up.pieces >= 2  # Crazyswarm's loader reads a one-row table as a number
         assert up.path.duration == pytest.approx(up.t1 - up.t0, abs=1e-9)
         assert up.path.poly.c.shape[0] <= 8
         assert (up.offset + up.pieces) * PIECE_BYTES <= MEMORY_BYTES
@@ -79,10 +80,12 @@ def test_a_snap_plan_of_more_pieces_is_refitted_into_one_upload(corridor):
 
 def test_where_no_refit_is_close_enough_the_plans_own_pieces_fly_as_a_chain(corridor):
     scn, checker, W = corridor
-    path = parametrise(W, checker, profile="snap").path
+    path = parametrise(W[:4], checker, profile="snap").path  # 47 pieces, no stop between the ends
     uploads = plan_uploads(path, checker, tolerance=1e-9)  # below float32 rounding: no refit passes
     assert not uploads.refit and uploads.pieces == uploads.plan_pieces
     assert len(uploads.uploads) == -(-uploads.plan_pieces // HALF_PIECES)
+    sizes = [u.pieces for u in uploads.uploads]
+    assert max(sizes) - min(sizes) <= 1  # shared evenly, no upload of a piece or two
     assert [u.offset for u in uploads.uploads] == [0, HALF_PIECES] * (len(uploads.uploads) // 2) + [0] * (len(uploads.uploads) % 2)
     check_invariants(uploads, path, checker)
 
@@ -94,6 +97,15 @@ def test_stops_let_the_next_upload_fill_the_memory(zigzag):
     uploads = plan_uploads(path, checker)
     starts = [u.start for u in uploads.uploads]
     assert starts[0] == "takeoff" and "rest" in starts and "flying" not in starts
+    check_invariants(uploads, path, checker)
+
+
+def test_a_plan_of_one_piece_is_uploaded_as_two(corridor):
+    scn, checker, W = corridor
+    path = parametrise(W[:2], checker, profile="smooth").path
+    assert path.poly.c.shape[1] == 1
+    uploads = plan_uploads(path, checker)
+    assert uploads.pieces == 2 and uploads.plan_pieces == 1
     check_invariants(uploads, path, checker)
 
 

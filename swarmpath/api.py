@@ -245,29 +245,37 @@ def replay_of(scenario: Scenario, plan: PlanLike, *, flight=None, dt: float = 0.
 
 
 def export_plan(scenario: Scenario, plan: PlanLike, out: str | os.PathLike, *, format: str, flight=None,
-                dt: float | None = None, profile: str | None = None) -> list:
-    """Export a plan as ``swarmpath export --format FORMAT`` (csv, mrs, crazyswarm, mcap)
-    into the folder ``out``; returns the files written."""
+                dt: float | None = None, profile: str | None = None, tolerance: float | None = None,
+                uris=None) -> list:
+    """Export a plan as ``swarmpath export --format FORMAT`` (csv, mrs, crazyswarm, cflib, mcap)
+    into the folder ``out``; returns the files written, a list whose ``summary`` is what the
+    command prints (:func:`swarmpath.export.export`: ``tolerance``, m, and ``uris`` for the
+    Crazyflie formats). A refused export writes nothing."""
     from pathlib import Path
 
-    from swarmpath.export import export as export_files
+    from swarmpath.export import export
 
-    path, _ = trajectory(scenario, plan, profile=profile)
-    return export_files(path, format, Path(out), altitude=scenario.motion.altitude, dt=dt, scenario=scenario,
-                        flight=flight)
+    return export(_timed(scenario, plan, profile), format, Path(out), scenario=scenario, profile=profile, dt=dt,
+                  flight=flight, tolerance=tolerance, uris=uris)
 
 
 def trajectory(scenario: Scenario, plan: PlanLike, *, profile: str | None = None):
     """``(path, profile)``: the :class:`~swarmpath.timing.trajectory.TimedPath` a plan flies
     (its own pieces, what ``verify`` certified; or the waypoints timed with ``profile``, by
     default the plan's ``meta.timing`` profile, else smooth) and that profile's name."""
-    from swarmpath.timing.schedule import plan_trajectory
     from swarmpath.geometry.feasibility import FeasibilityChecker
+    from swarmpath.timing.schedule import plan_trajectory
 
+    return plan_trajectory(_timed(scenario, plan, profile), FeasibilityChecker(scenario), profile=profile)
+
+
+def _timed(scenario: Scenario, plan: PlanLike, profile: str | None) -> Plan:
+    """The Plan of ``plan``, timed with smooth (as :func:`time`: certified) when it has no
+    pieces and no ``profile`` is asked."""
     timed = _plan(scenario, plan)
     if timed.pieces is None and profile is None:
         timed = time(scenario, plan).plan
-    return plan_trajectory(timed, FeasibilityChecker(scenario), profile=profile)
+    return timed
 
 
 def _plan(scenario: Scenario, plan: PlanLike) -> Plan:

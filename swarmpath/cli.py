@@ -331,11 +331,9 @@ def _export(args: argparse.Namespace) -> int:
 
     scenario, plan = _load_feasible(args)
     flight = _load_flight_arg(args, scenario)
-    path, profile = api.trajectory(scenario, plan, profile=args.profile)
     files = api.export_plan(scenario, plan, args.out, format=args.format, flight=flight, dt=args.dt,
-                            profile=args.profile)
-    print(f"{scenario.name}: {profile} profile, {path.duration:.2f} s; wrote {len(files)} {args.format} "
-          f"file{'s' if len(files) > 1 else ''} to {args.out}")
+                            profile=args.profile, tolerance=args.tolerance, uris=args.uris)
+    print(files.summary)
     return 0
 
 
@@ -616,7 +614,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     from swarmpath.export import FORMATS
 
-    p = sub.add_parser("export", help="export a timed plan for real fleets (csv, mrs, crazyswarm) or Foxglove (mcap)")
+    p = sub.add_parser("export", help="export a timed plan for real fleets (csv, mrs, crazyswarm, cflib) or Foxglove (mcap)")
     _scenario_and_plan(p, "plan file")
     p.add_argument("--format", required=True, choices=FORMATS)
     p.add_argument("--out", required=True, metavar="DIR", help="folder for one file per MAV (mcap: SCENARIO.mcap)")
@@ -624,6 +622,11 @@ def build_parser() -> argparse.ArgumentParser:
                    + "; default: the plan's own pieces, else meta.timing's profile, else smooth")
     p.add_argument("--dt", type=float, help="sample spacing for csv (0.05 s), mrs (0.2 s) and mcap (0.05 s)")
     p.add_argument("--flight", metavar="FLIGHT_DIR", help="mcap: also the flown team (a swarmpath simulate --out folder)")
+    p.add_argument("--tolerance", type=float, metavar="M",
+                   help="crazyswarm, cflib: the largest distance of a re-fit to the plan, m (0.001)")
+    p.add_argument("--uris", metavar="TEMPLATE|FILE",
+                   help="cflib: radio URIs, a template with {id} (1 to n) or a file of one URI a line "
+                        "(radio://0/80/2M/E7E7E7E7{id:02X})")
     p.set_defaults(func=_export)
 
     p = sub.add_parser("view", help="one self-contained HTML page replaying a plan (and a flight of it)")

@@ -117,7 +117,7 @@ def plan_uploads(path: TimedPath, checker, *, tolerance: float = TOLERANCE) -> U
     degree = path.poly.c.shape[0] - 1
     if degree > DEGREE:
         raise SwarmpathError(f"the plan's pieces are of degree {degree}, the Crazyflie's at most {DEGREE}: export it "
-                             "re-timed with profile='snap' (--profile snap)")
+                             "re-timed with profile snap", key="profile")
     found = certify(path, checker)
     if found:
         raise SwarmpathError(f"the timed trajectory is not certified ({found[0]}); nothing exported: time the plan "

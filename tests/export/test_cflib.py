@@ -189,6 +189,6 @@ def test_export_plan_of_the_api_writes_the_cflib_folder(tmp_path, corridor):
     # waypoints alone are timed with smooth first, as the API's other functions do
     files = swarmpath.export_plan(scn, plan.waypoints, tmp_path / "wp", format="crazyswarm")
     assert json.loads((tmp_path / "wp" / "trajectories.json").read_text())["profile"] == "smooth"
-    with pytest.raises(swarmpath.SwarmpathError, match="uris go with format='cflib' only"):
+    with pytest.raises(swarmpath.SwarmpathError, match="uris go with format cflib only"):
         swarmpath.export_plan(scn, plan, tmp_path / "x", format="crazyswarm", uris=uris)
     assert not (tmp_path / "x").exists()

@@ -157,3 +157,19 @@ def test_a_new_export_replaces_the_files_of_an_old_one(tmp_path, corridor):
     export(schedule(plan, checker, profile="blend")[0], "csv", out, scenario=scn)
     assert (out / "mav0.csv").read_text() != before
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]
+
+
+def test_the_command_exports_for_crazyflies_and_names_its_flags(tmp_path, corridor, capsys):
+    from swarmpath.cli import main
+    from swarmpath.plan import save_plan
+
+    scn, checker, plan = corridor
+    save_plan(tmp_path / "plan.json", schedule(plan, checker, profile="snap")[0])
+    assert main(["export", str(CORRIDOR), str(tmp_path / "plan.json"), "--format", "cflib", "--out",
+                 str(tmp_path / "cf"), "--uris", "radio://0/80/2M/E7E7E7E7{id:02X}"]) == 0
+    out = capsys.readouterr().out
+    assert "distance to the plan" in out and "packed by cflib" in out and "relative=False" in out
+    assert main(["export", str(CORRIDOR), str(tmp_path / "plan.json"), "--format", "csv", "--out",
+                 str(tmp_path / "csv"), "--tolerance", "0.01"]) == 2
+    assert "--tolerance goes with --format crazyswarm or cflib only" in capsys.readouterr().err
+    assert not (tmp_path / "csv").exists()

@@ -117,7 +117,8 @@ def test_an_infeasible_plan_or_a_degree_above_7_is_refused(corridor):
     with pytest.raises(SwarmpathError, match="not certified.*profile='snap'.*--profile snap"):
         plan_uploads(moved, checker)
     high = TimedPath(type(path.poly)(np.concatenate([np.zeros((3,) + path.poly.c.shape[1:]), path.poly.c]), path.poly.x))
-    with pytest.raises(SwarmpathError, match="degree 8.*profile='snap' \\(--profile snap\\)"):
+    with pytest.raises(SwarmpathError, match="degree 8.*re-timed with profile snap") as refused:
         plan_uploads(high, checker)
+    assert refused.value.keys == ("profile",)  # the command line says --profile
     with pytest.raises(SwarmpathError, match="tolerance"):
         plan_uploads(path, checker, tolerance=0)

@@ -24,6 +24,9 @@ LAYER = {f"swarmpath.{name}": k for k, names in enumerate(LAYERS) for name in na
 def module_graph() -> dict[str, set[str]]:
     mods = {}
     for path in ROOT.rglob("*.py"):
+        # modules only: export/scripts holds scripts copied into exports, not a package
+        if not all((folder / "__init__.py").exists() for folder in path.parents if folder.is_relative_to(ROOT)):
+            continue
         parts = path.relative_to(ROOT.parent).with_suffix("").parts
         mods[".".join(parts[:-1] if parts[-1] == "__init__" else parts)] = path
     graph = collections.defaultdict(set)

@@ -16,9 +16,10 @@ several uploads flies them in sequence: at a ``rest`` start the team holds (a ``
 it stands) while the next goes up; a ``flying`` upload goes up into the other half of the
 memory while the one before flies, and starts as it ends.
 
-Crazyswarm (ROS 1): copy this folder into ``ros_ws/src/crazyswarm/scripts`` and run
-``python fly_crazyswarm.py`` (``--sim`` to simulate). Crazyswarm2: ``python3 fly_crazyswarm.py``
-with the crazyflie server running.
+Crazyswarm (ROS 1): copy this folder under ``ros_ws/src/crazyswarm/scripts`` and run it from
+there (``cd ros_ws/src/crazyswarm/scripts && PYTHONPATH=. python FOLDER/fly_crazyswarm.py``,
+``--sim`` to simulate). Crazyswarm2: ``python3 fly_crazyswarm.py`` with the crazyflie server
+running.
 """
 
 import json

@@ -169,7 +169,7 @@ def summary(uploads: Uploads, scenario, *, fmt: str, packed: list[int]) -> list[
     lines = [f"  pieces: {uploads.plan_pieces} in the plan -> {uploads.pieces} {how}, "
              f"{len(ups)} upload{'s' if len(ups) > 1 else ''}; certified at every instant (rules 1-4)",
              f"  distance to the plan: at most {1e3 * uploads.distance.max():.3f} mm (tolerance "
-             f"{1e3 * uploads.tolerance:g} mm, float32 rounding included)",
+             f"{1e3 * uploads.tolerance:g} mm; as written and in the firmware's float32)",
              f"  largest speed {uploads.speed:.3f} m/s (limit {motion.max_speed:g}), acceleration "
              f"{uploads.acceleration:.3f} m/s^2 (limit {motion.max_acceleration:g})"]
     if len(ups) > 1:

@@ -60,7 +60,7 @@ class Upload:
     ``start`` what precedes it: 'takeoff' (the first), 'rest' (the team holds at rest while it
     is uploaded) or 'flying' (uploaded while the previous upload flies, started as it ends);
     ``offset`` its first piece in the trajectory memory; ``distance`` (n,) m, a bound on its
-    distance to the plan, float32 rounding included."""
+    distance to the plan, as written and in float32 (:func:`distance`)."""
 
     t0: float
     t1: float
@@ -147,10 +147,10 @@ def plan_uploads(path: TimedPath, checker, *, tolerance: float = TOLERANCE) -> U
             uploads.append(_upload(part, refit, x[a], x[b], start, offset, path))
             a = b
         i += 1
-    distance = np.max([u.distance for u in uploads], axis=0)
+    far = np.max([u.distance for u in uploads], axis=0)
     speed = max(float(fit.peak(u.path, 1).max()) for u in uploads)
     acceleration = max(float(fit.peak(u.path, 2).max()) for u in uploads)
-    return Uploads(tuple(uploads), int(path.poly.c.shape[1]), distance, speed, acceleration, tolerance)
+    return Uploads(tuple(uploads), int(path.poly.c.shape[1]), far, speed, acceleration, tolerance)
 
 
 def certify(path: TimedPath, checker) -> list:
@@ -204,7 +204,7 @@ class _Judge:
     def refit(self, t0: float, t1: float, capacity: int) -> TimedPath | None:
         """The re-fit of [t0, t1] into ``capacity`` pieces if it is accepted, else None."""
         candidate = fit.refit(self.path, capacity, t0=t0, t1=t1)
-        if fit.distance(fit.to_float32(candidate), self.path, offset=t0).max() > self.tolerance:
+        if distance(candidate, self.path, t0).max() > self.tolerance:
             return None
         if fit.peak(candidate, 1).max() > self.speed or fit.peak(candidate, 2).max() > self.acceleration:
             return None
@@ -214,5 +214,10 @@ class _Judge:
 def _upload(part: TimedPath, refit: bool, t0: float, t1: float, start: str, offset: int, plan: TimedPath) -> Upload:
     if part.poly.c.shape[1] == 1:  # Crazyswarm's loader reads a one-row table as one number
         part = fit.halve(part)
-    distance = fit.distance(fit.to_float32(part), plan, offset=t0)
-    return Upload(float(t0), float(t1), part, refit, start, int(offset), distance)
+    return Upload(float(t0), float(t1), part, refit, start, int(offset), distance(part, plan, t0))
+
+
+def distance(part: TimedPath, plan: TimedPath, t0: float) -> np.ndarray:
+    """(n,) m: a bound on the distance to the plan of the pieces of an upload from plan time
+    ``t0``, as written (float64, the CSV) and as the firmware stores them (float32)."""
+    return np.maximum(fit.distance(part, plan, offset=t0), fit.distance(fit.to_float32(part), plan, offset=t0))

@@ -23,12 +23,13 @@ def corridor():
     return scn, checker, W
 
 
-def flown(uploads, t: np.ndarray) -> np.ndarray:
-    """The team's positions at plan times t, flying the uploads one after another."""
+def flown(uploads, t: np.ndarray, *, float32: bool = True) -> np.ndarray:
+    """The team's positions at plan times t, flying the uploads one after another (as the
+    firmware stores them, or as written)."""
     out = np.empty(t.shape + (uploads.uploads[0].path.n, 2))
     for up in uploads.uploads:
         inside = (t >= up.t0) & (t <= up.t1)
-        out[inside] = R.to_float32(up.path).evaluate(t[inside] - up.t0)
+        out[inside] = (R.to_float32(up.path) if float32 else up.path).evaluate(t[inside] - up.t0)
     return out
 
 
@@ -50,8 +51,9 @@ def check_invariants(uploads, path: TimedPath, checker) -> None:
         assert (up.offset + up.pieces) * PIECE_BYTES <= MEMORY_BYTES
         assert not certify(up.path, checker)
     t = np.linspace(0, path.duration, 20001)
-    gap = np.linalg.norm(flown(uploads, t) - path.evaluate(t), axis=-1).max(axis=0)
-    assert np.all(gap <= uploads.distance)
+    for float32 in (True, False):
+        gap = np.linalg.norm(flown(uploads, t, float32=float32) - path.evaluate(t), axis=-1).max(axis=0)
+        assert np.all(gap <= uploads.distance)
     assert uploads.distance.max() <= max(uploads.tolerance, 2e-5)  # float32 rounding of the plan's own pieces
     assert uploads.pieces == sum(u.pieces for u in ups)
 

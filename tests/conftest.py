@@ -66,7 +66,7 @@ def zigzag():
     """Scenario, checker and a 2-MAV plan timed with stop: a zigzag of 23 corners, a stop at
     each, 2 pieces a segment (accelerate, brake), 46 in all: more than one upload, met at rest."""
     from swarmpath.geometry.feasibility import FeasibilityChecker
-    from swarmpath.plan import Plan
+    from swarmpath.plans import Plan
     from swarmpath.timing.schedule import schedule
 
     k = np.arange(24)

@@ -42,7 +42,7 @@ def export(plan, fmt: str, out, *, scenario, checker=None, profile: str | None =
 
     Parameters
     ----------
-    plan : a :class:`~swarmpath.plan.Plan`; its own ``pieces`` are exported unless
+    plan : a :class:`~swarmpath.plans.Plan`; its own ``pieces`` are exported unless
         ``profile`` re-times its waypoints (:func:`swarmpath.timing.schedule.plan_trajectory`)
     fmt : one of :data:`FORMATS`
     checker : a :class:`~swarmpath.geometry.feasibility.FeasibilityChecker` of ``scenario``

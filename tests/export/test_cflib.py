@@ -16,7 +16,7 @@ from swarmpath.export import export
 from swarmpath.export.crazyflie import pack, radio_uris
 from swarmpath.export.uploads import MEMORY_BYTES, PIECE_BYTES
 from swarmpath.geometry.feasibility import FeasibilityChecker
-from swarmpath.plan import load_plan
+from swarmpath.plans import load_plan
 from swarmpath.scenario.io import load_scenario
 from swarmpath.timing.schedule import plan_trajectory, schedule
 

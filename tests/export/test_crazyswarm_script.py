@@ -15,7 +15,7 @@ from firmware_oracle import positions, read_uav_trajectory
 from swarmpath.export import export
 from swarmpath.export.uploads import MEMORY_PIECES
 from swarmpath.geometry.feasibility import FeasibilityChecker
-from swarmpath.plan import load_plan
+from swarmpath.plans import load_plan
 from swarmpath.scenario.io import load_scenario
 from swarmpath.timing.schedule import plan_trajectory, schedule
 

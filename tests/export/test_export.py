@@ -12,7 +12,7 @@ from swarmpath.errors import SwarmpathError
 from swarmpath.export import export
 from swarmpath.export.uploads import MEMORY_PIECES
 from swarmpath.geometry.feasibility import FeasibilityChecker
-from swarmpath.plan import load_plan
+from swarmpath.plans import load_plan
 from swarmpath.scenario.io import load_scenario
 from swarmpath.timing.schedule import plan_trajectory, schedule
 
@@ -161,7 +161,7 @@ def test_a_new_export_replaces_the_files_of_an_old_one(tmp_path, corridor):
 
 def test_the_command_exports_for_crazyflies_and_names_its_flags(tmp_path, corridor, capsys):
     from swarmpath.cli import main
-    from swarmpath.plan import save_plan
+    from swarmpath.plans import save_plan
 
     scn, checker, plan = corridor
     save_plan(tmp_path / "plan.json", schedule(plan, checker, profile="snap")[0])

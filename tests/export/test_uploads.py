@@ -7,7 +7,7 @@ from conftest import ROOT
 from swarmpath.errors import SwarmpathError
 from swarmpath.export.uploads import HALF_PIECES, MEMORY_BYTES, MEMORY_PIECES, PIECE_BYTES, certify, plan_uploads
 from swarmpath.geometry.feasibility import FeasibilityChecker
-from swarmpath.plan import load_plan
+from swarmpath.plans import load_plan
 from swarmpath.scenario.io import load_scenario
 from swarmpath.timing import refit as R
 from swarmpath.timing.parametrise import parametrise

@@ -8,7 +8,7 @@ from scipy.interpolate import BSpline, PPoly
 
 from conftest import ROOT
 from swarmpath.geometry.feasibility import FeasibilityChecker
-from swarmpath.plan import load_plan
+from swarmpath.plans import load_plan
 from swarmpath.scenario.io import load_scenario
 from swarmpath.timing import refit as R
 from swarmpath.timing.parametrise import parametrise

@@ -2,16 +2,15 @@
 
 Flight firmware holds few polynomial pieces (the Crazyflie's trajectory memory: 31 pieces of
 degree 7), while a ``snap`` plan has a piece for every change of its kernel's support (a few
-per corner: 91-470 on the bundled maps' seed-1 plans). :func:`refit` approximates a stretch of a
-timed trajectory by a spline of degree 7 with ``pieces`` pieces, its position, velocity,
-acceleration, jerk and snap continuous at every break (B-splines of degree 7 whose interior
-knots are triple, de Boor, *A Practical Guide to Splines*, ch. IX), fitted by least squares
-(the L2 distance over time, Gauss-Legendre quadrature on every piece of the plan, cut to a
-quarter of a re-fitted piece) with the stretch's state at both ends, up to snap, imposed
-(those fix the first and last five B-spline coefficients; the rest solve banded normal
-equations). The
-whole team shares the breaks, so the result is joint motion that the checker certifies as
-it certifies a plan.
+per corner: 91-470 on the bundled maps' seed-1 plans). :func:`refit` approximates a stretch
+of a timed trajectory by a spline of degree 7 with ``pieces`` pieces, its position,
+velocity, acceleration, jerk and snap continuous at every break (B-splines of degree 7 whose
+interior knots are triple, de Boor, *A Practical Guide to Splines*, ch. IX), fitted by least
+squares (the L2 distance over time, Gauss-Legendre quadrature on every piece of the plan,
+cut to a quarter of a re-fitted piece) with the stretch's state at both ends, up to snap,
+imposed (those fix the first and last five B-spline coefficients; the rest solve banded
+normal equations). The whole team shares the breaks, so the result is joint motion that the
+checker certifies as it certifies a plan.
 
 Where the breaks go decides the error: the plan is polynomial between its own breaks, and a
 degree-7 piece over a stretch of length ``h`` that holds a break where the plan's crackle (the

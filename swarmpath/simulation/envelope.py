@@ -1,0 +1,462 @@
+"""Safety margins from the vehicle's measured tracking envelope, and the success they predict.
+
+A calibration (``calibration/envelope.json``, re-derived by ``benchmarks/bench_calibration.py``)
+holds, per vehicle, controller and disturbance level, the distribution of the tracking
+deviations that break rules, as a function of what the reference asks. This module reads
+it and answers two questions without flying (it imports neither torch nor RotorPy):
+
+- :func:`margins_for`: the obstacle, separation and range margins (m) for a scenario at a
+  level, chosen so that the predicted success of a plan keeping them reaches a target;
+- :func:`predicted_success`: the success a timed plan's own slacks and demands predict,
+  with a confidence interval.
+
+The model
+---------
+Let ``e_i(t)`` be MAV i's horizontal tracking error (flown minus reference). The rules'
+slacks are 1-Lipschitz in the positions, so at every instant
+
+- a MAV's clearance flown is at least its reference clearance minus ``|e_i|``;
+- a pair's distance flown differs from the reference's by at most ``|e_i - e_j|``;
+- the longest edge of the best localization edge set grows by at most the largest
+  ``|e_i - e_j|`` over the reference's best edge set (those edges stay an edge set).
+
+So a rule can break only where a deviation bound (``|e_i|`` for obstacles, ``|e_i - e_j|``
+for pairs) exceeds the reference's slack there. Missions are cut into windows of
+:data:`WINDOW_S`; per window and MAV (pair) the calibration holds the largest bound in the
+window, binned by the reference's largest acceleration there (the demand: the ``snap``
+profile's jerk and snap scale with it) and by whether the window begins in the first
+:data:`START_S` of the mission (start errors and the integrators' wind transient decay
+there). Per bin, the exceedance ``P(A > x)`` is the empirical one in the body and an
+exponential tail above the bin's :data:`TAIL_QUANTILE` quantile (peaks over a threshold,
+shape 0), whose scale has a chi-square confidence interval (:data:`CONFIDENCE`); a bin
+never predicts less than an easier one (lower demand, not at the start).
+
+Assumptions, each making the prediction conservative or stated as a limit:
+
+- windows, MAVs and pairs are treated as independent, success the product of each
+  window's chance. Errors are positively correlated in time and across the team (one
+  wind), so the true chance that no window fails is at least this product;
+- for range, each of the best edge set's edges is counted at the set's slack (n - 1 edges
+  for ``connected``, ``n k`` for ``nearest``, every pair for ``all``);
+- what is not modelled: a sight line lost to tracking errors (line of sight), a loss of
+  control (counted in the calibration's windows as large deviations only), vehicles,
+  controllers, levels or demands beyond those calibrated (an error says so).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+from functools import lru_cache
+from pathlib import Path
+from typing import Mapping
+
+import numpy as np
+
+from swarmpath.errors import SwarmpathError
+from swarmpath.scenario.model import SAFETY_KEYS
+
+#: The shipped calibration.
+CALIBRATION = Path(__file__).resolve().parent / "calibration" / "envelope.json"
+FORMAT = "swarmpath.envelope/1"
+#: Window length, s: the unit of exposure.
+WINDOW_S = 1.0
+#: Windows that begin before this, s, are start windows (start errors, wind transients).
+START_S = 4.0
+#: Bin edges of a window's demand, the reference's largest acceleration in it, m/s^2.
+DEMAND_EDGES = (0.05, 0.5, 1.0, 1.5, 2.25)
+#: The body's quantiles stored per bin; the exponential tail starts at the last one.
+BODY_QUANTILES = (0.5, 0.75, 0.9)
+TAIL_QUANTILE = BODY_QUANTILES[-1]
+#: Confidence of the tail scale's interval (chi-square, two-sided).
+CONFIDENCE = 0.95
+#: A bin with fewer windows is not fitted (it takes the next harder fitted bin).
+MIN_WINDOWS = 50
+#: The margin per rule beyond the deviation it must absorb, m: the plan is timed keeping
+#: the margins less this, so ``snap`` may cut corners by what its averaging pulls in
+#: (about 1 cm) instead of stopping (as ``robust``'s allowance).
+ALLOWANCE = 0.02
+#: Rule -> the deviation kind that breaks it.
+KIND = {"obstacle_margin": "mav", "separation_margin": "pair", "range_margin": "pair"}
+DEFAULT_TARGET = 0.99
+
+
+# ------------------------------------------------------------------ fitting (used by the benchmark)
+
+
+def window_index(t: np.ndarray, window: float = WINDOW_S) -> tuple[np.ndarray, np.ndarray]:
+    """First sample of each window and the windows' start times, s, for samples t (m,) s."""
+    k = np.floor(np.asarray(t, dtype=float) / window + 1e-9).astype(int)
+    first = np.flatnonzero(np.r_[True, np.diff(k) > 0])
+    return first, k[first] * window
+
+
+def window_peaks(t: np.ndarray, values: np.ndarray, window: float = WINDOW_S) -> tuple[np.ndarray, np.ndarray]:
+    """Largest value of each series in each window: values (m, ...) -> (w, ...), and the
+    windows' start times (w,) s."""
+    first, starts = window_index(t, window)
+    return np.maximum.reduceat(np.asarray(values), first, axis=0), starts
+
+
+def window_lows(t: np.ndarray, values: np.ndarray, window: float = WINDOW_S) -> tuple[np.ndarray, np.ndarray]:
+    """Least value of each series in each window, as :func:`window_peaks`."""
+    first, starts = window_index(t, window)
+    return np.minimum.reduceat(np.asarray(values), first, axis=0), starts
+
+
+def demand_bin(demand: np.ndarray) -> np.ndarray:
+    """Bin of each demand (largest reference acceleration in a window, m/s^2): 0 .. len(DEMAND_EDGES)."""
+    return np.searchsorted(DEMAND_EDGES, np.asarray(demand, dtype=float), side="right")
+
+
+def fit_tail(A: np.ndarray, *, confidence: float = CONFIDENCE) -> dict:
+    """The exceedance model of one bin's window deviations A (k,), m.
+
+    Returns a plain dict: ``n`` windows, ``body`` (the :data:`BODY_QUANTILES` quantiles, m),
+    ``u`` the threshold (the last of them), ``k`` windows above it, ``sigma`` the mean excess
+    over u (the exponential tail's maximum-likelihood scale, m), ``sigma_low`` and
+    ``sigma_high`` its ``confidence`` interval (``2 k sigma / sigma_true`` is chi-square
+    with 2k degrees of freedom), ``max`` the largest deviation seen, m.
+
+    >>> fit = fit_tail(np.random.default_rng(0).exponential(0.01, 20000))
+    >>> round(fit["sigma"], 3), fit["sigma_low"] < fit["sigma"] < fit["sigma_high"]
+    (0.01, True)
+    """
+    from scipy.stats import chi2
+
+    A = np.sort(np.asarray(A, dtype=float))
+    A = np.where(np.isfinite(A), A, 1e3)  # a lost MAV: beyond any margin
+    n = int(A.size)
+    if n < MIN_WINDOWS:
+        return {"n": n}
+    body = [float(np.quantile(A, q, method="higher")) for q in BODY_QUANTILES]
+    u = body[-1]
+    excess = A[A > u] - u
+    k = int(excess.size)
+    sigma = float(excess.mean()) if k else 0.0
+    a = (1 - confidence) / 2
+    low, high = ((2 * k * sigma / chi2.ppf(1 - a, 2 * k), 2 * k * sigma / chi2.ppf(a, 2 * k)) if k
+                 else (0.0, 0.0))
+    return {"n": n, "body": body, "u": u, "k": k, "sigma": sigma, "sigma_low": float(low), "sigma_high": float(high),
+            "max": float(A[-1])}
+
+
+def exceedance(fit: Mapping, x: np.ndarray, *, scale: str = "sigma") -> np.ndarray:
+    """P(A > x) of one bin's fit (:func:`fit_tail`) at slacks x (m), with the tail's scale
+    ``scale`` ('sigma', 'sigma_low' or 'sigma_high'). 1 at x < 0; in the body, the share
+    above the largest stored quantile at or below x (a step, never below the empirical)."""
+    x = np.asarray(x, dtype=float)
+    body, u, k, n = fit["body"], fit["u"], fit["k"], fit["n"]
+    p = np.ones_like(x)
+    for q, b in zip(BODY_QUANTILES, body):
+        p = np.where(x >= b, 1.0 - q, p)
+    s = fit[scale]
+    share = k / n
+    tail = share * np.exp(-(x - u) / s) if s > 0 else np.where(x > u, 0.0, share)
+    p = np.where(x >= u, np.minimum(tail, 1.0 - TAIL_QUANTILE), p)
+    return np.where(x < 0, 1.0, p)
+
+
+def fit_entry(mav: Mapping[str, np.ndarray], pair: Mapping[str, np.ndarray], **meta) -> dict:
+    """One calibration entry from window records.
+
+    Parameters
+    ----------
+    mav, pair : dicts of equal-length arrays: ``A`` the window's largest deviation bound, m
+        (``|e_i|`` per MAV window, ``|e_i - e_j|`` per pair window), ``demand`` the
+        largest reference acceleration in the window, m/s^2 (of either MAV for a pair),
+        ``start`` True for a start window.
+    meta : stored with the entry (vehicle, controller, level, flights, ...)
+
+    Returns
+    -------
+    dict: per kind ('mav', 'pair') and phase ('running', 'start'), one :func:`fit_tail`
+    per demand bin; ``max_demand`` the largest demand seen, m/s^2; and ``meta``.
+    """
+    out = dict(meta)
+    demands = []
+    for kind, rec in (("mav", mav), ("pair", pair)):
+        A, d, s = (np.asarray(rec[key]) for key in ("A", "demand", "start"))
+        demands.append(d.max(initial=0.0))
+        bins = demand_bin(d)
+        out[kind] = {phase: [fit_tail(A[(bins == b) & (s == (phase == "start"))]) for b in range(len(DEMAND_EDGES) + 1)]
+                     for phase in ("running", "start")}
+    out["max_demand"] = float(max(demands))
+    return out
+
+
+# ------------------------------------------------------------------ the shipped calibration
+
+
+@lru_cache(maxsize=4)
+def _read(path: str) -> dict:
+    try:
+        data = json.loads(Path(path).read_text())
+    except FileNotFoundError:
+        raise SwarmpathError(f"{path}: no calibration file (benchmarks/bench_calibration.py writes it)") from None
+    except json.JSONDecodeError as exc:
+        raise SwarmpathError(f"{path}: not a calibration file ({exc.msg} at line {exc.lineno})") from None
+    if data.get("format") != FORMAT:
+        raise SwarmpathError(f"{path}: format must be {FORMAT!r} (got {data.get('format')!r})")
+    return data
+
+
+def entry_key(vehicle: str, controller: str, level: str) -> str:
+    return f"{vehicle}/{controller}/{level}"
+
+
+def load_entry(vehicle: str = "crazyflie", controller: str = "integral", level: str = "light", *,
+               path: str | Path | None = None) -> dict:
+    """The calibration entry of one vehicle, controller and level.
+
+    Raises
+    ------
+    SwarmpathError
+        one line naming the file and the combination when it is not calibrated (and which are).
+    """
+    path = str(path or CALIBRATION)
+    data = _read(path)
+    key = entry_key(vehicle, controller, level)
+    entries = data.get("entries", {})
+    if key not in entries:
+        known = sorted({tuple(k.split("/")) for k in entries})
+        have = lambda i: ", ".join(sorted({k[i] for k in known}))  # noqa: E731
+        raise SwarmpathError(f"{path}: no calibration for vehicle {vehicle!r}, controller {controller!r}, level "
+                             f"{level!r} (calibrated vehicles: {have(0)}; controllers: {have(1)}; levels: {have(2)})")
+    return entries[key]
+
+
+@dataclass(frozen=True)
+class Envelope:
+    """One calibration entry, evaluated: P(window deviation > slack) per kind."""
+
+    entry: Mapping
+
+    def exceedance(self, kind: str, slack: np.ndarray, demand: np.ndarray, start: np.ndarray, *,
+                   scale: str = "sigma") -> np.ndarray:
+        """P(A > slack) per window: kind 'mav' | 'pair', slack (k,) m, demand (k,) m/s^2, start (k,) bool.
+
+        Monotone: a window takes the largest exceedance of its bin and every easier fitted
+        bin (lower demand; running for a start window), and a bin without data the next
+        harder fitted one.
+        """
+        slack, demand, start = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in (slack, demand, start)))
+        fits = self.entry[kind]
+        nb = len(DEMAND_EDGES) + 1
+        bins = demand_bin(demand)
+        out = np.zeros(slack.shape)
+        for phase in ("running", "start"):
+            fitted = [b for b in range(nb) if "body" in fits[phase][b]]
+            for b in range(nb):
+                sel = bins == b
+                if phase == "running":
+                    pass  # every window is at least as exposed as a running one
+                else:
+                    sel &= start.astype(bool)
+                if not sel.any():
+                    continue
+                use = [c for c in fitted if c <= b] or [c for c in fitted if c > b][:1]
+                if not use and phase == "running":
+                    raise SwarmpathError("the calibration has no fitted demand bin")
+                for c in use:
+                    out[sel] = np.maximum(out[sel], exceedance(fits[phase][c], slack[sel], scale=scale))
+        return out
+
+
+def envelope(vehicle: str = "crazyflie", controller: str = "integral", level: str = "light", *,
+             path: str | Path | None = None) -> Envelope:
+    return Envelope(load_entry(vehicle, controller, level, path=path))
+
+
+# ------------------------------------------------------------------ what a plan asks
+
+
+def range_edges(scenario) -> int:
+    """Edges of the best localization edge set counted at its slack (see the module docstring)."""
+    c, n = scenario.constraints, scenario.n
+    if c.localization == "all":
+        return n * (n - 1) // 2
+    if c.localization == "nearest":
+        return n * c.min_neighbors
+    return max(n - 1, 0)
+
+
+def _exposure(scenario, path, *, dt: float, window: float = WINDOW_S) -> dict:
+    """Per rule, window records of the timed path: slack (k,) m, demand (k,) m/s^2, start (k,), weight (k,)."""
+    from swarmpath import metrics
+    from swarmpath.geometry.primitives import pair_distances, pair_indices
+
+    m = int(np.ceil(path.duration / dt - 1e-9)) + 1
+    t = np.minimum(np.arange(m) * dt, path.duration)
+    P = path.evaluate(t)
+    acc = np.linalg.norm(path.evaluate(t, 2), axis=-1)  # (m, n)
+    _, starts = window_index(t, window)
+    start = starts < START_S
+    out = {}
+    clear, _ = window_lows(t, metrics.clearances_at(scenario, P))  # (w, n)
+    dmav, _ = window_peaks(t, acc)
+    w, n = clear.shape
+    out["obstacle_margin"] = dict(slack=clear.ravel(), demand=dmav.ravel(), start=np.repeat(start, n), weight=np.ones(w * n))
+    if n > 1:
+        I, J = pair_indices(n)
+        sep, _ = window_lows(t, pair_distances(P) - scenario.constraints.min_separation)  # (w, pairs)
+        dpair = np.maximum(dmav[:, I], dmav[:, J])
+        out["separation_margin"] = dict(slack=sep.ravel(), demand=dpair.ravel(), start=np.repeat(start, I.size),
+                                        weight=np.ones(sep.size))
+        rs, _ = window_lows(t, metrics.slacks_at(scenario, P)[:, 2])  # (w,)
+        out["range_margin"] = dict(slack=rs, demand=dmav.max(axis=1), start=start,
+                                   weight=np.full(rs.shape, float(range_edges(scenario))))
+    return out
+
+
+def _success(env: Envelope, exposure: Mapping, scale: str) -> tuple[float, dict]:
+    logs = {}
+    for key, rec in exposure.items():
+        p = env.exceedance(KIND[key], rec["slack"], rec["demand"], rec["start"], scale=scale)
+        with np.errstate(divide="ignore"):
+            logs[key] = float(np.sum(rec["weight"] * np.log1p(-np.minimum(p, 1.0))))
+    return float(math.exp(sum(logs.values()))), {k: math.exp(v) for k, v in logs.items()}
+
+
+def _timed_path(scenario, plan):
+    """The TimedPath of a timed plan, TimedPlan, TimingResult or TimedPath."""
+    from swarmpath.timing.trajectory import TimedPath
+
+    if isinstance(plan, TimedPath):
+        return plan
+    if hasattr(plan, "path") and isinstance(plan.path, TimedPath):  # TimingResult
+        return plan.path
+    if hasattr(plan, "timing") and hasattr(plan.timing, "path"):  # api.TimedPlan
+        return plan.timing.path
+    if getattr(plan, "pieces", None) is not None:  # a timed Plan
+        from swarmpath.export import plan_trajectory
+        from swarmpath.geometry.feasibility import FeasibilityChecker
+
+        return plan_trajectory(plan, FeasibilityChecker(scenario))[0]
+    raise SwarmpathError("predicted_success needs a timed plan (times and pieces), a TimingResult or a TimedPath")
+
+
+def predicted_success(scenario, plan, margins: Mapping | None = None, *, level: str, vehicle: str = "crazyflie",
+                      controller: str = "integral", dt: float = 0.01, path: str | Path | None = None,
+                      per_rule: bool = False):
+    """The chance that a flight of ``plan`` at ``level`` keeps every rule, from the calibration.
+
+    Parameters
+    ----------
+    scenario : Scenario, the rules as written (the flight is judged by them)
+    plan : the timed plan flown: a Plan with pieces, an ``api.TimedPlan``, a TimingResult or
+        a TimedPath (m, s)
+    margins : the margins it was planned with (recorded only: the prediction reads the
+        plan's own slacks, which are what its margins bought)
+    level : 'calm' | 'light' | 'moderate' | 'strong'
+    vehicle, controller : the calibration entry
+    dt : s, sampling of the plan for its slacks and demands
+    per_rule : also return each rule's share of the prediction
+
+    Returns
+    -------
+    (p, low, high) : the predicted success per flight and its interval (the tails' scale at
+        the ends of its confidence interval), each in [0, 1]; with ``per_rule``, a fourth
+        item, {rule's margin key: its predicted chance}.
+
+    Raises
+    ------
+    SwarmpathError
+        for a combination not calibrated, or a plan that is not timed.
+    """
+    env = envelope(vehicle, controller, level, path=path)
+    tp = _timed_path(scenario, plan)
+    if tp.n != scenario.n:
+        raise SwarmpathError(f"the timed plan is for {tp.n} MAVs but {scenario.source} has {scenario.n}")
+    _check_demand(env, scenario, tp)
+    exposure = _exposure(scenario, tp, dt=dt)
+    p, rules = _success(env, exposure, "sigma")
+    low, _ = _success(env, exposure, "sigma_high")
+    high, _ = _success(env, exposure, "sigma_low")
+    return (p, low, high, rules) if per_rule else (p, low, high)
+
+
+def _check_demand(env: Envelope, scenario, tp=None) -> None:
+    a = float(scenario.motion.max_acceleration)
+    top = env.entry["max_demand"]
+    if a > 1.05 * top:
+        raise SwarmpathError(f"{scenario.source}: motion.max_acceleration {a:g} m/s^2 is beyond the calibration's "
+                             f"{top:.2f} m/s^2 for {env.entry.get('vehicle')}/{env.entry.get('controller')}")
+
+
+def mission_estimate(scenario) -> float:
+    """A rough mission duration, s, for :func:`margins_for` before any plan exists: twice the
+    farthest start-to-goal distance at max_speed plus a stop, at least 20 s."""
+    v, a = scenario.motion.max_speed, scenario.motion.max_acceleration
+    goals = np.concatenate([np.asarray(g) for g in scenario.world.goal_areas]) if scenario.world.goal_areas else \
+        np.asarray(scenario.team.start)
+    far = float(np.linalg.norm(np.asarray(scenario.team.start)[:, None] - goals[None], axis=-1).max())
+    return max(20.0, 2.0 * far / v + 2.0 * v / a)
+
+
+def margins_for(scenario, *, level: str, vehicle: str = "crazyflie", controller: str = "integral",
+                target: float = DEFAULT_TARGET, allowance: float = ALLOWANCE, duration: float | None = None,
+                path: str | Path | None = None) -> dict:
+    """Safety margins (m) for planning ``scenario`` to fly at ``level`` with success ``target``.
+
+    Before a plan exists, every window of the mission is assumed to sit at the margin (less
+    ``allowance``, which the timing may use) at the scenario's largest acceleration: each
+    MAV for obstacles, ``min(n (n - 1) / 2, 3 n)`` pairs for separation (a MAV has at most
+    six neighbours at the limit), the best edge set's edges for range, over ``duration``
+    (default :func:`mission_estimate`) in windows of :data:`WINDOW_S`, the first
+    :data:`START_S` with the start's larger deviations. Each rule gets a third of the
+    failures allowed; its margin is the least slack (mm) whose predicted chance (the
+    tail's upper scale: conservative) reaches ``target ** (1 / 3)``, plus ``allowance``.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    level : 'calm' | 'light' | 'moderate' | 'strong'
+    vehicle, controller : the calibration entry (default crazyflie, integral)
+    target : predicted success per flight, in (0, 1)
+    allowance : m added to each margin; time the plan keeping the margins less it
+        (:func:`timing_margins`)
+    duration : s, the mission's expected duration (default :func:`mission_estimate`)
+
+    Returns
+    -------
+    dict {obstacle_margin, separation_margin, range_margin}, m (range_margin 0 for one MAV).
+
+    Raises
+    ------
+    SwarmpathError
+        for a combination not calibrated, a demand beyond it, or a target out of (0, 1).
+    """
+    if not 0 < target < 1:
+        raise SwarmpathError(f"target must be in (0, 1) (got {target:g})")
+    env = envelope(vehicle, controller, level, path=path)
+    _check_demand(env, scenario)
+    T = float(duration if duration is not None else mission_estimate(scenario))
+    starts = np.arange(int(np.ceil(T / WINDOW_S))) * WINDOW_S
+    start = starts < START_S
+    n = scenario.n
+    count = {"obstacle_margin": n, "separation_margin": min(n * (n - 1) // 2, 3 * n), "range_margin": range_edges(scenario)}
+    budget = math.log(target) / len(SAFETY_KEYS)
+    grid = np.arange(0, 501) * 1e-3  # slacks, m
+    demand = float(scenario.motion.max_acceleration)
+    out = {}
+    for key in SAFETY_KEYS:
+        if count[key] == 0:
+            out[key] = 0.0
+            continue
+        p = env.exceedance(KIND[key], np.repeat(grid, start.size), np.full(grid.size * start.size, demand),
+                           np.tile(start, grid.size), scale="sigma_high").reshape(grid.size, start.size)
+        with np.errstate(divide="ignore"):
+            logs = count[key] * np.log1p(-np.minimum(p, 1.0)).sum(axis=1)
+        ok = np.flatnonzero(logs >= budget)
+        if not ok.size:
+            raise SwarmpathError(f"{scenario.source}: no {key} up to 0.5 m reaches the predicted success {target:g} "
+                                 f"at level {level!r}")
+        out[key] = round(float(grid[ok[0]]) + allowance, 6)
+    return out
+
+
+def timing_margins(margins: Mapping, allowance: float = ALLOWANCE) -> dict:
+    """The margins the timing keeps: each less the allowance, at least 0, m."""
+    return {k: round(max(0.0, float(v) - allowance), 9) for k, v in margins.items()}

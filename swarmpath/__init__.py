@@ -11,7 +11,7 @@ _API = {
     **{name: "swarmpath.api" for name in ("load_scenario", "scenario_to_mapping", "load_plan", "save_plan", "run", "plan", "smooth",
                                           "time", "verify", "simulate", "view", "replay_of", "export_plan", "trajectory",
                                           "TimedPlan",
-                                          "SimulationResult")},
+                                          "SimulationResult", "margins_for", "predicted_success")},
     "SmoothingConfig": "swarmpath.pipeline", "RunResult": "swarmpath.pipeline", "Plan": "swarmpath.plans",
     "Scenario": "swarmpath.scenario.model", "SwarmpathError": "swarmpath.errors",
     "Disturbance": "swarmpath.simulation.disturbance",

@@ -218,6 +218,28 @@ def simulate(scenario: Scenario, plan: PlanLike, *, vehicle: str = "crazyflie", 
     return SimulationResult(flight=flight, report=judge(flight, checker, scenario))
 
 
+def margins_for(scenario: Scenario, *, level: str, vehicle: str = "crazyflie", controller: str = "integral",
+                target: float = 0.99, **options) -> dict:
+    """Safety margins (m) for flying ``scenario`` at ``level`` with the predicted success
+    ``target``, from the shipped tracking envelope (no flights): a dict of
+    ``obstacle_margin``, ``separation_margin``, ``range_margin``. Time the plan keeping them
+    less the allowance (:func:`swarmpath.simulation.envelope.timing_margins`). ``options``:
+    ``allowance``, ``duration``, ``path`` (:func:`swarmpath.simulation.envelope.margins_for`)."""
+    from swarmpath.simulation.envelope import margins_for as choose
+
+    return choose(scenario, level=level, vehicle=vehicle, controller=controller, target=target, **options)
+
+
+def predicted_success(scenario: Scenario, plan, margins: Mapping | None = None, *, level: str,
+                      vehicle: str = "crazyflie", controller: str = "integral", **options) -> tuple:
+    """The success per flight at ``level`` that the tracking envelope predicts for a timed
+    plan (a TimedPlan, a Plan with pieces, a TimingResult), from its own slacks and demands:
+    ``(p, low, high)`` (:func:`swarmpath.simulation.envelope.predicted_success`)."""
+    from swarmpath.simulation.envelope import predicted_success as predict
+
+    return predict(scenario, plan, margins, level=level, vehicle=vehicle, controller=controller, **options)
+
+
 def view(scenario: Scenario, plan: PlanLike, out: str | os.PathLike, *, flight=None, dt: float = 0.05,
          profile: str | None = None):
     """Write the replay page of a plan (and a :class:`~swarmpath.simulation.Flight` of it),

@@ -132,29 +132,30 @@ def fly_windows(scenario, path, runs, *, vehicle: str, controller: str) -> dict:
     flights = simulate_teams(scenario, path, [d for _, d, _ in runs], vehicle=vehicle, controller=controller,
                              rngs=[np.random.default_rng(s) for _, _, s in runs])
     t = flights[0].t
+    V = path.evaluate(t, 1)  # (m, n, 2) reference velocities
     acc = np.linalg.norm(path.evaluate(t, 2), axis=-1)  # (m, n)
     demand, starts = env.window_peaks(t, acc)
-    start = starts < env.START_S
+    phase = env.phase_of(starts)
     n = scenario.n
     I, J = pair_indices(n)
     out: dict = {}
     for (level, _, _), flight in zip(runs, flights):
         E = flight.positions[..., :2] - flight.planned[..., :2]
         lost = np.isfinite(flight.lost_at)
-        A, _ = env.window_peaks(t, np.linalg.norm(E, axis=-1))
+        A, _ = env.window_peaks(t, env.deviation(E, V))
         if lost.any():
             A[:, lost] = np.inf
         rec = out.setdefault(level, {"mav": [], "pair": [], "flights": 0})
         rec["flights"] += 1
-        rec["mav"].append((A.ravel(), demand.ravel(), np.repeat(start, n)))
+        rec["mav"].append((A.ravel(), demand.ravel(), np.repeat(phase, n)))
         if n > 1:
-            Ap, _ = env.window_peaks(t, np.linalg.norm(E[:, I] - E[:, J], axis=-1))
+            Ap, _ = env.window_peaks(t, env.deviation(E[:, I] - E[:, J], V[:, I] - V[:, J]))
             Ap[:, lost[I] | lost[J]] = np.inf
-            rec["pair"].append((Ap.ravel(), np.maximum(demand[:, I], demand[:, J]).ravel(), np.repeat(start, I.size)))
+            rec["pair"].append((Ap.ravel(), np.maximum(demand[:, I], demand[:, J]).ravel(), np.repeat(phase, I.size)))
     for rec in out.values():
         for kind in ("mav", "pair"):
             parts = rec[kind] or [(np.zeros(0),) * 3]
-            rec[kind] = {k: np.concatenate([p[i] for p in parts]) for i, k in enumerate(("A", "demand", "start"))}
+            rec[kind] = {k: np.concatenate([p[i] for p in parts]) for i, k in enumerate(("A", "demand", "phase"))}
     return out
 
 
@@ -184,7 +185,7 @@ def mission(task: dict, cache: Path) -> Path:
         arrays[f"{level}/flights"] = np.array(rec["flights"])
         for kind in ("mav", "pair"):
             for k, v in rec[kind].items():
-                arrays[f"{level}/{kind}/{k}"] = v.astype(np.float32) if k != "start" else v
+                arrays[f"{level}/{kind}/{k}"] = v.astype(np.float32) if k != "phase" else v.astype(np.int8)
     cache.mkdir(parents=True, exist_ok=True)
     tmp = file.with_suffix(".tmp.npz")
     np.savez_compressed(tmp, **arrays, meta=json.dumps({**task, "n": scenario.n, "duration": path.duration,
@@ -193,6 +194,28 @@ def mission(task: dict, cache: Path) -> Path:
     print(f"  {name}: {scenario.n} MAVs, {path.duration:.1f} s, {len(runs)} runs, "
           f"{time.perf_counter() - started:.0f} s wall", flush=True)
     return file
+
+
+def binding(seed: int, cache: Path) -> dict:
+    """Binding windows of the calibration plan of map ``seed`` (cached as JSON beside the missions)."""
+    file = cache / f"binding-map-{seed}.json"
+    if file.exists():
+        return json.loads(file.read_text())
+    scenario = map_case(seed)
+    _, timing = plan_snap(scenario, {k: PLAN_MARGIN for k in env.SAFETY_KEYS}, env.ALLOWANCE)
+    out = {"source": f"map-{seed}", "mavs": scenario.n, "duration_s": timing.duration,
+           **env.binding_windows(scenario, timing)}
+    cache.mkdir(parents=True, exist_ok=True)
+    file.write_text(json.dumps(out))
+    return out
+
+
+def binding_rates(cache: Path, seeds: list[int]) -> dict:
+    """Per rule the largest rate of binding windows per MAV-second over the calibration's plans."""
+    plans = [binding(s, cache) for s in seeds]
+    rates = {k: max(p[k] / p["mav_seconds"] for p in plans) for k in env.SAFETY_KEYS}
+    return {**{k: round(v, 6) for k, v in rates.items()}, "within_m": env.BINDING_WITHIN,
+            "plans": [{k: p[k] for k in ("source", "mavs", "duration_s", *env.SAFETY_KEYS)} for p in plans]}
 
 
 def tasks(args) -> list[dict]:
@@ -222,12 +245,17 @@ def fit(files: list[Path]) -> dict:
                                         "mav": [], "pair": [], "flights": {}, "missions": []})
             e["flights"][meta["source"]] = int(data[f"{level}/flights"])
             e["missions"].append({"source": meta["source"], "mavs": meta["n"], "duration_s": round(meta["duration"], 2)})
-            for kind in ("mav", "pair"):
-                e[kind].append({k: data[f"{level}/{kind}/{k}"] for k in ("A", "demand", "start")})
+            flights, n = int(data[f"{level}/flights"]), meta["n"]
+            for kind, units in (("mav", n), ("pair", n * (n - 1) // 2)):
+                rec = {k: data[f"{level}/{kind}/{k}"] for k in ("A", "demand")}
+                if rec["A"].size:  # records run flight by flight, window by window, MAV (pair) by MAV (pair)
+                    w = rec["A"].size // (flights * units)
+                    rec["phase"] = env.phase_of(np.tile(np.repeat(np.arange(w), units), flights) * env.WINDOW_S)
+                    e[kind].append(rec)
     entries = {}
     for key, e in sorted(pooled.items()):
-        recs = {kind: {k: np.concatenate([r[k] for r in e[kind]]).astype(float if k != "start" else bool)
-                       for k in ("A", "demand", "start")} for kind in ("mav", "pair")}
+        recs = {kind: {k: np.concatenate([r[k] for r in e[kind]]).astype(float if k != "phase" else int)
+                       for k in ("A", "demand", "phase")} for kind in ("mav", "pair")}
         entries[key] = env.fit_entry(recs["mav"], recs["pair"], vehicle=e["vehicle"], controller=e["controller"],
                                      level=e["level"], flights=e["flights"], missions=e["missions"],
                                      windows={k: int(v["A"].size) for k, v in recs.items()})
@@ -246,12 +274,12 @@ def table(entries: dict) -> str:
     """One row per entry and kind: the running windows at the default demand (1 m/s^2 bin) and the start."""
     b = int(env.demand_bin(1.0))
     rows = ["| vehicle | controller | level | kind | flights | windows | q50 mm | q90 mm | tail scale mm (95 %) "
-            "| max mm | start q90 mm | start max mm | P(A > 2 cm) |", "|" + "---|" * 13]
+            "| max mm | first window q90 mm | first max mm | P(A > 2 cm) |", "|" + "---|" * 13]
     for key, e in entries.items():
         for kind in ("mav", "pair"):
-            fr, fs = e[kind]["running"][b], e[kind]["start"][0]
+            fr, fs = e[kind]["running"][b], e[kind][env.PHASES[-1]][b]
             ok = "body" in fr
-            p2 = float(env.Envelope(e).exceedance(kind, 0.02, 1.0, False)) if ok else math.nan
+            p2 = float(env.Envelope(e).exceedance(kind, 0.02, 1.0, 0)) if ok else math.nan
             mm = lambda v: f"{1000 * v:.1f}"  # noqa: E731
             rows.append(f"| {e['vehicle']} | {e['controller']} | {e['level']} | {kind} | {sum(e['flights'].values())} "
                         f"| {e['windows'][kind]} | "
@@ -268,16 +296,21 @@ def calibrate(args) -> None:
           f"{', '.join(args.levels)}; {args.draws} draws)", flush=True)
     files = [mission(t, args.cache) for t in todo]
     if args.fly_only:
+        for t in todo:
+            if t["source"].startswith("map-"):
+                binding(t["seed"], args.cache)
         return
     files = sorted(args.cache.glob("*.npz"))  # every mission cached so far (other processes' too)
     entries = fit(files)
+    seeds = sorted(int(f.stem.split("-")[-1]) for f in files if "-map-" in f.stem)
+    rates = binding_rates(args.cache, sorted(set(seeds)))
     from swarmpath import __version__
 
     data = {"format": env.FORMAT, "created": datetime.date.today().isoformat(), "commit": _commit(),
             "swarmpath": __version__, "window_s": env.WINDOW_S, "start_s": env.START_S,
             "demand_edges": list(env.DEMAND_EDGES), "body_quantiles": list(env.BODY_QUANTILES),
             "confidence": env.CONFIDENCE, "profile": "snap",
-            "how": "benchmarks/bench_calibration.py", "entries": entries}
+            "how": "benchmarks/bench_calibration.py", "binding": rates, "entries": entries}
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(data, indent=1, allow_nan=False) + "\n")
     print(table(entries))
@@ -343,6 +376,37 @@ def validate(args) -> None:
               f"{total['ok'] / total['flights']:.3f} (Wilson {wl:.3f}-{wh:.3f})")
 
 
+def cost(args) -> None:
+    """Mission time of margined snap plans against blend of the margin-free plan, bundled maps."""
+    from swarmpath import api
+    from swarmpath.pipeline import planning_checker
+    from swarmpath.scenario.io import load_scenario, resolve_scenario
+    from swarmpath.smoothing.shortcut import shortcut
+    from swarmpath.timing.parametrise import parametrise
+
+    print("| map | MAVs | margin m | allowance m | configs | snap s | snap / blend (same path) | snap / blend (no margins) "
+          "| shortcut under timing rules: configs | snap s | / blend (no margins) |")
+    print("|" + "---|" * 11, flush=True)
+    for name in args.bundled:
+        scenario = load_scenario(resolve_scenario(name))
+        W0 = api.run(scenario, seed=1).final.W
+        base = parametrise(W0, planning_checker(scenario), profile="blend").duration
+        print(f"| {name} | {scenario.n} | 0 | - | {len(W0)} | "
+              f"{parametrise(W0, planning_checker(scenario), profile='snap').duration:.2f} | - | blend {base:.2f} s | - | - | - |",
+              flush=True)
+        for margin in args.margins:
+            margins = {k: margin for k in env.SAFETY_KEYS}
+            W = api.run(with_safety(scenario, margins), seed=1).final.W
+            for allowance in args.allowances:
+                timing_rules = planning_checker(with_safety(scenario, env.timing_margins(margins, allowance)))
+                snap = parametrise(W, timing_rules, profile="snap").duration
+                blend = parametrise(W, timing_rules, profile="blend").duration
+                Ws = shortcut(W, timing_rules, rng=np.random.default_rng(2)).W
+                snap_s = parametrise(Ws, timing_rules, profile="snap").duration
+                print(f"| {name} | {scenario.n} | {margin:g} | {allowance:g} | {len(W)} | {snap:.2f} | {snap / blend:.3f} "
+                      f"| {snap / base:.3f} | {len(Ws)} | {snap_s:.2f} | {snap_s / base:.3f} |", flush=True)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     csv = lambda s: [x for x in s.split(",") if x]  # noqa: E731
@@ -355,11 +419,17 @@ def main() -> None:
     ap.add_argument("--sources", type=csv, default=["manoeuvres", "plans"], help="manoeuvres, plans")
     ap.add_argument("--cache", type=Path, default=Path("out/calibration"))
     ap.add_argument("--out", type=Path, default=env.CALIBRATION)
+    ap.add_argument("--binding-only", type=int, nargs=2, metavar=("FIRST", "COUNT"),
+                    help="only the binding windows of these calibration maps' plans")
     ap.add_argument("--fly-only", action="store_true", help="fly and cache the missions, do not fit")
     ap.add_argument("--validate", action="store_true")
     ap.add_argument("--level", default="light", help="validation level")
     ap.add_argument("--target", type=float, default=env.DEFAULT_TARGET)
     ap.add_argument("--first", type=int, default=VALIDATION_SEEDS, help="first validation seed")
+    ap.add_argument("--cost", action="store_true", help="mission time against blend on bundled maps")
+    ap.add_argument("--bundled", type=csv, default=["corridor", "forest", "rooms", "forest-10"])
+    ap.add_argument("--margins", type=lambda s: [float(x) for x in s.split(",")], default=[0.02, 0.04])
+    ap.add_argument("--allowances", type=lambda s: [float(x) for x in s.split(",")], default=[0.01, 0.02])
     ap.add_argument("--baseline", action="store_true", help="also plan without margins for blend's time")
     args = ap.parse_args()
     for name, values, known in (("--vehicles", args.vehicles, VEHICLES), ("--controllers", args.controllers, CONTROLLERS),
@@ -367,7 +437,12 @@ def main() -> None:
         bad = [v for v in values if v not in known]
         if bad:
             sys.exit(f"bench_calibration: {name} {', '.join(bad)} unknown (known: {', '.join(known)})")
-    validate(args) if args.validate else calibrate(args)
+    if args.binding_only:
+        first, count = args.binding_only
+        for j in range(first, first + count):
+            print(binding(CALIBRATION_SEEDS + j, args.cache), flush=True)
+        return
+    cost(args) if args.cost else validate(args) if args.validate else calibrate(args)
 
 
 if __name__ == "__main__":

@@ -20,13 +20,17 @@ slacks are 1-Lipschitz in the positions, so at every instant
 - the longest edge of the best localization edge set grows by at most the largest
   ``|e_i - e_j|`` over the reference's best edge set (those edges stay an edge set).
 
-So a rule can break only where a deviation bound (``|e_i|`` for obstacles, ``|e_i - e_j|``
-for pairs) exceeds the reference's slack there. Missions are cut into windows of
-:data:`WINDOW_S`; per window and MAV (pair) the calibration holds the largest bound in the
-window, binned by the reference's largest acceleration there (the demand: the ``snap``
-profile's jerk and snap scale with it) and by whether the window begins in the first
-:data:`START_S` of the mission (start errors and the integrators' wind transient decay
-there). Per bin, the exceedance ``P(A > x)`` is the empirical one in the body and an
+So a rule can break only where a deviation bound exceeds the reference's slack there. At
+the instant a reference slack is least, it is stationary: a MAV moving with velocity v
+has the obstacle's normal across v, and a pair's line is across their relative velocity.
+To first order the slack lost there is the error's component across the (relative)
+velocity: the deviation measured is ``|e x v| / |v|`` per MAV (``|e|`` while the reference
+is slower than :data:`MOVING`) and the same of ``e_i - e_j`` and ``v_i - v_j`` per pair.
+Missions are cut into windows of :data:`WINDOW_S`; per window and MAV (pair) the
+calibration holds the largest deviation in the window, binned by the reference's largest
+acceleration there (the demand: the ``snap`` profile's jerk and snap scale with it) and by
+phase: each window of the first :data:`START_S` (the start errors and the integrators'
+wind transient decay there), and the rest. Per bin, the exceedance ``P(A > x)`` is the empirical one in the body and an
 exponential tail above the bin's :data:`TAIL_QUANTILE` quantile (peaks over a threshold,
 shape 0), whose scale has a chi-square confidence interval (:data:`CONFIDENCE`); a bin
 never predicts less than an easier one (lower demand, not at the start).
@@ -64,6 +68,12 @@ FORMAT = "swarmpath.envelope/1"
 WINDOW_S = 1.0
 #: Windows that begin before this, s, are start windows (start errors, wind transients).
 START_S = 4.0
+#: Below this reference speed (of a MAV, or of a pair relative to each other), m/s, the
+#: whole error counts (at rest the slack's gradient may point anywhere).
+MOVING = 0.05
+#: Phases of a window, the easiest first (a phase never predicts less than an easier one):
+#: the windows after START_S, then each window of the start, the first last.
+PHASES = ("running", "3-4 s", "2-3 s", "1-2 s", "0-1 s")
 #: Bin edges of a window's demand, the reference's largest acceleration in it, m/s^2.
 DEMAND_EDGES = (0.05, 0.5, 1.0, 1.5, 2.25)
 #: The body's quantiles stored per bin; the exponential tail starts at the last one.
@@ -103,6 +113,25 @@ def window_lows(t: np.ndarray, values: np.ndarray, window: float = WINDOW_S) -> 
     """Least value of each series in each window, as :func:`window_peaks`."""
     first, starts = window_index(t, window)
     return np.minimum.reduceat(np.asarray(values), first, axis=0), starts
+
+
+def phase_of(starts: np.ndarray) -> np.ndarray:
+    """Phase index (:data:`PHASES`) of windows beginning at ``starts`` s: the k-th window of
+    the start has ``len(PHASES) - 1 - k``, the windows after START_S 0."""
+    k = np.floor(np.asarray(starts, dtype=float) / WINDOW_S + 1e-9).astype(int)
+    return np.where(k < len(PHASES) - 1, len(PHASES) - 1 - k, 0).astype(int)
+
+
+def deviation(E: np.ndarray, V: np.ndarray) -> np.ndarray:
+    """The slack a tracking error can take at a stationary slack, per sample, m.
+
+    E (..., 2) errors (a MAV's, or a pair's difference), m; V (..., 2) the reference's
+    (relative) velocities, m/s. ``|E x V| / |V|`` where ``|V| > MOVING``, else ``|E|``.
+    """
+    E, V = np.asarray(E, dtype=float), np.asarray(V, dtype=float)
+    speed = np.hypot(V[..., 0], V[..., 1])
+    cross = np.abs(E[..., 0] * V[..., 1] - E[..., 1] * V[..., 0]) / np.maximum(speed, 1e-12)
+    return np.where(speed > MOVING, cross, np.hypot(E[..., 0], E[..., 1]))
 
 
 def demand_bin(demand: np.ndarray) -> np.ndarray:
@@ -163,25 +192,26 @@ def fit_entry(mav: Mapping[str, np.ndarray], pair: Mapping[str, np.ndarray], **m
 
     Parameters
     ----------
-    mav, pair : dicts of equal-length arrays: ``A`` the window's largest deviation bound, m
-        (``|e_i|`` per MAV window, ``|e_i - e_j|`` per pair window), ``demand`` the
-        largest reference acceleration in the window, m/s^2 (of either MAV for a pair),
-        ``start`` True for a start window.
+    mav, pair : dicts of equal-length arrays: ``A`` the window's largest
+        :func:`deviation`, m, ``demand`` the largest reference acceleration in the window,
+        m/s^2 (of either MAV for a pair), ``phase`` its index in :data:`PHASES`.
     meta : stored with the entry (vehicle, controller, level, flights, ...)
 
     Returns
     -------
-    dict: per kind ('mav', 'pair') and phase ('running', 'start'), one :func:`fit_tail`
-    per demand bin; ``max_demand`` the largest demand seen, m/s^2; and ``meta``.
+    dict: per kind ('mav', 'pair') and phase (:data:`PHASES`), one :func:`fit_tail`
+    per demand bin (the start's phases one fit over every demand, repeated per bin); ``max_demand`` the largest demand seen, m/s^2; and ``meta``.
     """
     out = dict(meta)
     demands = []
     for kind, rec in (("mav", mav), ("pair", pair)):
-        A, d, s = (np.asarray(rec[key]) for key in ("A", "demand", "start"))
+        A, d, s = (np.asarray(rec[key]) for key in ("A", "demand", "phase"))
         demands.append(d.max(initial=0.0))
         bins = demand_bin(d)
-        out[kind] = {phase: [fit_tail(A[(bins == b) & (s == (phase == "start"))]) for b in range(len(DEMAND_EDGES) + 1)]
-                     for phase in ("running", "start")}
+        nb = len(DEMAND_EDGES) + 1
+        # the start's windows are pooled over demand (their deviations are the start errors'), once per bin
+        out[kind] = {phase: [fit_tail(A[(bins == b) & (s == i)]) for b in range(nb)] if i == 0
+                     else [fit_tail(A[s == i])] * nb for i, phase in enumerate(PHASES)}
     out["max_demand"] = float(max(demands))
     return out
 
@@ -233,34 +263,30 @@ class Envelope:
 
     entry: Mapping
 
-    def exceedance(self, kind: str, slack: np.ndarray, demand: np.ndarray, start: np.ndarray, *,
+    def exceedance(self, kind: str, slack: np.ndarray, demand: np.ndarray, phase: np.ndarray, *,
                    scale: str = "sigma") -> np.ndarray:
-        """P(A > slack) per window: kind 'mav' | 'pair', slack (k,) m, demand (k,) m/s^2, start (k,) bool.
+        """P(A > slack) per window: kind 'mav' | 'pair', slack (k,) m, demand (k,) m/s^2,
+        phase (k,) index in :data:`PHASES`.
 
-        Monotone: a window takes the largest exceedance of its bin and every easier fitted
-        bin (lower demand; running for a start window), and a bin without data the next
-        harder fitted one.
+        Monotone: a window takes the largest exceedance of its bin and of every easier
+        fitted bin (lower demand, easier phase), and a bin without data the next harder
+        fitted one of its phase.
         """
-        slack, demand, start = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in (slack, demand, start)))
+        slack, demand, phase = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in (slack, demand, phase)))
         fits = self.entry[kind]
         nb = len(DEMAND_EDGES) + 1
         bins = demand_bin(demand)
         out = np.zeros(slack.shape)
-        for phase in ("running", "start"):
-            fitted = [b for b in range(nb) if "body" in fits[phase][b]]
+        for i, name in enumerate(PHASES):
+            fitted = [b for b in range(nb) if "body" in fits[name][b]]
+            if not fitted and i == 0:
+                raise SwarmpathError("the calibration has no fitted demand bin")
             for b in range(nb):
-                sel = bins == b
-                if phase == "running":
-                    pass  # every window is at least as exposed as a running one
-                else:
-                    sel &= start.astype(bool)
+                sel = (bins == b) & (phase >= i)  # every window is at least as exposed as an easier phase's
                 if not sel.any():
                     continue
-                use = [c for c in fitted if c <= b] or [c for c in fitted if c > b][:1]
-                if not use and phase == "running":
-                    raise SwarmpathError("the calibration has no fitted demand bin")
-                for c in use:
-                    out[sel] = np.maximum(out[sel], exceedance(fits[phase][c], slack[sel], scale=scale))
+                for c in [c for c in fitted if c <= b] or [c for c in fitted if c > b][:1]:
+                    out[sel] = np.maximum(out[sel], exceedance(fits[name][c], slack[sel], scale=scale))
         return out
 
 
@@ -283,7 +309,7 @@ def range_edges(scenario) -> int:
 
 
 def _exposure(scenario, path, *, dt: float, window: float = WINDOW_S) -> dict:
-    """Per rule, window records of the timed path: slack (k,) m, demand (k,) m/s^2, start (k,), weight (k,)."""
+    """Per rule, window records of the timed path: slack (k,) m, demand (k,) m/s^2, phase (k,), weight (k,)."""
     from swarmpath import metrics
     from swarmpath.geometry.primitives import pair_distances, pair_indices
 
@@ -292,20 +318,20 @@ def _exposure(scenario, path, *, dt: float, window: float = WINDOW_S) -> dict:
     P = path.evaluate(t)
     acc = np.linalg.norm(path.evaluate(t, 2), axis=-1)  # (m, n)
     _, starts = window_index(t, window)
-    start = starts < START_S
+    start = phase_of(starts)
     out = {}
     clear, _ = window_lows(t, metrics.clearances_at(scenario, P))  # (w, n)
     dmav, _ = window_peaks(t, acc)
     w, n = clear.shape
-    out["obstacle_margin"] = dict(slack=clear.ravel(), demand=dmav.ravel(), start=np.repeat(start, n), weight=np.ones(w * n))
+    out["obstacle_margin"] = dict(slack=clear.ravel(), demand=dmav.ravel(), phase=np.repeat(start, n), weight=np.ones(w * n))
     if n > 1:
         I, J = pair_indices(n)
         sep, _ = window_lows(t, pair_distances(P) - scenario.constraints.min_separation)  # (w, pairs)
         dpair = np.maximum(dmav[:, I], dmav[:, J])
-        out["separation_margin"] = dict(slack=sep.ravel(), demand=dpair.ravel(), start=np.repeat(start, I.size),
+        out["separation_margin"] = dict(slack=sep.ravel(), demand=dpair.ravel(), phase=np.repeat(start, I.size),
                                         weight=np.ones(sep.size))
         rs, _ = window_lows(t, metrics.slacks_at(scenario, P)[:, 2])  # (w,)
-        out["range_margin"] = dict(slack=rs, demand=dmav.max(axis=1), start=start,
+        out["range_margin"] = dict(slack=rs, demand=dmav.max(axis=1), phase=start,
                                    weight=np.full(rs.shape, float(range_edges(scenario))))
     return out
 
@@ -313,7 +339,7 @@ def _exposure(scenario, path, *, dt: float, window: float = WINDOW_S) -> dict:
 def _success(env: Envelope, exposure: Mapping, scale: str) -> tuple[float, dict]:
     logs = {}
     for key, rec in exposure.items():
-        p = env.exceedance(KIND[key], rec["slack"], rec["demand"], rec["start"], scale=scale)
+        p = env.exceedance(KIND[key], rec["slack"], rec["demand"], rec["phase"], scale=scale)
         with np.errstate(divide="ignore"):
             logs[key] = float(np.sum(rec["weight"] * np.log1p(-np.minimum(p, 1.0))))
     return float(math.exp(sum(logs.values()))), {k: math.exp(v) for k, v in logs.items()}
@@ -395,19 +421,61 @@ def mission_estimate(scenario) -> float:
     return max(20.0, 2.0 * far / v + 2.0 * v / a)
 
 
+#: A window binds a rule when its reference slack is within this of the plan's least, m.
+BINDING_WITHIN = 0.01
+
+
+def binding_windows(scenario, plan, *, dt: float = 0.01) -> dict:
+    """Per rule, the windows of a timed plan that bind it: their slack within
+    :data:`BINDING_WITHIN` of the least (pair windows for separation; for range, windows
+    times the edges counted), after the first; and the plan's MAV-seconds.
+
+    The calibration stores the largest rate over its plans, binding windows per MAV and
+    second, which :func:`margins_for` takes for a plan not made yet.
+    """
+    exposure = _exposure(scenario, _timed_path(scenario, plan), dt=dt)
+    out = {}
+    for key, rec in exposure.items():
+        later = rec["phase"] != len(PHASES) - 1
+        slack = rec["slack"][later]
+        out[key] = float(rec["weight"][later][slack <= slack.min(initial=np.inf) + BINDING_WITHIN].sum())
+    tp = _timed_path(scenario, plan)
+    out["mav_seconds"] = float(scenario.n * tp.duration)
+    return out
+
+
+#: The ``snap`` profile's kernel (three 0.3 s boxes) delays a start from rest by half its
+#: width, s, and spreads it by its variance, s^2.
+SNAP_DELAY, SNAP_SPREAD = 0.45, 3 * 0.3**2 / 12
+
+
+def start_reach(t: np.ndarray, a: float, v: float) -> np.ndarray:
+    """How far, m, a MAV of a ``snap`` plan can be from its start at time t s (limits a m/s^2,
+    v m/s): blend accelerates at most a from rest, and snap is blend averaged by its kernel,
+    ``a ((t - delay)^2 + spread) / 2``, at most ``v t``."""
+    t = np.asarray(t, dtype=float)
+    return np.minimum(0.5 * a * (np.maximum(t - SNAP_DELAY, 0.0) ** 2 + SNAP_SPREAD), v * t)
+
+
 def margins_for(scenario, *, level: str, vehicle: str = "crazyflie", controller: str = "integral",
                 target: float = DEFAULT_TARGET, allowance: float = ALLOWANCE, duration: float | None = None,
                 path: str | Path | None = None) -> dict:
     """Safety margins (m) for planning ``scenario`` to fly at ``level`` with success ``target``.
 
-    Before a plan exists, every window of the mission is assumed to sit at the margin (less
-    ``allowance``, which the timing may use) at the scenario's largest acceleration: each
-    MAV for obstacles, ``min(n (n - 1) / 2, 3 n)`` pairs for separation (a MAV has at most
-    six neighbours at the limit), the best edge set's edges for range, over ``duration``
-    (default :func:`mission_estimate`) in windows of :data:`WINDOW_S`, the first
-    :data:`START_S` with the start's larger deviations. Each rule gets a third of the
-    failures allowed; its margin is the least slack (mm) whose predicted chance (the
-    tail's upper scale: conservative) reaches ``target ** (1 / 3)``, plus ``allowance``.
+    Before a plan exists its exposure is taken from the calibration's plans: per rule, the
+    largest rate of binding windows (:func:`binding_windows`) per MAV and second, spread
+    evenly over the team and ``duration`` (default :func:`mission_estimate`), each at the
+    margin less ``allowance`` (which the timing may use) and the scenario's largest
+    acceleration; a binding window of the start (:data:`START_S`) has the start's larger
+    deviations but a slack of at least the start configuration's less the distance flown
+    (:func:`start_reach`, twice that for a pair: the slacks are 1-Lipschitz). The first
+    window is judged at the start configuration's own slacks, every MAV and pair (no
+    margin changes them). Each rule gets a
+    third of the failures allowed; its margin is the least slack (mm) at which the
+    predicted chance (the tails' upper scale: conservative) reaches its share, plus
+    ``allowance``. Where the start alone already uses a rule's share (a start closer to a
+    rule than its start errors), the margin takes the whole share for the other windows,
+    and :func:`predicted_success` of the plan says what is left.
 
     Parameters
     ----------
@@ -421,34 +489,57 @@ def margins_for(scenario, *, level: str, vehicle: str = "crazyflie", controller:
 
     Returns
     -------
-    dict {obstacle_margin, separation_margin, range_margin}, m (range_margin 0 for one MAV).
+    dict {obstacle_margin, separation_margin, range_margin}, m (0 for a rule a team of one
+    cannot break).
 
     Raises
     ------
     SwarmpathError
         for a combination not calibrated, a demand beyond it, or a target out of (0, 1).
     """
+    from swarmpath import metrics
+    from swarmpath.geometry.primitives import pair_distances
+
     if not 0 < target < 1:
         raise SwarmpathError(f"target must be in (0, 1) (got {target:g})")
     env = envelope(vehicle, controller, level, path=path)
     _check_demand(env, scenario)
+    rates = _read(str(path or CALIBRATION)).get("binding")
+    if not rates:
+        raise SwarmpathError(f"{path or CALIBRATION}: the calibration has no binding-window rates")
     T = float(duration if duration is not None else mission_estimate(scenario))
-    starts = np.arange(int(np.ceil(T / WINDOW_S))) * WINDOW_S
-    start = starts < START_S
     n = scenario.n
-    count = {"obstacle_margin": n, "separation_margin": min(n * (n - 1) // 2, 3 * n), "range_margin": range_edges(scenario)}
-    budget = math.log(target) / len(SAFETY_KEYS)
+    a = float(scenario.motion.max_acceleration)
+    q = np.asarray(scenario.team.start, dtype=float)[None]
+    start = {"obstacle_margin": (metrics.clearances_at(scenario, q).ravel(), 1.0, 1.0),
+             "separation_margin": ((pair_distances(q) - scenario.constraints.min_separation).ravel(), 1.0, 2.0),
+             "range_margin": (metrics.slacks_at(scenario, q)[:, 2], float(range_edges(scenario)), 2.0)}
+    later = np.arange(1, len(PHASES) - 1)  # the start windows after the first
+    reach = start_reach((later + 1) * WINDOW_S, a, scenario.motion.max_speed)
+    begun = phase_of(later * WINDOW_S)
+    share = math.log(target) / len(SAFETY_KEYS)
     grid = np.arange(0, 501) * 1e-3  # slacks, m
-    demand = float(scenario.motion.max_acceleration)
+    first, running = len(PHASES) - 1, 0
     out = {}
     for key in SAFETY_KEYS:
-        if count[key] == 0:
+        slack0, weight, stretch = start[key]
+        if slack0.size == 0 or (key == "range_margin" and weight == 0):
             out[key] = 0.0
             continue
-        p = env.exceedance(KIND[key], np.repeat(grid, start.size), np.full(grid.size * start.size, demand),
-                           np.tile(start, grid.size), scale="sigma_high").reshape(grid.size, start.size)
+        kind = KIND[key]
         with np.errstate(divide="ignore"):
-            logs = count[key] * np.log1p(-np.minimum(p, 1.0)).sum(axis=1)
+            log0 = float(weight * np.log1p(-np.minimum(env.exceedance(kind, slack0, a, first, scale="sigma_high"),
+                                                       1.0)).sum())
+            budget = share - log0 if log0 > share else share
+            # the start windows: per MAV (pair), at the larger of the margin and the start's slack less the reach
+            x = np.maximum(grid[:, None, None], slack0[None, None, :] - stretch * reach[None, :, None])
+            p_start = env.exceedance(kind, x.ravel(), a, np.broadcast_to(begun[None, :, None], x.shape).ravel(),
+                                     scale="sigma_high").reshape(x.shape)
+            # binding windows spread over the mission: rate * n per window, the start's at their reach-bound slacks
+            rate = rates[key] * n
+            logs = rate * weight * np.log1p(-np.minimum(p_start, 1.0)).min(axis=2).sum(axis=1)
+            logs = logs + rate * max(T - START_S, 0.0) * np.log1p(
+                -np.minimum(env.exceedance(kind, grid, a, running, scale="sigma_high"), 1.0))
         ok = np.flatnonzero(logs >= budget)
         if not ok.size:
             raise SwarmpathError(f"{scenario.source}: no {key} up to 0.5 m reaches the predicted success {target:g} "

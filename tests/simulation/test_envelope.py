@@ -61,9 +61,9 @@ def test_fit_tail_of_too_few_windows_is_not_fitted():
 
 def _windows(rng, k, scale):
     demand = rng.uniform(0, 2.2, k)
-    start = rng.random(k) < 0.1
-    A = rng.exponential(scale * (1 + demand) * np.where(start, 3, 1))
-    return {"A": A, "demand": demand, "start": start}
+    phase = rng.choice(3, k, p=[0.8, 0.15, 0.05])
+    A = rng.exponential(scale * (1 + demand) * (1 + phase))
+    return {"A": A, "demand": demand, "phase": phase}
 
 
 def _synthetic_entry(scale=0.002, **meta):
@@ -76,10 +76,16 @@ def test_fit_entry_bins_and_the_envelope_is_monotone_in_demand_and_start():
     x = np.full(6, 0.02)
     d = np.array([0.0, 0.3, 0.7, 1.2, 1.8, 2.2])
     for kind in ("mav", "pair"):
-        run = e.exceedance(kind, x, d, np.zeros(6, bool))
+        run = e.exceedance(kind, x, d, 0)
         assert np.all(np.diff(run) >= 0)
-        assert np.all(e.exceedance(kind, x, d, np.ones(6, bool)) >= run)
-    assert np.all(e.exceedance("pair", x, d, np.zeros(6, bool)) >= e.exceedance("mav", x, d, np.zeros(6, bool)))
+        assert np.all(e.exceedance(kind, x, d, 1) >= run) and np.all(e.exceedance(kind, x, d, 2) >= e.exceedance(kind, x, d, 1))
+    assert np.all(e.exceedance("pair", x, d, 0) >= e.exceedance("mav", x, d, 0))
+
+
+def test_deviation_is_the_error_across_the_velocity_and_all_of_it_at_rest():
+    E = np.array([[0.03, 0.04], [0.03, 0.04], [0.03, 0.04]])
+    V = np.array([[2.0, 0.0], [0.0, -1.0], [0.01, 0.0]])
+    assert np.allclose(env.deviation(E, V), [0.04, 0.03, 0.05])
 
 
 def test_window_peaks_and_lows_are_per_window_extremes():
@@ -97,7 +103,8 @@ def test_window_peaks_and_lows_are_per_window_extremes():
 
 
 def _file(tmp_path, entries, **over):
-    data = {"format": env.FORMAT, "entries": entries, **over}
+    data = {"format": env.FORMAT, "entries": entries,
+            "binding": {"obstacle_margin": 0.05, "separation_margin": 0.05, "range_margin": 0.02}, **over}
     path = tmp_path / "envelope.json"
     path.write_text(json.dumps(data))
     env._read.cache_clear()

@@ -178,6 +178,7 @@ def mission(task: dict, cache: Path) -> Path:
         margins = {k: PLAN_MARGIN for k in env.SAFETY_KEYS}
         _, timing = plan_snap(scenario, margins, env.ALLOWANCE)
         path = timing.path
+        binding(task["seed"], cache, (scenario, timing))
     runs = draws(task["levels"], task["draws"], task["seed"])
     out = fly_windows(scenario, path, runs, vehicle=task["vehicle"], controller=task["controller"])
     arrays = {}
@@ -196,13 +197,14 @@ def mission(task: dict, cache: Path) -> Path:
     return file
 
 
-def binding(seed: int, cache: Path) -> dict:
-    """Binding windows of the calibration plan of map ``seed`` (cached as JSON beside the missions)."""
+def binding(seed: int, cache: Path, planned=None) -> dict:
+    """Binding windows of the calibration plan of map ``seed`` (cached as JSON beside the
+    missions; ``planned``, its (scenario, timing) when at hand)."""
     file = cache / f"binding-map-{seed}.json"
     if file.exists():
         return json.loads(file.read_text())
-    scenario = map_case(seed)
-    _, timing = plan_snap(scenario, {k: PLAN_MARGIN for k in env.SAFETY_KEYS}, env.ALLOWANCE)
+    scenario, timing = planned or (map_case(seed), plan_snap(map_case(seed), {k: PLAN_MARGIN for k in env.SAFETY_KEYS},
+                                                              env.ALLOWANCE)[1])
     out = {"source": f"map-{seed}", "mavs": scenario.n, "duration_s": timing.duration,
            **env.binding_windows(scenario, timing)}
     cache.mkdir(parents=True, exist_ok=True)
@@ -290,6 +292,17 @@ def table(entries: dict) -> str:
     return "\n".join(rows)
 
 
+def _rounded(value):
+    """Floats to 7 significant digits (the file stays small; the fits are not that precise)."""
+    if isinstance(value, float):
+        return float(f"{value:.7g}")
+    if isinstance(value, dict):
+        return {k: _rounded(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_rounded(v) for v in value]
+    return value
+
+
 def calibrate(args) -> None:
     todo = tasks(args)
     print(f"{len(todo)} missions ({', '.join(args.vehicles)} x {', '.join(args.controllers)}; levels "
@@ -312,7 +325,7 @@ def calibrate(args) -> None:
             "confidence": env.CONFIDENCE, "profile": "snap",
             "how": "benchmarks/bench_calibration.py", "binding": rates, "entries": entries}
     args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps(data, indent=1, allow_nan=False) + "\n")
+    args.out.write_text(json.dumps(_rounded(data), indent=None, separators=(",", ":"), allow_nan=False) + "\n")
     print(table(entries))
     print(f"wrote {args.out}")
 

@@ -135,8 +135,15 @@ def deviation(E: np.ndarray, V: np.ndarray) -> np.ndarray:
 
 
 def demand_bin(demand: np.ndarray) -> np.ndarray:
-    """Bin of each demand (largest reference acceleration in a window, m/s^2): 0 .. len(DEMAND_EDGES)."""
-    return np.searchsorted(DEMAND_EDGES, np.asarray(demand, dtype=float), side="right")
+    """Bin of each demand (largest reference acceleration in a window, m/s^2): 0 .. len(DEMAND_EDGES).
+
+    Bins are closed above, so a plan at its acceleration limit (``snap`` reaches it at
+    corners) falls in the bin that ends there.
+
+    >>> demand_bin([0.0, 0.05, 0.5, 1.0, 1.01, 9.0]).tolist()
+    [0, 0, 1, 2, 3, 5]
+    """
+    return np.searchsorted(DEMAND_EDGES, np.asarray(demand, dtype=float), side="left")
 
 
 def fit_tail(A: np.ndarray, *, confidence: float = CONFIDENCE) -> dict:

@@ -407,16 +407,19 @@ def cost(args) -> None:
         print(f"| {name} | {scenario.n} | 0 | - | {len(W0)} | "
               f"{parametrise(W0, planning_checker(scenario), profile='snap').duration:.2f} | - | blend {base:.2f} s | - | - | - |",
               flush=True)
-        for margin in args.margins:
-            margins = {k: margin for k in env.SAFETY_KEYS}
+        chosen = [env.margins_for(scenario, level=level) for level in args.cost_levels]
+        for margin in args.margins + chosen:
+            margins = margin if isinstance(margin, dict) else {k: margin for k in env.SAFETY_KEYS}
             W = api.run(with_safety(scenario, margins), seed=1).final.W
-            for allowance in args.allowances:
+            for allowance in (args.allowances if not isinstance(margin, dict) else [env.ALLOWANCE]):
+                label = "/".join(f"{1000 * margins[k]:.0f}" for k in env.SAFETY_KEYS) + " mm" if isinstance(
+                    margin, dict) else f"{margin:g}"
                 timing_rules = planning_checker(with_safety(scenario, env.timing_margins(margins, allowance)))
                 snap = parametrise(W, timing_rules, profile="snap").duration
                 blend = parametrise(W, timing_rules, profile="blend").duration
                 Ws = shortcut(W, timing_rules, rng=np.random.default_rng(2)).W
                 snap_s = parametrise(Ws, timing_rules, profile="snap").duration
-                print(f"| {name} | {scenario.n} | {margin:g} | {allowance:g} | {len(W)} | {snap:.2f} | {snap / blend:.3f} "
+                print(f"| {name} | {scenario.n} | {label} | {allowance:g} | {len(W)} | {snap:.2f} | {snap / blend:.3f} "
                       f"| {snap / base:.3f} | {len(Ws)} | {snap_s:.2f} | {snap_s / base:.3f} |", flush=True)
 
 
@@ -441,7 +444,8 @@ def main() -> None:
     ap.add_argument("--first", type=int, default=VALIDATION_SEEDS, help="first validation seed")
     ap.add_argument("--cost", action="store_true", help="mission time against blend on bundled maps")
     ap.add_argument("--bundled", type=csv, default=["corridor", "forest", "rooms", "forest-10"])
-    ap.add_argument("--margins", type=lambda s: [float(x) for x in s.split(",")], default=[0.02, 0.04])
+    ap.add_argument("--margins", type=lambda s: [float(x) for x in s.split(",") if x], default=[0.02, 0.04])
+    ap.add_argument("--cost-levels", type=csv, default=[], help="also the margins margins_for chooses at these levels")
     ap.add_argument("--allowances", type=lambda s: [float(x) for x in s.split(",")], default=[0.01, 0.02])
     ap.add_argument("--baseline", action="store_true", help="also plan without margins for blend's time")
     args = ap.parse_args()

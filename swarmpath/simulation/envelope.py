@@ -363,7 +363,7 @@ def _timed_path(scenario, plan):
     if hasattr(plan, "timing") and hasattr(plan.timing, "path"):  # api.TimedPlan
         return plan.timing.path
     if getattr(plan, "pieces", None) is not None:  # a timed Plan
-        from swarmpath.export import plan_trajectory
+        from swarmpath.timing.schedule import plan_trajectory
         from swarmpath.geometry.feasibility import FeasibilityChecker
 
         return plan_trajectory(plan, FeasibilityChecker(scenario))[0]

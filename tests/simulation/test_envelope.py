@@ -223,3 +223,12 @@ def test_predicted_success_agrees_with_a_few_flights():
                                                      for s in seeds], rngs=[np.random.default_rng(s) for s in seeds])
     checker = FeasibilityChecker(scenario)
     assert sum(judge(f, checker, scenario).feasible for f in flights) >= 10
+
+
+def test_the_api_exposes_the_envelope():
+    import swarmpath
+
+    scenario = swarmpath.load_scenario("corridor")
+    assert swarmpath.margins_for(scenario, level="light") == env.margins_for(scenario, level="light")
+    with pytest.raises(SwarmpathError, match="no calibration"):
+        swarmpath.margins_for(scenario, level="light", vehicle="blimp")

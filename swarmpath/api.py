@@ -27,11 +27,13 @@ import numpy as np
 from swarmpath.errors import SwarmpathError
 from swarmpath.pipeline import Progress, RunResult, SmoothingConfig, check_start, planning_checker
 from swarmpath.plans import MAX_SAMPLE_DT, Plan, load_plan, save_plan
-from swarmpath.scenario.model import Scenario
+from swarmpath.scenario.model import MARGIN_CHOICES, Scenario
+from swarmpath.simulation.disturbance import DEFAULT_LEVEL
 from swarmpath.timing.parametrise import TimingResult
 from swarmpath.timing.profiles import PROFILES
 
-__all__ = ["load_scenario", "scenario_to_mapping", "load_plan", "save_plan", "run", "plan", "smooth", "time", "verify", "simulate",
+__all__ = ["load_scenario", "scenario_to_mapping", "load_plan", "save_plan", "run", "flight_margins", "plan", "smooth",
+           "time", "verify", "simulate",
            "view", "replay_of", "export_plan", "trajectory", "TimedPlan", "SimulationResult", "PlanLike"]
 
 
@@ -98,8 +100,9 @@ def scenario_to_mapping(scenario: Scenario) -> dict:
 
 def run(scenario: Scenario, *, seed: int = 0, planner: Mapping | None = None,
         smoothing: SmoothingConfig = SmoothingConfig(), planner_name: str = "auto",
-        routes: int | None = None, progress: Progress | None = None) -> RunResult:
-    """Plan, shortcut and minimise, as ``swarmpath run`` (keeping the safety margins).
+        routes: int | None = None, level: str = DEFAULT_LEVEL, margins: str = "auto", vehicle: str = "crazyflie",
+        controller: str = "integral", progress: Progress | None = None) -> RunResult:
+    """Plan, shortcut and minimise, as ``swarmpath run``: the plan to fly at ``level``.
 
     Parameters
     ----------
@@ -110,6 +113,11 @@ def run(scenario: Scenario, *, seed: int = 0, planner: Mapping | None = None,
         optimizer, fixed_end)
     planner_name : ``auto``, ``rrt`` or ``deploy``
     routes : candidate routes (``None``: chosen with the planner)
+    level : the disturbance level the plan is made to fly in (calm, light, moderate, strong)
+    margins : ``auto``: the safety margins the scenario leaves out are chosen from the
+        tracking envelope of ``vehicle`` with ``controller`` at ``level``
+        (:func:`flight_margins`); ``none``: they are 0. Margins the scenario gives are kept.
+    vehicle, controller : what will fly the plan (the calibration's entry)
     progress : called with each :class:`~swarmpath.pipeline.Stage` as it ends and its route's index
 
     Returns
@@ -117,12 +125,69 @@ def run(scenario: Scenario, *, seed: int = 0, planner: Mapping | None = None,
     RunResult
         ``stages`` (raw, shortcut, minimised; each ``W`` (r, n, 2) m, length, time_s),
         ``final``, ``lower_bound`` m, ``lower_bound_ideal_end`` m, ``tree``, ``scenario``
-        (the problem solved, its margins the ones kept), ``options``.
+        (the problem solved: its margins are the ones kept), ``options`` (with ``flight``:
+        the level, the margins and where each came from).
     """
+    from dataclasses import replace
+
     from swarmpath import pipeline
 
-    return pipeline.run(scenario, seed=seed, planner_options=dict(planner or {}), smoothing=smoothing,
-                        checker=planning_checker(scenario), planner=planner_name, routes=routes, progress=progress)
+    solved, flight = flight_margins(scenario, level=level, margins=margins, vehicle=vehicle, controller=controller)
+    result = pipeline.run(solved, seed=seed, planner_options=dict(planner or {}), smoothing=smoothing,
+                          checker=planning_checker(solved), planner=planner_name, routes=routes, progress=progress)
+    return replace(result, options={**result.options, "flight": flight})
+
+
+def flight_margins(scenario: Scenario, *, level: str = DEFAULT_LEVEL, margins: str = "auto",
+                   vehicle: str = "crazyflie", controller: str = "integral") -> tuple[Scenario, dict]:
+    """The scenario with the safety margins it leaves out chosen for a flight at ``level``
+    (docs/formats.md: "a margin left out is chosen by run"), and what was chosen.
+
+    ``auto`` takes each missing margin from the tracking envelope
+    (:func:`swarmpath.simulation.envelope.margins_for`: the margin at which the predicted
+    success per flight reaches 0.99), at most the start configuration's own slack of that
+    rule (the plan cannot keep more than its start does; the predicted success says what
+    that costs); ``none`` sets them to 0. The timing may use ``allowance`` m of each chosen
+    margin (``timing_margins``), so ``snap`` rounds the corners the margins wrap instead of
+    stopping at them.
+
+    Returns
+    -------
+    (Scenario, dict)
+        the scenario to plan; ``{"level", "vehicle", "controller", "margins" (m),
+        "source" (per margin: scenario, envelope, start or none), "timing_margins" (m),
+        "allowance" (m)}``.
+    """
+    from swarmpath import metrics
+    from swarmpath.scenario.io import with_safety
+    from swarmpath.scenario.model import SAFETY_KEYS
+    from swarmpath.simulation.disturbance import LEVELS
+
+    if level not in LEVELS:
+        raise SwarmpathError(f"level must be one of {', '.join(LEVELS)} (got {level!r})", key="level")
+    if margins not in MARGIN_CHOICES:
+        raise SwarmpathError(f"margins must be one of {', '.join(MARGIN_CHOICES)} (got {margins!r})", key="margins")
+    missing = [key for key in SAFETY_KEYS if key not in scenario.safety.given]
+    source = {key: "scenario" for key in SAFETY_KEYS if key not in missing}
+    chosen, allowance = {}, 0.0
+    if missing and margins == "auto":
+        from swarmpath.simulation.envelope import ALLOWANCE, margins_for
+
+        allowance = ALLOWANCE
+        wanted = margins_for(scenario, level=level, vehicle=vehicle, controller=controller, allowance=allowance)
+        start = dict(zip(SAFETY_KEYS, metrics.slacks_at(scenario, scenario.team.start[None])[0]))
+        for key in missing:
+            room = np.floor(max(float(start[key]) - 1e-5, 0.0) * 1e4) / 1e4  # what the start keeps, to 0.1 mm
+            chosen[key], source[key] = (wanted[key], "envelope") if wanted[key] <= room else (room, "start")
+    elif missing:
+        chosen, source = {key: 0.0 for key in missing}, source | {key: "none" for key in missing}
+    solved = with_safety(scenario, chosen)
+    kept = solved.safety.margins
+    timing = {key: max(0.0, kept[key] - allowance) if source[key] in ("envelope", "start") else kept[key]
+              for key in SAFETY_KEYS}
+    return solved, {"level": level, "vehicle": vehicle, "controller": controller, "margins": kept,
+                    "source": {key: source[key] for key in SAFETY_KEYS}, "timing_margins": timing,
+                    "allowance": allowance}
 
 
 def plan(scenario: Scenario, *, seed: int = 0, planner: Mapping | None = None, planner_name: str = "rrt"):
@@ -146,7 +211,7 @@ def smooth(scenario: Scenario, W: np.ndarray, *, seed: int = 0, smoothing: Smoot
     return smooth_stages(np.asarray(W, dtype=float), planning_checker(scenario), seed=seed, config=smoothing)
 
 
-def time(scenario: Scenario, plan: PlanLike, *, profile: str = "smooth", dt: float = MAX_SAMPLE_DT,
+def time(scenario: Scenario, plan: PlanLike, *, profile: str = "snap", dt: float = MAX_SAMPLE_DT,
          with_margins: bool | None = None, compare: tuple[str, ...] = PROFILES) -> TimedPlan:
     """Time a plan, as ``swarmpath time``: fill ``times``, ``pieces`` and ``samples``.
 
@@ -154,12 +219,17 @@ def time(scenario: Scenario, plan: PlanLike, *, profile: str = "smooth", dt: flo
     ----------
     plan : a Plan, a RunResult (its final path; the plan's ``meta`` records the run), a
         TimedPlan, or waypoints (r, n, 2) m
-    profile : one of :data:`swarmpath.timing.profiles.PROFILES`
+    profile : one of :data:`swarmpath.timing.profiles.PROFILES` (``snap``, the one to fly)
     dt : sample spacing, s (at most 0.05)
     with_margins : certify with the rules tightened by the safety margins instead of the
-        rules as written; ``None``: a RunResult's own margins (what ``swarmpath run`` times
-        with), else the rules as written
+        rules as written; ``None``: a RunResult's own (what ``swarmpath run`` times with:
+        the margins it kept, less the allowance of those chosen for the flight), else the
+        rules as written
     compare : the profiles whose durations are computed beside (``durations``)
+
+    A RunResult planned for a flight level gets ``meta.flight``: the level, the margins and
+    where they came from, and the success per flight the tracking envelope predicts for the
+    timed plan (``predicted_success``: p, low, high), without flying it.
 
     Raises
     ------
@@ -167,15 +237,35 @@ def time(scenario: Scenario, plan: PlanLike, *, profile: str = "smooth", dt: flo
         for a bad ``profile`` or ``dt``, or waypoints that are infeasible.
     """
     from swarmpath.geometry.feasibility import FeasibilityChecker
+    from swarmpath.scenario.io import with_safety
     from swarmpath.timing.schedule import schedule
 
+    flight = plan.options.get("flight") if isinstance(plan, RunResult) else None
     if with_margins is None:
         with_margins = isinstance(plan, RunResult)
     if isinstance(plan, RunResult) and plan.scenario is not None:
-        scenario = plan.scenario
-    checker = planning_checker(scenario) if with_margins else FeasibilityChecker(scenario)
+        solved = plan.scenario
+        if flight:
+            solved = with_safety(solved, flight["timing_margins"])
+        checker = planning_checker(solved) if with_margins else FeasibilityChecker(scenario)
+    else:
+        checker = planning_checker(scenario) if with_margins else FeasibilityChecker(scenario)
     timed, timing, durations = schedule(_plan(scenario, plan), checker, profile=profile, dt=dt, compare=compare)
+    if flight:
+        timed.meta["flight"] = dict(flight, predicted_success=_predicted(scenario, timed, flight))
     return TimedPlan(plan=timed, timing=timing, durations=durations)
+
+
+def _predicted(scenario: Scenario, timed: Plan, flight: Mapping) -> dict | None:
+    """What the tracking envelope predicts for a flight of ``timed`` (None where it cannot)."""
+    from swarmpath.simulation.envelope import predicted_success
+
+    try:
+        p, low, high = predicted_success(scenario, timed, flight["margins"], level=flight["level"],
+                                         vehicle=flight["vehicle"], controller=flight["controller"])
+    except SwarmpathError as exc:  # e.g. a plan asking more than the calibration covers
+        return {"p": None, "why": str(exc)}
+    return {"p": p, "low": low, "high": high}
 
 
 def verify(scenario: Scenario, plan: PlanLike, *, with_margins: bool = False) -> dict:

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import re
 import sys
@@ -43,6 +44,22 @@ def _verify(args: argparse.Namespace) -> int:
     return 0 if report["feasible"] else 1
 
 
+#: ``run --thesis``: the thesis's own choices (Hobza 2015): its RRT alone (no descent steps,
+#: each MAV steering to the sample itself), one route, Nelder-Mead with the planner's end
+#: kept, no safety margins, constant speed. Flags given beside it still win.
+THESIS = {"profile": "constant", "margins": "none", "fixed_end": True, "planner": "rrt", "routes": 1,
+          "optimizer": "nelder-mead", "planner_options": {"guide": 0.0, "targets": "point"}}
+#: What ``run`` does with no flags: the plan to fly (README: The pipeline).
+RUN_DEFAULTS = {"profile": "snap", "margins": "auto", "fixed_end": False, "planner": "auto", "routes": None,
+                "optimizer": "fast", "planner_options": {}}
+
+
+def _run_choice(args: argparse.Namespace, key: str):
+    """A run option: the flag given, else the thesis preset's with --thesis, else the default."""
+    given = getattr(args, key, None)
+    return given if given is not None else (THESIS if args.thesis else RUN_DEFAULTS)[key]
+
+
 def _run(args: argparse.Namespace) -> int:
     import io
 
@@ -57,12 +74,16 @@ def _run(args: argparse.Namespace) -> int:
     scenario = with_safety(_scenario(args.scenario),
                            {k: getattr(args, k) for k in SAFETY_KEYS if getattr(args, k) is not None})
     check_folder(args.out)
+    profile = _run_choice(args, "profile")
     smoothing = SmoothingConfig(min_points=args.min_points, shortcut_iterations=args.shortcut_iterations,
-                                optimizer=args.optimizer, fixed_end=args.fixed_end)
-    planner_options = {k: getattr(args, k) for k in PLANNER_OPTIONS}
+                                optimizer=_run_choice(args, "optimizer"), fixed_end=_run_choice(args, "fixed_end"))
+    planner_options = {**_run_choice(args, "planner_options"),
+                       **{k: getattr(args, k) for k in PLANNER_OPTIONS if getattr(args, k) is not None}}
     result = api.run(scenario, seed=args.seed, planner=planner_options, smoothing=smoothing,
-                     planner_name=args.planner, routes=args.routes, progress=_stage_progress)
-    timed = api.time(scenario, result, profile=args.profile, compare=RUN_COMPARED)
+                     planner_name=_run_choice(args, "planner"), routes=_run_choice(args, "routes"),
+                     level=args.level, margins=_run_choice(args, "margins"), vehicle=args.vehicle,
+                     controller=args.controller, progress=_stage_progress)
+    timed = api.time(scenario, result, profile=profile, compare=RUN_COMPARED)
     plan, timing, durations = timed.plan, timed.timing, timed.durations
     plan.meta["tree_file"] = "tree.npz"
     final = result.final.W
@@ -82,13 +103,38 @@ def _run(args: argparse.Namespace) -> int:
     out = Path(args.out)
     print(summary_table(result))
     fallback = plan.meta["timing"].get("fallback")
-    timed_text = f"{args.profile} timing" if not fallback else f"{args.profile} timing refused, {fallback} instead:"
+    timed_text = f"{profile} timing" if not fallback else f"{profile} timing refused, {fallback} instead:"
     print(f"coverage {plan.meta['coverage']:.3f}, coverage value {plan.meta['coverage_value']:.3f} m^2; "
           f"{timed_text} {timing.duration:.2f} s (stop {durations['stop']:.2f} s, blend {durations['blend']:.2f} s)")
+    print(format_flight(plan.meta["flight"]))
     print(f"wrote {out / 'plan.json'}")
     if figure is not None:
         print(f"wrote {out / Path(figure).name}")
     return 0
+
+
+def _percent(p: float) -> str:
+    """A share in per cent with the digits that matter near 100 % (99.97 %, not 100.0 %)."""
+    digits = min(4, max(1, math.ceil(-math.log10(max(1 - p, 1e-12))) - 1))
+    return f"{100 * p:.{digits}f} %"
+
+
+def format_flight(flight: dict) -> str:
+    """What the plan was made to fly: the level, the margins and where they came from, and the
+    success the tracking envelope predicts."""
+    names = {"obstacle_margin": "obstacle", "separation_margin": "separation", "range_margin": "range"}
+    where = {"scenario": "the scenario's", "envelope": "tracking envelope", "start": "the start's slack",
+             "none": "none"}
+    margins = ", ".join(f"{names[k]} {100 * v:.1f} cm" for k, v in flight["margins"].items())
+    sources = sorted({where[flight["source"][k]] for k in flight["margins"]})
+    predicted = flight.get("predicted_success") or {}
+    if predicted.get("p") is None:
+        chance = f"no prediction ({predicted.get('why', 'no calibration')})"
+    else:
+        chance = (f"predicted success {_percent(predicted['p'])} per flight "
+                  f"(95 % interval {_percent(predicted['low'])}-{_percent(predicted['high'])})")
+    return (f"flight: {flight['vehicle']}, {flight['controller']} controller, {flight['level']} level; margins "
+            f"{margins} ({', '.join(sources)}); {chance}")
 
 
 def _stage_progress(stage, route: int) -> None:
@@ -457,6 +503,11 @@ def _smoothing_options(p: argparse.ArgumentParser) -> None:
                         "as far as its coverage value and the rules allow")
 
 
+def _smoothing_choices_from_presets(p: argparse.ArgumentParser) -> None:
+    """``run``'s --optimizer and --fixed-end default to None: the default or --thesis decides."""
+    p.set_defaults(optimizer=None, fixed_end=None)
+
+
 def _scenario_and_plan(p: argparse.ArgumentParser, plan_help: str) -> None:
     p.add_argument("scenario", help="scenario file (YAML or JSON) or bundled scenario name")
     p.add_argument("plan", help=plan_help)
@@ -470,8 +521,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"swarmpath {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
-    from swarmpath.simulation.disturbance import LEVELS
-    from swarmpath.simulation.options import CONTROLLERS
+    from swarmpath.scenario.model import MARGIN_CHOICES
+    from swarmpath.simulation.disturbance import DEFAULT_LEVEL, LEVELS
+    from swarmpath.simulation.options import CONTROLLERS, VEHICLES
     from swarmpath.timing.profiles import PROFILES, profiles_help
 
     LEVEL_NAMES = tuple(LEVELS)
@@ -482,22 +534,34 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("scenario", help="scenario file (YAML or JSON) or bundled scenario name")
     p.add_argument("--out", required=True, metavar="DIR", help="output folder")
     p.add_argument("--seed", type=int, default=0, help="random seed (same seed, same plan)")
-    p.add_argument("--planner", choices=("auto", "rrt", "deploy"), default="auto",
+    p.add_argument("--planner", choices=("auto", "rrt", "deploy"),
                    help="rrt (the thesis's) or deploy (a formation of ideal coverage reached along shortest "
-                        "paths; falls back to rrt where it finds no path); auto: deploy for teams of 32 MAVs "
-                        "or more, else rrt")
+                        "paths; falls back to rrt where it finds no path); auto (default): deploy for teams of "
+                        "32 MAVs or more, else rrt")
     p.add_argument("--routes", type=int,
                    help="candidate routes: the planner's, then RRT paths of derived seeds, each shortcut and "
                         "minimised; the best certified one is kept (default: 2, 1 for teams of 32 MAVs or more)")
     _planner_options(p)
     _smoothing_options(p)
+    g = p.add_argument_group("the flight the plan is made for")
+    g.add_argument("--level", choices=LEVEL_NAMES, default=DEFAULT_LEVEL,
+                   help=LEVEL_HELP + f" (default {DEFAULT_LEVEL})")
+    g.add_argument("--margins", choices=MARGIN_CHOICES,
+                   help="auto (default): the safety margins the scenario leaves out come from the vehicle's "
+                        "tracking envelope at --level; none: they are 0")
+    g.add_argument("--vehicle", choices=VEHICLES, default="crazyflie", help="the vehicle's envelope (crazyflie)")
+    g.add_argument("--controller", choices=CONTROLLERS, default="integral", help="its controller's (integral)")
+    g.add_argument("--thesis", action="store_true",
+                   help="the thesis's own choices: its RRT alone, one route, Nelder-Mead with the planner's end, "
+                        "no margins, constant speed (flags given beside it win)")
     g = p.add_argument_group("safety (override the scenario's safety: section), m")
     for key in SAFETY_KEYS:
         g.add_argument(f"--{key.replace('_', '-')}", dest=key, type=float, help=f"safety.{key}")
     g = p.add_argument_group("timing and output")
-    g.add_argument("--profile", choices=PROFILES, default="smooth", help="speed profile: " + profiles_help("smooth"))
+    g.add_argument("--profile", choices=PROFILES, help="speed profile: " + profiles_help("snap"))
     g.add_argument("--tree", action="store_true", help="draw the RRT tree in plan.png")
     g.add_argument("--no-figure", action="store_true", help="do not draw plan.png")
+    _smoothing_choices_from_presets(p)
     p.set_defaults(func=_run)
 
     p = sub.add_parser("simulate", help="fly a plan with RotorPy quadrotor dynamics and judge the flight")

@@ -128,7 +128,10 @@ class FeasibilityChecker:
         self._sight_block = None
         self._sight_vertices = np.zeros((0, 2))
         if self.line_of_sight and self.union is not None:
-            sight = self.union.buffer(-SLACK, join_style="mitre")
+            # A sight segment may touch an obstacle, not enter it (deeper than the slack); with
+            # a sight margin it keeps that far from it. The mitred buffer holds the round one,
+            # so the exact events (vertices on sight segments) still decide, conservatively.
+            sight = self.union.buffer(c.sight_margin - SLACK, join_style="mitre")
             if not sight.is_empty:
                 shapely.prepare(sight)
                 self._sight_block = sight

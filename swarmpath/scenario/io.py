@@ -132,6 +132,7 @@ def scenario_from_mapping(data: Mapping[str, Any], *, label: str = "<scenario>",
     )
     saf = _prefixed(f.section(data, "safety", required=False), "safety")
     margins = {key: f.number(saf, f"safety.{key}", 0.0) for key in SAFETY_KEYS}
+    given = frozenset(key for key in SAFETY_KEYS if f"safety.{key}" in saf)
     _check_safety(f, margins, mav_radius, min_sep, max_range, (xmin, ymin, xmax, ymax))
     planner = data.get("planner") or {}
     if not isinstance(planner, Mapping):
@@ -150,7 +151,7 @@ def scenario_from_mapping(data: Mapping[str, Any], *, label: str = "<scenario>",
         ),
         camera=Camera(footprint=(float(footprint[0]), float(footprint[1]))),
         motion=motion,
-        safety=Safety(**margins),
+        safety=Safety(**margins, given=given),
         planner=MappingProxyType(dict(planner)),
         source=label,
     )
@@ -187,7 +188,7 @@ def with_safety(scenario: Scenario, overrides: Mapping[str, float]) -> Scenario:
     c = scenario.constraints
     _check_safety(Fields(scenario.source), margins, scenario.team.mav_radius, c.min_separation, c.max_range,
                   scenario.world.bounds, in_file=False)
-    return replace(scenario, safety=Safety(**margins))
+    return replace(scenario, safety=Safety(**margins, given=scenario.safety.given | frozenset(overrides)))
 
 
 #: The scenarios shipped with the package (``swarmpath run corridor``).
@@ -221,8 +222,9 @@ def _prefixed(section: Mapping[str, Any], prefix: str) -> dict[str, Any]:
 
 
 def scenario_to_mapping(scenario: Scenario) -> dict[str, Any]:
-    """The file's mapping of a scenario (docs/formats.md), every default written out: edit it and
-    give it back to :func:`scenario_from_mapping`, which validates it again.
+    """The file's mapping of a scenario (docs/formats.md), every default written out but the
+    safety margins left out (which ``run`` chooses): edit it and give it back to
+    :func:`scenario_from_mapping`, which validates it again.
 
     >>> from swarmpath.scenario.io import load_scenario
     >>> s = load_scenario(BUNDLED / "corridor.yaml")
@@ -244,6 +246,6 @@ def scenario_to_mapping(scenario: Scenario) -> dict[str, Any]:
                         "min_neighbors": c.min_neighbors, "line_of_sight": c.line_of_sight},
         "camera": {"footprint": list(scenario.camera.footprint)},
         "motion": {"max_speed": m.max_speed, "max_acceleration": m.max_acceleration, "altitude": m.altitude},
-        "safety": {key: getattr(scenario.safety, key) for key in SAFETY_KEYS},
+        "safety": {key: getattr(scenario.safety, key) for key in SAFETY_KEYS if key in scenario.safety.given},
         "planner": dict(scenario.planner),
     }

@@ -14,6 +14,9 @@ import numpy as np
 
 LOCALIZATION_MODES = ("connected", "nearest", "all")
 SAFETY_KEYS = ("obstacle_margin", "separation_margin", "range_margin")
+#: How ``run`` treats the margins a scenario leaves out: chosen for the flight from the
+#: tracking envelope (``auto``), or 0 (``none``).
+MARGIN_CHOICES = ("auto", "none")
 
 
 def frozen_array(a: Any) -> np.ndarray:
@@ -51,13 +54,20 @@ class Team:
 
 @dataclass(frozen=True)
 class Constraints:
-    """Mutual rules: min_separation and max_range in m, centre to centre."""
+    """Mutual rules: min_separation and max_range in m, centre to centre.
+
+    ``sight_margin`` m, how far a sight segment keeps from the obstacles for line of sight:
+    0 in the rules as written; the obstacle margin in the rules the planning stages keep
+    (:meth:`Scenario.with_margins`), since a sight segment between two MAVs that each
+    stray less than that from their plan stays within that of the planned one.
+    """
 
     min_separation: float
     max_range: float
     localization: str = "connected"
     min_neighbors: int = 1
     line_of_sight: bool = False
+    sight_margin: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -78,15 +88,25 @@ class Motion:
 
 @dataclass(frozen=True)
 class Safety:
-    """Margins the planning stages keep beyond the rules (docs/formats.md ``safety:``), m."""
+    """Margins the planning stages keep beyond the rules (docs/formats.md ``safety:``), m.
+
+    ``given`` names the margins the scenario (or the caller) set; the others are 0 here and
+    ``swarmpath run`` chooses them for the flight it plans (docs/formats.md).
+    """
 
     obstacle_margin: float = 0.0
     separation_margin: float = 0.0
     range_margin: float = 0.0
+    given: frozenset = frozenset(SAFETY_KEYS)
 
     @property
     def any(self) -> bool:
         return bool(self.obstacle_margin or self.separation_margin or self.range_margin)
+
+    @property
+    def margins(self) -> dict[str, float]:
+        """``{obstacle_margin, separation_margin, range_margin}``, m."""
+        return {key: getattr(self, key) for key in SAFETY_KEYS}
 
 
 @dataclass(frozen=True)
@@ -114,8 +134,9 @@ class Scenario:
 
     def with_margins(self) -> "Scenario":
         """The rules the planning stages keep: obstacles and bounds inflated by
-        ``obstacle_margin``, separation raised and range lowered by theirs. A plan that
-        keeps these keeps the rules as written (each rule is monotone in its limit)."""
+        ``obstacle_margin`` (sight segments keep it from the obstacles too), separation
+        raised and range lowered by theirs. A plan that keeps these keeps the rules as
+        written (each rule is monotone in its limit)."""
         if not self.safety.any:
             return self
         m = self.safety
@@ -123,6 +144,7 @@ class Scenario:
             self,
             team=replace(self.team, mav_radius=self.team.mav_radius + m.obstacle_margin),
             constraints=replace(self.constraints, min_separation=self.constraints.min_separation + m.separation_margin,
-                                max_range=self.constraints.max_range - m.range_margin),
+                                max_range=self.constraints.max_range - m.range_margin,
+                                sight_margin=self.constraints.sight_margin + m.obstacle_margin),
             safety=Safety(),
         )

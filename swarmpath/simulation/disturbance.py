@@ -87,6 +87,9 @@ LEVELS = {
     "moderate": {"wind": 3.0, "gust": 1.0, "gust_spread": 0.5, "start_offset": 0.05, "mass_error": 0.1, "mass_spread": 0.05},
     "strong": DRAW_AT_SEVERITY_1,
 }
+#: The level ``run`` plans for unless told otherwise: light air (wind up to 1.5 m/s, gusts
+#: 0.5 m/s, start errors 3 cm, mass +-5 %), indoors or a calm day outdoors.
+DEFAULT_LEVEL = "light"
 
 
 @dataclass(frozen=True)

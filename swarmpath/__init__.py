@@ -8,10 +8,10 @@ logging.getLogger(__name__).addHandler(logging.NullHandler())
 
 # The Python API (docs/api.md), imported on first use so that ``import swarmpath`` stays light.
 _API = {
-    **{name: "swarmpath.api" for name in ("load_scenario", "scenario_to_mapping", "load_plan", "save_plan", "run", "plan", "smooth",
-                                          "time", "verify", "simulate", "view", "replay_of", "export_plan", "trajectory",
-                                          "TimedPlan",
-                                          "SimulationResult", "margins_for", "predicted_success")},
+    **{name: "swarmpath.api" for name in (
+        "load_scenario", "scenario_to_mapping", "load_plan", "save_plan", "run", "flight_margins", "plan", "smooth",
+        "time", "verify", "simulate", "view", "replay_of", "export_plan", "trajectory", "margins_for",
+        "predicted_success", "TimedPlan", "SimulationResult")},
     "SmoothingConfig": "swarmpath.pipeline", "RunResult": "swarmpath.pipeline", "Plan": "swarmpath.plans",
     "Scenario": "swarmpath.scenario.model", "SwarmpathError": "swarmpath.errors",
     "Disturbance": "swarmpath.simulation.disturbance",

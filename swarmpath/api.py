@@ -286,7 +286,7 @@ def simulate(scenario: Scenario, plan: PlanLike, *, vehicle: str = "crazyflie", 
     Parameters
     ----------
     plan : a timed plan (its own pieces are flown) or anything :func:`time` takes (timed
-        with ``profile``, default smooth)
+        with ``profile``, default snap)
     vehicle : 'crazyflie' | 'hummingbird'
     disturbance : :class:`~swarmpath.simulation.Disturbance` (default calm air, exact hardware)
     seed : seeds the start offsets and mass errors
@@ -374,7 +374,7 @@ def export_plan(scenario: Scenario, plan: PlanLike, out: str | os.PathLike, *, f
 def trajectory(scenario: Scenario, plan: PlanLike, *, profile: str | None = None):
     """``(path, profile)``: the :class:`~swarmpath.timing.trajectory.TimedPath` a plan flies
     (its own pieces, what ``verify`` certified; or the waypoints timed with ``profile``, by
-    default the plan's ``meta.timing`` profile, else smooth) and that profile's name."""
+    default the plan's ``meta.timing`` profile, else snap) and that profile's name."""
     from swarmpath.geometry.feasibility import FeasibilityChecker
     from swarmpath.timing.schedule import plan_trajectory
 
@@ -382,7 +382,7 @@ def trajectory(scenario: Scenario, plan: PlanLike, *, profile: str | None = None
 
 
 def _timed(scenario: Scenario, plan: PlanLike, profile: str | None) -> Plan:
-    """The Plan of ``plan``, timed with smooth (as :func:`time`: certified) when it has no
+    """The Plan of ``plan``, timed with snap (as :func:`time`: certified) when it has no
     pieces and no ``profile`` is asked."""
     timed = _plan(scenario, plan)
     if timed.pieces is None and profile is None:

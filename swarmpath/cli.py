@@ -670,7 +670,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("time", help="time a plan: fill its times and samples (docs/formats.md)")
     _scenario_and_plan(p, "plan file; rewritten in place unless --out is given")
-    p.add_argument("--profile", choices=PROFILES, default="smooth", help=profiles_help("smooth"))
+    p.add_argument("--profile", choices=PROFILES, default="snap", help=profiles_help("snap"))
     p.add_argument("--dt", type=float, default=0.05, help="sample spacing, s (at most 0.05)")
     p.add_argument("--out", help="write the timed plan here instead")
     p.add_argument("--figures", metavar="DIR", help="also draw speed/acceleration and pair distances")
@@ -683,7 +683,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--format", required=True, choices=FORMATS)
     p.add_argument("--out", required=True, metavar="DIR", help="folder for one file per MAV (mcap: SCENARIO.mcap)")
     p.add_argument("--profile", choices=PROFILES, help="re-time the plan with a profile: " + profiles_help()
-                   + "; default: the plan's own pieces, else meta.timing's profile, else smooth")
+                   + "; default: the plan's own pieces, else meta.timing's profile, else snap")
     p.add_argument("--dt", type=float, help="sample spacing for csv (0.05 s), mrs (0.2 s) and mcap (0.05 s)")
     p.add_argument("--flight", metavar="FLIGHT_DIR", help="mcap: also the flown team (a swarmpath simulate --out folder)")
     p.add_argument("--tolerance", type=float, metavar="M",
@@ -698,7 +698,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, metavar="PAGE", help="the HTML file to write")
     p.add_argument("--flight", metavar="FLIGHT_DIR", help="also the flown team (a swarmpath simulate --out folder)")
     p.add_argument("--profile", choices=PROFILES, help="re-time the plan with a profile: " + profiles_help()
-                   + "; default: the plan's own pieces, else meta.timing's profile, else smooth")
+                   + "; default: the plan's own pieces, else meta.timing's profile, else snap")
     p.add_argument("--dt", type=float, default=0.05, help="frame spacing, s (0.05)")
     p.set_defaults(func=_view)
     return parser

@@ -131,3 +131,9 @@ def test_no_api_name_is_also_a_module_of_the_package():
 
     modules = {name.split(".")[1] for name in module_graph() if name.count(".") >= 1}
     assert not set(api.__all__) & modules, set(api.__all__) & modules
+
+
+def test_the_package_exports_every_function_of_the_api():
+    from swarmpath import api
+
+    assert {name for name in api.__all__ if name != "PlanLike"} <= set(swarmpath.__all__)

@@ -22,7 +22,7 @@ def plan_replay(scenario: Scenario, plan: Plan, *, profile: str | None = None, f
     Parameters
     ----------
     plan : the plan file; its own pieces are shown, or, with ``profile`` or without pieces,
-        its waypoints timed with ``profile`` (default: meta.timing's profile, else smooth)
+        its waypoints timed with ``profile`` (default: meta.timing's profile, else snap)
     flight : a Flight of this scenario's team, optional; judged by the checker (its
         episodes become marks)
     dt : s, frame spacing
@@ -40,7 +40,7 @@ def plan_replay(scenario: Scenario, plan: Plan, *, profile: str | None = None, f
         path, profile = plan_trajectory(plan, checker)
         times = plan.times
     else:
-        timing = parametrise(plan.waypoints, checker, profile=profile or plan.meta.get("timing", {}).get("profile", "smooth"))
+        timing = parametrise(plan.waypoints, checker, profile=profile or plan.meta.get("timing", {}).get("profile", "snap"))
         path, times, profile = timing.path, timing.times, timing.profile
     marks = plan_marks(checker, plan.waypoints, times, path)
     meta = {"profile": profile}

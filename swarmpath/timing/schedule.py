@@ -17,7 +17,7 @@ from swarmpath.timing.trajectory import TimedPath
 RUN_COMPARED = ("stop", "blend")
 
 
-def schedule(plan: Plan, checker, *, profile: str = "smooth", dt: float = MAX_SAMPLE_DT,
+def schedule(plan: Plan, checker, *, profile: str = "snap", dt: float = MAX_SAMPLE_DT,
              compare: tuple[str, ...] = PROFILES) -> tuple[Plan, TimingResult, dict]:
     """Time ``plan`` with ``profile``; returns the new plan, the timing, and the durations of
     ``profile`` and the profiles in ``compare`` (every profile by default).
@@ -81,11 +81,11 @@ def plan_trajectory(plan, checker, *, profile: str | None = None) -> tuple[Timed
 
     Without ``profile``, the plan's own ``pieces`` (what ``verify`` certified) where it has
     them; else the waypoints timed with ``profile`` (default: the plan's meta.timing
-    profile, else smooth).
+    profile, else snap).
     """
     timing = plan.meta.get("timing", {})
     if profile is None and plan.pieces:
         path = pieces_to_path([Piece(float(T), np.asarray(C, dtype=float)) for T, C in plan.pieces])
         return path, timing.get("fallback") or timing.get("profile", "pieces")
-    profile = profile or timing.get("profile", "smooth")
+    profile = profile or timing.get("profile", "snap")
     return parametrise(plan.waypoints, checker, profile=profile).path, profile

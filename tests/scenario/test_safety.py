@@ -71,7 +71,11 @@ def test_run_overrides_and_verify_with_margins(tmp_path):
                                  "--seed", "2"], capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
     plan = json.loads((out / "plan.json").read_text())
-    assert plan["meta"]["safety"] == {"obstacle_margin": 0.1, "separation_margin": 0.3, "range_margin": 0.0}
+    safety, flight = plan["meta"]["safety"], plan["meta"]["flight"]
+    assert safety["obstacle_margin"] == 0.1 and safety["separation_margin"] == 0.3  # the file's and the flag's
+    assert flight["source"] == {"obstacle_margin": "scenario", "separation_margin": "scenario",
+                                "range_margin": "envelope"}  # the one left out is chosen for the flight
+    assert 0 < safety["range_margin"] == flight["margins"]["range_margin"] < 0.3
     report = json.loads(subprocess.run(exe + ["verify", str(scn), str(out / "plan.json"), "--json", "--with-margins"],
                                        capture_output=True, text=True).stdout)
     assert report["feasible"] and report["with_margins"]

@@ -193,7 +193,7 @@ def test_predicted_success_reads_the_plan_s_slacks():
     kept = parametrise(W, planning_checker(with_safety(scenario, env.timing_margins(margins))), profile="snap")
     p, low, high, rules = env.predicted_success(scenario, kept, margins, level="calm", per_rule=True)
     assert 0 <= low <= p <= high <= 1 and set(rules) == set(env.SAFETY_KEYS)
-    W0 = swarmpath.run(scenario, seed=1).final.W
+    W0 = swarmpath.run(scenario, seed=1, margins="none").final.W
     grazing = parametrise(W0, planning_checker(scenario), profile="snap")
     p0, _, _ = env.predicted_success(scenario, grazing, level="light")
     p1, _, _ = env.predicted_success(scenario, kept, margins, level="light")

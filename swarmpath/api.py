@@ -132,9 +132,14 @@ def run(scenario: Scenario, *, seed: int = 0, planner: Mapping | None = None,
 
     from swarmpath import pipeline
 
+    from swarmpath.scenario.io import with_safety
+
     solved, flight = flight_margins(scenario, level=level, margins=margins, vehicle=vehicle, controller=controller)
+    # the margins chosen for the flight carry an allowance the timing may use: the path may too
+    trim = planning_checker(with_safety(solved, flight["timing_margins"])) if flight["allowance"] else None
     result = pipeline.run(solved, seed=seed, planner_options=dict(planner or {}), smoothing=smoothing,
-                          checker=planning_checker(solved), planner=planner_name, routes=routes, progress=progress)
+                          checker=planning_checker(solved), planner=planner_name, routes=routes, progress=progress,
+                          trim=trim)
     return replace(result, options={**result.options, "flight": flight})
 
 

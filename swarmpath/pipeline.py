@@ -166,8 +166,15 @@ Progress = Callable[[Stage, int], None]
 
 
 def smooth_stages(W: np.ndarray, checker: FeasibilityChecker, *, seed: int, config: SmoothingConfig,
-                  progress: Callable[[Stage], None] | None = None) -> tuple[Stage, Stage]:
-    """Shortcut then minimise the raw path W; both results certified (``progress`` hears of each)."""
+                  progress: Callable[[Stage], None] | None = None,
+                  trim: FeasibilityChecker | None = None) -> tuple[Stage, ...]:
+    """Shortcut then minimise the raw path W; both results certified (``progress`` hears of each).
+
+    With ``trim`` (the rules the timing keeps, looser than ``checker``'s), a third stage,
+    ``trimmed``, shortcuts the minimised path under them: where the margins wrap a corner in
+    several short segments, the timing's own rules often take one straight segment, which
+    the profiles fly through instead of slowing at each bend.
+    """
     from swarmpath.optimisation import optimise_length
     from swarmpath.optimisation.fast import warm_up
     from swarmpath.optimisation.free_end import relax_end
@@ -204,7 +211,16 @@ def smooth_stages(W: np.ndarray, checker: FeasibilityChecker, *, seed: int, conf
                        "checks": best.n_motion_checks, "end_moves": moves})
     if progress:
         progress(minimised)
-    return shortcut_stage, minimised
+    if trim is None:
+        return shortcut_stage, minimised
+    cut = shortcut(best.W, trim, rng=np.random.default_rng([seed, 2]), min_points=config.min_points,
+                   max_iters=config.shortcut_iterations)
+    _certify(trim, cut.W, "trim")
+    trimmed = Stage("trimmed", cut.W, metrics.length(cut.W), cut.time_s,
+                    {"accepted": cut.n_accepted, "permuted": cut.n_permuted, "checks": cut.n_motion_checks})
+    if progress:
+        progress(trimmed)
+    return shortcut_stage, minimised, trimmed
 
 
 def check_start(scenario: Scenario) -> Scenario:
@@ -230,7 +246,8 @@ def planning_checker(scenario: Scenario) -> FeasibilityChecker:
 
 def run(scenario: Scenario, *, seed: int = 0, planner_options: dict | None = None,
         smoothing: SmoothingConfig = SmoothingConfig(), checker: FeasibilityChecker | None = None,
-        planner: str = "rrt", routes: int | None = 1, progress: Progress | None = None) -> RunResult:
+        planner: str = "rrt", routes: int | None = 1, progress: Progress | None = None,
+        trim: FeasibilityChecker | None = None) -> RunResult:
     """Plan, shortcut and minimise ``routes`` candidate routes; keep the best certified one.
 
     ``planner="auto"`` and ``routes=None`` are decided by the team's size
@@ -241,7 +258,8 @@ def run(scenario: Scenario, *, seed: int = 0, planner_options: dict | None = Non
     run is). A candidate whose planner fails is skipped; if all fail, the first error is
     raised. Every stage keeps the rules tightened by the safety margins
     (:func:`planning_checker`, unless a checker is given); the lower bounds are of the
-    rules as written. ``progress`` is called with each stage as it ends and its route's index.
+    rules as written. ``progress`` is called with each stage as it ends and its route's index;
+    ``trim`` adds the ``trimmed`` stage (:func:`smooth_stages`).
     """
     planner, routes = choose_planner(planner, routes, scenario.n)
     if routes < 1:
@@ -269,7 +287,7 @@ def run(scenario: Scenario, *, seed: int = 0, planner_options: dict | None = Non
                            "coverage_value": planned.coverage_value, "time_s": raw.time_s, "smoothed": False})
             continue
         stages = (raw, *smooth_stages(planned.W, checker, seed=plan_seed + 1, config=smoothing,
-                                      progress=progress and (lambda stage, k=k: progress(stage, k))))
+                                      progress=progress and (lambda stage, k=k: progress(stage, k)), trim=trim))
         value = metrics.coverage_value(scenario, stages[-1].W[-1])
         key = (-round(value, 6), stages[-1].length)
         if best is None or key < best[0]:

@@ -43,6 +43,11 @@ def test_the_plain_run_is_snap_with_the_envelope_s_margins_for_the_default_level
     report = swarmpath.verify(scenario, plan_from_mapping(plain, scenario))
     assert report["feasible"]
     assert report["clearance"] >= flight["timing_margins"]["obstacle_margin"] - 1e-6
+    # the trimmed stage: the minimised path shortcut under the timing's rules, never longer
+    stages = plain["meta"]["stages"]
+    assert stages["trimmed"]["length"] <= stages["minimised"]["length"] + 1e-9
+    assert stages["trimmed"]["configurations"] <= stages["minimised"]["configurations"]
+    assert stages["trimmed"]["configurations"] == len(plain["waypoints"])
 
 
 def test_the_summary_says_what_the_plan_was_made_for(tmp_path, capsys):

@@ -4,7 +4,11 @@ Free space is the box of ``world.bounds`` shrunk by ``mav_radius`` minus the obs
 inflated by it. Inflated corners are arcs; GEOS buffers them with vertices *on* the arc,
 so the polygon we search is inside the true inflation and every path length found is a
 lower bound of the true one (the error is below ``r (1 - cos(pi / 64))`` per corner).
-Shortest paths bend only at reflex vertices of free space, so only those become nodes.
+Shortest paths bend only at reflex vertices of free space, so only those become nodes,
+and the segments meeting at a bend are tangent to the corner there (the corner lies
+inside the turn), so only tangent segments are tested for visibility: on an arc of short
+chords a few in a hundred (:func:`_candidates`). The search is exact on the polygon all
+the same.
 For ``mav_radius = 0`` an obstacle touching the bounds shares an edge with the box, and the
 difference leaves no zero-width slit along it (docs/formats.md rule 2): GEOS results are regular.
 """
@@ -23,6 +27,13 @@ from swarmpath.scenario.model import Scenario
 #: Segments per quarter circle for inflated corners.
 QUAD_SEGS = 16
 
+
+#: Sine of the angle within which a segment counts as tangent to an obstacle's corner
+#: (a larger value only tests more segments).
+TANGENT_TOL = 1e-9
+
+#: Pairs of points handled at once when screening segments (bounds the memory).
+BLOCK = 1 << 20
 
 #: Terminal legs to a region are tested against free space grown by this much (m), so a
 #: nearest point computed a rounding error outside it still counts: lengths stay lower bounds.
@@ -49,9 +60,12 @@ def free_space(scenario: Scenario) -> shapely.Geometry:
     return shapely.normalize(box.difference(union))
 
 
-def _reflex_vertices(space: shapely.Geometry) -> np.ndarray:
-    """Vertices of free space whose interior angle exceeds pi (convex obstacle corners)."""
-    out = []
+def _reflex_vertices(space: shapely.Geometry) -> tuple[np.ndarray, np.ndarray]:
+    """Vertices of free space whose interior angle exceeds pi (convex obstacle corners),
+    (k, 2), and their wedges (k, 3): the unit vector across the wedge from the arm to the
+    previous vertex to the arm to the next, and the square of the sine of its
+    half-angle less :data:`TANGENT_TOL` (for :func:`_tangent`)."""
+    out, wedges = [], []
     for poly in getattr(space, "geoms", [space]):
         poly = shapely.geometry.polygon.orient(poly, sign=1.0)  # exterior CCW, holes CW
         for ring in [poly.exterior, *poly.interiors]:
@@ -61,12 +75,67 @@ def _reflex_vertices(space: shapely.Geometry) -> np.ndarray:
             prev, nxt = np.roll(v, 1, axis=0), np.roll(v, -1, axis=0)
             e1, e2 = v - prev, nxt - v
             turn = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
-            out.append(v[turn < 0])  # a right turn with free space on the left
-    return np.concatenate(out) if out else np.zeros((0, 2))
+            reflex = turn < 0  # a right turn with free space on the left
+            out.append(v[reflex])
+            # Arms: unit vectors to both neighbours; their difference crosses the wedge,
+            # half its length is the sine of the half-angle (well-conditioned near pi).
+            across = (e2 / np.hypot(*e2.T)[:, None] + e1 / np.hypot(*e1.T)[:, None])[reflex]
+            size = np.hypot(*across.T)
+            wedges.append(np.column_stack([across / size[:, None], np.maximum(size / 2 - TANGENT_TOL, 0.0) ** 2]))
+    if not out:
+        return np.zeros((0, 2)), np.zeros((0, 3))
+    return np.concatenate(out), np.concatenate(wedges)
+
+
+def _tangent(wedges: np.ndarray, dx: np.ndarray, dy: np.ndarray, dd: np.ndarray) -> np.ndarray:
+    """Whether the line through a node along (dx, dy), dd = dx^2 + dy^2, misses the inside
+    of the node's wedge (3 last, broadcast against dx): the angle between the line and the
+    wedge's bisector is at least the half-angle, |(across . d)| / |d| >= sine."""
+    along = wedges[..., 0] * dx + wedges[..., 1] * dy
+    return along * along >= wedges[..., 2] * dd
+
+
+def _candidates(a: np.ndarray, b: np.ndarray, a_wedges: np.ndarray | None, b_wedges: np.ndarray | None,
+                *, upper: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    """Index pairs (i, j) whose segment a_i -> b_j a shortest path may use (only j > i with ``upper``).
+
+    Where a_i (b_j) is a node (its wedge given) the segment must be tangent there: at a
+    bend of a shortest path the obstacle's corner lies inside the turn (else cutting the
+    corner would be shorter), and the corner's wedge is convex, so the line of each of
+    the two segments meeting there misses the wedge's inside. Segments shorter than the
+    slack stay (they have no direction and are seen anyway). Rows go in blocks, so
+    memory stays near :data:`BLOCK` pairs whatever the sizes.
+    """
+    if a_wedges is None and b_wedges is not None:
+        j, i = _candidates(b, a, b_wedges, None)
+        return i, j
+    if a_wedges is None:
+        i, j = np.indices((len(a), len(b))).reshape(2, -1)
+        return (i[j > i], j[j > i]) if upper else (i, j)
+    rows = max(1, BLOCK // max(len(b), 1))
+    found = []
+    for lo in range(0, len(a), rows):
+        dx, dy = b[:, 0] - a[lo:lo + rows, 0, None], b[:, 1] - a[lo:lo + rows, 1, None]
+        dd = dx * dx + dy * dy
+        short = dd < 2 * SLACK**2
+        i, j = np.nonzero(_tangent(a_wedges[lo:lo + rows, None], dx, dy, dd) | short)
+        if upper:
+            i, j = i[j > i + lo], j[j > i + lo]
+        if b_wedges is not None:
+            keep = _tangent(b_wedges[j], dx[i, j], dy[i, j], dd[i, j]) | short[i, j]
+            i, j = i[keep], j[keep]
+        found.append((i + lo, j))
+    if not found:
+        return np.zeros(0, dtype=int), np.zeros(0, dtype=int)
+    return tuple(np.concatenate(x) for x in zip(*found))
 
 
 class ShortestPaths:
     """Visibility-graph shortest paths in the free space of a scenario.
+
+    Only segments tangent to the obstacles at their nodes are tested for visibility
+    (:func:`_candidates`): every shortest path is made of them, and on arcs of 16 chords a
+    quarter circle they are a few in a hundred.
 
     >>> from swarmpath.scenario.io import scenario_from_mapping
     >>> scn = scenario_from_mapping({"world": {"bounds": [0, 0, 10, 10], "goal_areas": [[[8, 8], [9, 8], [9, 9]]]},
@@ -79,9 +148,17 @@ class ShortestPaths:
         # ``space`` replaces free space (a planner's routes may keep a clearance from it).
         self.space = free_space(scenario) if space is None else space
         shapely.prepare(self.space)
-        self.nodes = _reflex_vertices(self.space)
-        self._node_graph = self._visibility(self.nodes, self.nodes)
+        self.nodes, self._wedges = _reflex_vertices(self.space)
+        self._edges = self._node_edges()
         self._grown = None
+
+    def _node_edges(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Visible node-to-node segments, both ways: (rows, cols, lengths)."""
+        i, j = _candidates(self.nodes, self.nodes, self._wedges, self._wedges, upper=True)
+        A, B = self.nodes[i], self.nodes[j]
+        seen = self._seen(A, B)
+        i, j, d = i[seen], j[seen], np.hypot(*(A[seen] - B[seen]).T)
+        return np.concatenate([i, j]), np.concatenate([j, i]), np.concatenate([d, d])
 
     def snap(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Points moved onto free space where they lie outside it by at most the slack.
@@ -97,22 +174,29 @@ class ShortestPaths:
             points[k] = np.asarray(shapely.ops.nearest_points(self.space, geoms[k])[0].coords[0])
         return points, free | near
 
-    def _visibility(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        """Length of the straight segment a_i -> b_j where it stays in free space, else inf."""
-        if a.size == 0 or b.size == 0:
-            return np.full((len(a), len(b)), np.inf)
-        A = np.repeat(a, len(b), axis=0)
-        B = np.tile(b, (len(a), 1))
-        lines = shapely.linestrings(np.stack([A, B], axis=1))
-        seen = shapely.covers(self.space, lines) | np.all(np.abs(A - B) < SLACK, axis=1)
-        d = np.where(seen, np.hypot(*(A - B).T), np.inf)
-        return d.reshape(len(a), len(b))
+    def _seen(self, A: np.ndarray, B: np.ndarray) -> np.ndarray:
+        """Whether each straight segment A_k -> B_k stays in free space (or is shorter than the slack)."""
+        if len(A) == 0:
+            return np.zeros(0, dtype=bool)
+        return shapely.covers(self.space, shapely.linestrings(np.stack([A, B], axis=1))) | \
+            np.all(np.abs(A - B) < SLACK, axis=1)
+
+    def _visibility(self, a: np.ndarray, b: np.ndarray, a_wedges: np.ndarray | None = None,
+                    b_wedges: np.ndarray | None = None) -> np.ndarray:
+        """Length of the straight segment a_i -> b_j where a shortest path may use it
+        (tangent at the ends with ``wedges``, the nodes') and it stays in free space, else inf."""
+        out = np.full((len(a), len(b)), np.inf)
+        i, j = _candidates(a, b, a_wedges, b_wedges)
+        seen = self._seen(a[i], b[j])
+        i, j = i[seen], j[seen]
+        out[i, j] = np.hypot(*(a[i] - b[j]).T)
+        return out
 
     def distances(self, sources: np.ndarray, targets: np.ndarray) -> np.ndarray:
         """Shortest free-space path lengths, (len(sources), len(targets)), m (inf if none)."""
         src, src_free = self.snap(sources)
         dst, dst_free = self.snap(targets)
-        legs = np.vstack([self._visibility(self.nodes, dst), self._visibility(src, dst)])
+        legs = np.vstack([self._visibility(self.nodes, dst, self._wedges), self._visibility(src, dst)])
         dist = self._search(src, legs)
         dist[~src_free, :] = np.inf
         dist[:, ~dst_free] = np.inf
@@ -131,13 +215,14 @@ class ShortestPaths:
         region is empty or out of reach.
         """
         src, src_free = self.snap(sources)
-        legs = self._region_legs(np.vstack([self.nodes, src]), region)
+        legs = self._region_legs(np.vstack([self.nodes, src]), region, self._wedges)
         dist = self._search(src, legs[:, None])[:, 0]
         dist[~src_free] = np.inf
         return dist
 
-    def _region_legs(self, points: np.ndarray, region: shapely.Geometry) -> np.ndarray:
-        """Shortest free straight leg from each point to the region, (len(points),), inf if none."""
+    def _region_legs(self, points: np.ndarray, region: shapely.Geometry, wedges: np.ndarray) -> np.ndarray:
+        """Shortest free straight leg from each point to the region, (len(points),), inf if none;
+        the first len(wedges) points are nodes, whose legs must be tangent there (:func:`_candidates`)."""
         legs = np.full(len(points), np.inf)
         if region.is_empty or len(points) == 0:
             return legs
@@ -151,10 +236,15 @@ class ShortestPaths:
         t = np.einsum("pij,ij->pi", points[:, None] - a[None], ab) / np.where(ll > 0, ll, 1.0)
         feet = a[None] + np.clip(t, 0.0, 1.0)[..., None] * ab[None]  # (points, edges, 2)
         cand = np.concatenate([feet, np.broadcast_to(coords, (len(points),) + coords.shape)], axis=1)
-        P = np.broadcast_to(points[:, None], cand.shape)
-        length = np.hypot(*(cand - P).transpose(2, 0, 1))
-        lines = shapely.linestrings(np.stack([P, cand], axis=2).reshape(-1, 2, 2))
-        free = shapely.covers(self._leg_space, lines).reshape(length.shape) | (length < SLACK)
+        d = cand - points[:, None]
+        length = np.hypot(d[..., 0], d[..., 1])
+        short = length < SLACK
+        keep = ~short
+        k = len(wedges)
+        keep[:k] &= _tangent(wedges[:, None], d[:k, :, 0], d[:k, :, 1], length[:k] ** 2)
+        i, j = np.nonzero(keep)
+        free = short
+        free[i, j] = shapely.covers(self._leg_space, shapely.linestrings(np.stack([points[i], cand[i, j]], axis=1)))
         legs = np.where(free, length, np.inf).min(axis=1)
         legs[shapely.covers(region, shapely.points(points))] = 0.0
         return legs
@@ -178,10 +268,9 @@ class ShortestPaths:
         dst, dst_free = self.snap(targets)
         k, s = len(self.nodes), len(src)
         direct = np.full((s, s), np.inf)  # each source's own target only
-        lines = shapely.linestrings(np.stack([src, dst], axis=1))
-        seen = shapely.covers(self.space, lines) | np.all(np.abs(src - dst) < SLACK, axis=1)
+        seen = self._seen(src, dst)
         direct[np.arange(s), np.arange(s)] = np.where(seen, np.hypot(*(src - dst).T), np.inf)
-        legs = np.vstack([self._visibility(self.nodes, dst), direct])
+        legs = np.vstack([self._visibility(self.nodes, dst, self._wedges), direct])
         dist, pred = dijkstra(self._graph(src, legs), directed=True, indices=np.arange(k, k + s),
                               return_predecessors=True)
         out: list[np.ndarray | None] = []
@@ -203,13 +292,13 @@ class ShortestPaths:
         k, s, t = len(self.nodes), len(src), legs.shape[1]
         # Node order: graph nodes, sources, targets; edges only where a path may use them.
         size = k + s + t
-        dense = np.full((size, size), np.inf)
-        dense[:k, :k] = self._node_graph
-        dense[k:k + s, :k] = self._visibility(src, self.nodes)
-        dense[:k + s, k + s:] = legs
-        rows, cols = np.nonzero(np.isfinite(dense))
+        first = self._visibility(src, self.nodes, None, self._wedges)
+        r1, c1 = np.nonzero(np.isfinite(first))
+        r2, c2 = np.nonzero(np.isfinite(legs))
+        rows = np.concatenate([self._edges[0], k + r1, r2])
+        cols = np.concatenate([self._edges[1], c1, k + s + c2])
         # Zero-length edges would vanish in a sparse matrix: keep them as tiny weights.
-        weights = np.maximum(dense[rows, cols], 1e-300)
+        weights = np.maximum(np.concatenate([self._edges[2], first[r1, c1], legs[r2, c2]]), 1e-300)
         return coo_matrix((weights, (rows, cols)), shape=(size, size)).tocsr()
 
     def _search(self, src: np.ndarray, legs: np.ndarray) -> np.ndarray:
@@ -221,3 +310,4 @@ class ShortestPaths:
         k, s = len(self.nodes), len(src)
         dist = dijkstra(self._graph(src, legs), directed=True, indices=np.arange(k, k + s))[:, k + s:]
         return np.where(dist < 1e-200, 0.0, dist)  # sums of the stand-ins are 0
+

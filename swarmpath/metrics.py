@@ -13,7 +13,7 @@ from scipy.optimize import linear_sum_assignment
 from swarmpath.geometry.feasibility import FeasibilityChecker
 from swarmpath.geometry.primitives import lerp, min_sq_distance, pair_distances, pair_indices, pair_offsets
 from swarmpath.geometry.tolerances import SLACK
-from swarmpath.geometry.visibility import ShortestPaths, obstacle_union
+from swarmpath.geometry.visibility import ShortestPaths, obstacle_union, shortest_paths
 from swarmpath.scenario.model import Scenario
 
 #: Relative tolerance on the coverage value for a plan's end to count as ideal.
@@ -30,11 +30,11 @@ def lower_bound(scenario: Scenario, W: np.ndarray, *, paths: ShortestPaths | Non
     """Least total of free-space shortest paths from the starts to the plan's final positions.
 
     Minimised over assignments of MAVs to the final positions (MAVs are interchangeable),
-    with ``scipy.optimize.linear_sum_assignment``; ``paths`` may be passed to reuse its
-    visibility graph. Returns inf if some final position is unreachable (outside free
+    with ``scipy.optimize.linear_sum_assignment``; ``paths`` (default: the scenario's,
+    :func:`~swarmpath.geometry.visibility.shortest_paths`) holds the visibility graph. Returns inf if some final position is unreachable (outside free
     space, or cut off from the starts).
     """
-    paths = paths or ShortestPaths(scenario)
+    paths = paths or shortest_paths(scenario)
     cost = paths.distances(scenario.team.start, np.asarray(W, dtype=float)[-1])
     # linear_sum_assignment refuses inf; a big finite stand-in keeps the assignment.
     rows, cols = linear_sum_assignment(np.where(np.isfinite(cost), cost, 1e12))
@@ -177,7 +177,7 @@ def lower_bound_ideal_end(scenario: Scenario, W: np.ndarray, *, paths: ShortestP
     """
     if not is_ideal_end(scenario, np.asarray(W, dtype=float)[-1]):
         return None
-    paths = paths or ShortestPaths(scenario)
+    paths = paths or shortest_paths(scenario)
     total = float(paths.region_distances(scenario.team.start, ideal_centres(scenario, paths.space)).sum())
     return total if np.isfinite(total) else None
 

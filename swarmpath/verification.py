@@ -9,7 +9,7 @@ from dataclasses import asdict
 from swarmpath import metrics
 from swarmpath.geometry.curves import piece_violations
 from swarmpath.geometry.feasibility import FeasibilityChecker
-from swarmpath.geometry.visibility import ShortestPaths
+from swarmpath.geometry.visibility import shortest_paths
 from swarmpath.plans import Plan
 from swarmpath.scenario.model import Scenario
 
@@ -38,7 +38,7 @@ def report(scenario: Scenario, plan: Plan, checker: FeasibilityChecker | None = 
     if plan.pieces is not None:  # the timed trajectory, certified at every instant
         found += piece_violations([T for T, _ in plan.pieces], [C for _, C in plan.pieces], judge)
     end = W[-1]
-    paths = ShortestPaths(scenario)
+    paths = shortest_paths(scenario)
     bound = metrics.lower_bound(scenario, W, paths=paths)
     return {
         "scenario": scenario.name,

@@ -90,7 +90,7 @@ def smooth_task(scenario_text: str, label: str, raw_path: str, seed: int, smooth
     """Worker: shortcut and minimise one raw path; a row of the ``runs`` table (without keys)."""
     from swarmpath import api, metrics
     from swarmpath.geometry.feasibility import FeasibilityChecker
-    from swarmpath.geometry.visibility import ShortestPaths
+    from swarmpath.geometry.visibility import shortest_paths
     from swarmpath.scenario.io import scenario_from_text
 
     started = time.perf_counter()
@@ -101,7 +101,7 @@ def smooth_task(scenario_text: str, label: str, raw_path: str, seed: int, smooth
     except SwarmpathError as exc:
         return {"status": "failed", "message": str(exc)}
     final = best.W
-    paths = ShortestPaths(scenario)  # the rules as written, for both bounds
+    paths = shortest_paths(scenario)  # the rules as written, for both bounds; one graph per worker
     return {
         "status": "ok",
         "original_length": metrics.length(W),

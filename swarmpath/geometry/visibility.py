@@ -8,12 +8,15 @@ Shortest paths bend only at reflex vertices of free space, so only those become 
 and the segments meeting at a bend are tangent to the corner there (the corner lies
 inside the turn), so only tangent segments are tested for visibility: on an arc of short
 chords a few in a hundred (:func:`_candidates`). The search is exact on the polygon all
-the same.
+the same; :func:`shortest_paths` keeps the graph of a scenario's free space for every
+stage that asks (run's bounds, verify, the experiments' workers).
 For ``mav_radius = 0`` an obstacle touching the bounds shares an edge with the box, and the
 difference leaves no zero-width slit along it (docs/formats.md rule 2): GEOS results are regular.
 """
 
 from __future__ import annotations
+
+from collections import OrderedDict
 
 import numpy as np
 import shapely
@@ -34,6 +37,9 @@ TANGENT_TOL = 1e-9
 
 #: Pairs of points handled at once when screening segments (bounds the memory).
 BLOCK = 1 << 20
+
+#: Free spaces whose graphs :func:`shortest_paths` keeps.
+CACHED = 4
 
 #: Terminal legs to a region are tested against free space grown by this much (m), so a
 #: nearest point computed a rounding error outside it still counts: lengths stay lower bounds.
@@ -149,6 +155,7 @@ class ShortestPaths:
         self.space = free_space(scenario) if space is None else space
         shapely.prepare(self.space)
         self.nodes, self._wedges = _reflex_vertices(self.space)
+        self.nodes.setflags(write=False)  # shared (shortest_paths)
         self._edges = self._node_edges()
         self._grown = None
 
@@ -311,3 +318,23 @@ class ShortestPaths:
         dist = dijkstra(self._graph(src, legs), directed=True, indices=np.arange(k, k + s))[:, k + s:]
         return np.where(dist < 1e-200, 0.0, dist)  # sums of the stand-ins are 0
 
+
+_built: OrderedDict[tuple, ShortestPaths] = OrderedDict()
+
+
+def shortest_paths(scenario: Scenario) -> ShortestPaths:
+    """:class:`ShortestPaths` in the free space of ``scenario``, built once per map and radius.
+
+    Free space depends on the bounds, the obstacles and ``mav_radius`` alone, so scenarios
+    that share them (the same file read twice, another team or goal) share one graph; the
+    last :data:`CACHED` are kept. The object is not changed by its queries.
+    """
+    w = scenario.world
+    key = (tuple(w.bounds), scenario.team.mav_radius, QUAD_SEGS, tuple((o.shape, o.tobytes()) for o in w.obstacles))
+    if key in _built:
+        _built.move_to_end(key)
+    else:
+        _built[key] = ShortestPaths(scenario)
+        while len(_built) > CACHED:
+            _built.popitem(last=False)
+    return _built[key]

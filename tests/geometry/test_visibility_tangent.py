@@ -25,7 +25,7 @@ import oracle
 from conftest import BUNDLED, make_scenario
 from swarmpath import metrics
 from swarmpath.geometry import visibility
-from swarmpath.geometry.visibility import ShortestPaths, _reflex_vertices, _tangent
+from swarmpath.geometry.visibility import ShortestPaths, _reflex_vertices, _tangent, shortest_paths
 from swarmpath.scenario.generate import FAMILIES, random_scenario
 from swarmpath.scenario.io import load_scenario, scenario_from_mapping
 
@@ -169,3 +169,19 @@ def _raw(scn) -> dict:
             "team": {"start": scn.team.start.tolist(), "mav_radius": scn.team.mav_radius},
             "constraints": {"min_separation": scn.constraints.min_separation, "max_range": scn.constraints.max_range}}
 
+
+# ----------------------------------------------------------------- one graph per map and radius
+
+
+def test_one_graph_per_map_and_radius():
+    scn = make_scenario()
+    other_team = dataclasses.replace(scn, team=dataclasses.replace(scn.team, start=scn.team.start + 0.5))
+    assert shortest_paths(scn) is shortest_paths(other_team)
+    assert shortest_paths(with_radius(scn, 0.1)) is not shortest_paths(scn)
+    moved = make_scenario(world={"obstacles": [square(4, 4.5, 2)]})
+    assert shortest_paths(moved) is not shortest_paths(scn)
+    for k in range(visibility.CACHED + 1):
+        shortest_paths(with_radius(scn, 0.01 * (k + 1)))
+    assert len(visibility._built) == visibility.CACHED
+    with pytest.raises(ValueError):
+        shortest_paths(scn).nodes[0, 0] = 1.0  # shared: read-only

@@ -16,7 +16,7 @@ import numpy as np
 from swarmpath import metrics
 from swarmpath.errors import SwarmpathError
 from swarmpath.geometry.feasibility import FeasibilityChecker
-from swarmpath.geometry.visibility import ShortestPaths
+from swarmpath.geometry.visibility import shortest_paths
 from swarmpath.scenario.model import SAFETY_KEYS, Scenario
 
 
@@ -280,7 +280,7 @@ def run(scenario: Scenario, *, seed: int = 0, planner_options: dict | None = Non
         raise error
     _, stages, planned, kept = best
     stages[0].info.update(routes_tried=len(trials), route_kept=kept, trials=trials)
-    paths = ShortestPaths(scenario)
+    paths = shortest_paths(scenario)
     bound = metrics.lower_bound(scenario, stages[-1].W, paths=paths)
     ideal = metrics.lower_bound_ideal_end(scenario, stages[-1].W, paths=paths)
     options = {"seed": seed, "planner": {k: v for k, v in (planner_options or {}).items() if v is not None},

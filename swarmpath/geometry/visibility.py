@@ -36,7 +36,7 @@ QUAD_SEGS = 16
 TANGENT_TOL = 1e-9
 
 #: Pairs of points handled at once when screening segments (bounds the memory).
-BLOCK = 1 << 20
+BLOCK = 1 << 16
 
 #: Free spaces whose graphs :func:`shortest_paths` keeps.
 CACHED = 4

@@ -66,12 +66,14 @@ def free_space(scenario: Scenario) -> shapely.Geometry:
     return shapely.normalize(box.difference(union))
 
 
-def _reflex_vertices(space: shapely.Geometry) -> tuple[np.ndarray, np.ndarray]:
+def _reflex_vertices(space: shapely.Geometry) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Vertices of free space whose interior angle exceeds pi (convex obstacle corners),
-    (k, 2), and their wedges (k, 3): the unit vector across the wedge from the arm to the
+    (k, 2); their wedges (k, 3): the unit vector across the wedge from the arm to the
     previous vertex to the arm to the next, and the square of the sine of its
-    half-angle less :data:`TANGENT_TOL` (for :func:`_tangent`)."""
-    out, wedges = [], []
+    half-angle less :data:`TANGENT_TOL` (for :func:`_tangent`); and the pairs of them
+    that follow one another along a ring (s, 2) indices (edges of free space)."""
+    out, wedges, sides = [], [], []
+    count = 0
     for poly in getattr(space, "geoms", [space]):
         poly = shapely.geometry.polygon.orient(poly, sign=1.0)  # exterior CCW, holes CW
         for ring in [poly.exterior, *poly.interiors]:
@@ -83,14 +85,18 @@ def _reflex_vertices(space: shapely.Geometry) -> tuple[np.ndarray, np.ndarray]:
             turn = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
             reflex = turn < 0  # a right turn with free space on the left
             out.append(v[reflex])
+            index = count + np.cumsum(reflex) - 1
+            both = np.flatnonzero(reflex & np.roll(reflex, -1))
+            sides.append(np.column_stack([index[both], index[(both + 1) % len(v)]]))
+            count += int(reflex.sum())
             # Arms: unit vectors to both neighbours; their difference crosses the wedge,
             # half its length is the sine of the half-angle (well-conditioned near pi).
             across = (e2 / np.hypot(*e2.T)[:, None] + e1 / np.hypot(*e1.T)[:, None])[reflex]
             size = np.hypot(*across.T)
             wedges.append(np.column_stack([across / size[:, None], np.maximum(size / 2 - TANGENT_TOL, 0.0) ** 2]))
     if not out:
-        return np.zeros((0, 2)), np.zeros((0, 3))
-    return np.concatenate(out), np.concatenate(wedges)
+        return np.zeros((0, 2)), np.zeros((0, 3)), np.zeros((0, 2), dtype=int)
+    return np.concatenate(out), np.concatenate(wedges), np.concatenate(sides)
 
 
 def _tangent(wedges: np.ndarray, dx: np.ndarray, dy: np.ndarray, dd: np.ndarray) -> np.ndarray:
@@ -121,16 +127,17 @@ def _candidates(a: np.ndarray, b: np.ndarray, a_wedges: np.ndarray | None, b_wed
     rows = max(1, BLOCK // max(len(b), 1))
     found = []
     for lo in range(0, len(a), rows):
-        dx, dy = b[:, 0] - a[lo:lo + rows, 0, None], b[:, 1] - a[lo:lo + rows, 1, None]
+        first = lo + 1 if upper else 0  # columns a block's rows may pair with
+        dx, dy = b[first:, 0] - a[lo:lo + rows, 0, None], b[first:, 1] - a[lo:lo + rows, 1, None]
         dd = dx * dx + dy * dy
         short = dd < 2 * SLACK**2
         i, j = np.nonzero(_tangent(a_wedges[lo:lo + rows, None], dx, dy, dd) | short)
         if upper:
-            i, j = i[j > i + lo], j[j > i + lo]
+            i, j = i[j >= i], j[j >= i]
         if b_wedges is not None:
-            keep = _tangent(b_wedges[j], dx[i, j], dy[i, j], dd[i, j]) | short[i, j]
+            keep = _tangent(b_wedges[first + j], dx[i, j], dy[i, j], dd[i, j]) | short[i, j]
             i, j = i[keep], j[keep]
-        found.append((i + lo, j))
+        found.append((i + lo, j + first))
     if not found:
         return np.zeros(0, dtype=int), np.zeros(0, dtype=int)
     return tuple(np.concatenate(x) for x in zip(*found))
@@ -154,16 +161,19 @@ class ShortestPaths:
         # ``space`` replaces free space (a planner's routes may keep a clearance from it).
         self.space = free_space(scenario) if space is None else space
         shapely.prepare(self.space)
-        self.nodes, self._wedges = _reflex_vertices(self.space)
+        self.nodes, self._wedges, sides = _reflex_vertices(self.space)
         self.nodes.setflags(write=False)  # shared (shortest_paths)
-        self._edges = self._node_edges()
+        self._edges = self._node_edges(sides)
         self._grown = None
 
-    def _node_edges(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Visible node-to-node segments, both ways: (rows, cols, lengths)."""
+    def _node_edges(self, sides: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Visible node-to-node segments, both ways: (rows, cols, lengths). Edges of free
+        space between two nodes (``sides``; most of an arc's chords) are in it, untested."""
+        k = len(self.nodes)
         i, j = _candidates(self.nodes, self.nodes, self._wedges, self._wedges, upper=True)
         A, B = self.nodes[i], self.nodes[j]
-        seen = self._seen(A, B)
+        seen = np.isin(i * k + j, sides.min(axis=1) * k + sides.max(axis=1))
+        seen[~seen] = self._seen(A[~seen], B[~seen])
         i, j, d = i[seen], j[seen], np.hypot(*(A[seen] - B[seen]).T)
         return np.concatenate([i, j]), np.concatenate([j, i]), np.concatenate([d, d])
 

@@ -89,7 +89,7 @@ def test_tangent_is_both_arms_on_one_side_of_the_line(opening, turn, heading):
     apex = np.array([5.0, 5.0])
     arms = np.array([[np.cos(turn), np.sin(turn)], [np.cos(turn + opening), np.sin(turn + opening)]])
     space = shapely.box(0, 0, 10, 10).difference(shapely.Polygon([apex, apex + 2 * arms[0], apex + 2 * arms[1]]))
-    nodes, wedges = _reflex_vertices(space)
+    nodes, wedges, _ = _reflex_vertices(space)
     at = np.flatnonzero(np.all(np.abs(nodes - apex) < 1e-12, axis=1))
     assert at.size == 1
     d = np.array([np.cos(heading), np.sin(heading)])

@@ -6,10 +6,11 @@ so the polygon we search is inside the true inflation and every path length foun
 lower bound of the true one (the error is below ``r (1 - cos(pi / 64))`` per corner).
 Shortest paths bend only at reflex vertices of free space, so only those become nodes,
 and the segments meeting at a bend are tangent to the corner there (the corner lies
-inside the turn), so only tangent segments are tested for visibility: on an arc of short
-chords a few in a hundred (:func:`_candidates`). The search is exact on the polygon all
-the same; :func:`shortest_paths` keeps the graph of a scenario's free space for every
-stage that asks (run's bounds, verify, the experiments' workers).
+inside the turn), so only tangent segments are tested for visibility (:func:`_candidates`),
+and of those not the edges of free space itself: with arcs of short chords about as many
+pairs as at radius 0. The search is exact on the polygon all the same; :func:`shortest_paths`
+keeps the graph of a scenario's free space for every stage that asks (run's bounds,
+verify, the experiments' workers).
 For ``mav_radius = 0`` an obstacle touching the bounds shares an edge with the box, and the
 difference leaves no zero-width slit along it (docs/formats.md rule 2): GEOS results are regular.
 """
@@ -148,7 +149,7 @@ class ShortestPaths:
 
     Only segments tangent to the obstacles at their nodes are tested for visibility
     (:func:`_candidates`): every shortest path is made of them, and on arcs of 16 chords a
-    quarter circle they are a few in a hundred.
+    quarter circle they are a few pairs of nodes in a thousand.
 
     >>> from swarmpath.scenario.io import scenario_from_mapping
     >>> scn = scenario_from_mapping({"world": {"bounds": [0, 0, 10, 10], "goal_areas": [[[8, 8], [9, 8], [9, 9]]]},

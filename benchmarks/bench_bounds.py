@@ -176,7 +176,9 @@ def part_processes(repeat: int) -> None:
 
 def _wall(command: list[str], env: dict) -> float:
     t = time.perf_counter()
-    subprocess.run(command, env=env, check=True, stdout=subprocess.DEVNULL)
+    done = subprocess.run(command, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    if done.returncode:
+        sys.exit(f"{' '.join(command)} failed:\n{done.stderr}")
     return time.perf_counter() - t
 
 

@@ -149,3 +149,10 @@ def test_time_refuses_infeasible_plan_and_bad_dt(tmp_path):
     good.write_text(EXAMPLE.read_text())
     out = swarmpath("time", "corridor", good, "--dt", "0.5")
     assert out.returncode == 2 and "--dt must be in" in out.stderr
+
+
+def test_a_folder_named_like_a_bundled_scenario_is_passed_over_and_said(tmp_path):
+    (tmp_path / "corridor").mkdir()
+    out = swarmpath("verify", "corridor", EXAMPLE, cwd=tmp_path)
+    assert out.returncode == 0, out.stderr
+    assert "using the bundled scenario 'corridor'" in out.stderr and "Traceback" not in out.stderr

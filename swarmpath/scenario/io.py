@@ -196,13 +196,17 @@ BUNDLED = Path(__file__).resolve().parents[1] / "scenarios"
 
 
 def resolve_scenario(arg: str) -> Path:
-    """A scenario file path, or the name of a bundled scenario (``corridor``, ``forest``...)."""
+    """A scenario file path, or the name of a bundled scenario (``corridor``, ``forest``...).
+    A file of the name wins over the bundled scenario; a folder of the name does not (it is
+    no scenario: ``run forest --out forest`` then ``run forest`` plans the bundled one)."""
     path = Path(arg)
-    if path.exists() or path.suffix in (".yaml", ".yml", ".json"):
+    if path.is_file() or (not path.exists() and path.suffix in (".yaml", ".yml", ".json")):
         return path
     bundled = _bundled(arg)
     if bundled is not None:
         return bundled
+    if path.exists():
+        return path  # a folder: read_text says so
     names = ", ".join(sorted(p.stem for p in BUNDLED.glob("*.yaml")))
     raise SwarmpathError(f"{arg}: no such scenario file or bundled scenario (bundled: {names})")
 

@@ -1,6 +1,7 @@
 """Scenario and plan files: every rule of docs/formats.md enforced, errors naming file and key."""
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -165,3 +166,19 @@ def test_plan_round_trip(tmp_path, scn):
 def test_bad_plans_name_the_key(data, text, scn):
     message = plan_error(data, scn)
     assert message.startswith("plan.json: ") and text in message, message
+
+
+def test_a_folder_named_like_a_bundled_scenario_does_not_hide_it(tmp_path, monkeypatch):
+    from swarmpath import api
+    from swarmpath.scenario.io import BUNDLED, is_shadowed_name, resolve_scenario
+
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "forest").mkdir()  # as `run forest --out forest` leaves it
+    assert resolve_scenario("forest") == BUNDLED / "forest.yaml" and is_shadowed_name("forest")
+    assert api.load_scenario("forest").name == "forest"
+    (tmp_path / "corridor").write_text((BUNDLED / "forest.yaml").read_text())  # a file of the name wins
+    assert resolve_scenario("corridor") == Path("corridor") and not is_shadowed_name("corridor")
+    assert api.load_scenario("corridor").name == "forest"  # the file's content, not the bundled corridor
+    (tmp_path / "mine").mkdir()
+    with pytest.raises(SwarmpathError, match="mine: is a folder"):
+        api.load_scenario("mine")

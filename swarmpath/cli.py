@@ -114,8 +114,13 @@ def _run(args: argparse.Namespace) -> int:
 
 
 def _percent(p: float) -> str:
-    """A share in per cent with the digits that matter near 100 % (99.97 %, not 100.0 %)."""
-    digits = min(4, max(1, math.ceil(-math.log10(max(1 - p, 1e-12))) - 1))
+    """A share in per cent with the digits that matter near 100 % (99.97 %, not 100.0 %; at
+    most two decimals: > 99.99 % above that, 100 % only for 1)."""
+    if p >= 1.0:
+        return "100 %"
+    if p > 0.9999:
+        return "> 99.99 %"
+    digits = min(2, max(1, math.ceil(-math.log10(1 - p)) - 1))
     return f"{100 * p:.{digits}f} %"
 
 

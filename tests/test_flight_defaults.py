@@ -130,3 +130,10 @@ def test_a_sight_segment_keeps_the_obstacle_margin_from_the_obstacles():
             for s in np.linspace(0, 1, 41):
                 p = (1 - s) * q0 + s * q1
                 assert shapely.LineString(p).distance(box) >= 0.05 - 1e-6
+
+
+def test_shares_near_one_are_printed_with_the_digits_that_matter():
+    from swarmpath.cli import _percent
+
+    assert [_percent(p) for p in (0.5, 0.987, 0.999, 0.9997, 0.99995, 1.0)] == \
+        ["50.0 %", "98.7 %", "99.90 %", "99.97 %", "> 99.99 %", "100 %"]

@@ -136,8 +136,9 @@ def format_flight(flight: dict) -> str:
     if predicted.get("p") is None:
         chance = f"no prediction ({predicted.get('why', 'no calibration')})"
     else:
+        low, high = _percent(predicted["low"]), _percent(predicted["high"])
         chance = (f"predicted success {_percent(predicted['p'])} per flight "
-                  f"(95 % interval {_percent(predicted['low'])}-{_percent(predicted['high'])})")
+                  f"(95 % interval {low if low == high else f'{low} to {high}'})")
     return (f"flight: {flight['vehicle']}, {flight['controller']} controller, {flight['level']} level; margins "
             f"{margins} ({', '.join(sources)}); {chance}")
 

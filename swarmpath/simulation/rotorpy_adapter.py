@@ -1,20 +1,26 @@
 """The module that imports RotorPy (and torch; with control.py, which it imports lazily): vehicles, winds, engines.
 
-Both engines fly RotorPy's quadrotor model (``Multirotor``: rigid body, first-order motor
+Every engine flies RotorPy's quadrotor model (``Multirotor``: rigid body, first-order motor
 lag, rotor drag and induced inflow, aerodynamic drag) with RotorPy's geometric SE(3)
-controller (Lee, Leok and McClamroch, CDC 2010), commanding motor speeds; nothing of the
-dynamics is re-implemented here. They differ in how the work is laid out:
+controller (Lee, Leok and McClamroch, CDC 2010), commanding motor speeds. They differ in
+how the work is laid out:
 
 - ``per-mav``: one ``Multirotor`` and one ``SE3Control`` per MAV, each stepped by its
   own loop (MAVs do not interact, so each flies its whole mission in turn). RotorPy's
   default integrator (``solve_ivp`` RK45) costs 8 evaluations of the dynamics per step;
   a classic fourth-order Runge-Kutta step, handed to ``solve_ivp`` through RotorPy's
   ``integrator_kwargs`` as a one-step ``OdeSolver``, costs 4 and tracks the tight
-  RK45 solution within 1e-7 m for the crazyflie at 100 Hz.
+  RK45 solution within 1e-7 m for the crazyflie at 100 Hz. The reference: RotorPy's own
+  code runs every step.
 - ``batched``: one ``BatchedMultirotor`` and one ``BatchedSE3Control`` for every MAV of
   every Monte Carlo run at once (torch on the CPU, RotorPy's ``rk4`` integrator, the
   same classic RK4 step), so both engines solve the same discrete system and agree to
   round-off.
+- ``compiled`` (``auto``): the same equations and the same RK4 step compiled with Numba
+  (:mod:`swarmpath.simulation.kernels`), every constant read off RotorPy's ``Multirotor``
+  and ``SE3Control`` here; it agrees with ``per-mav`` to round-off (1e-14 m) at about
+  1 us per MAV-step, some 10 to 50 times less than the batched engine's best (thousands of
+  MAV-flights per batch) and 500 times less than ``per-mav`` (benchmarks/bench_robust.py).
 
 The controller (``CONTROLLERS``: RotorPy's ``SE3Control`` as it is, ``plain``, or fed the
 whole reference, ``feedforward``, plus integral action, ``integral``; see
@@ -42,11 +48,6 @@ DEFAULT_CONTROLLER = "integral"
 #: RotorPy declares a vehicle out of control beyond these (simulate.py's safety exits).
 MAX_SPEED = 100.0  # m/s
 MAX_POSITION_ERROR = 20.0  # m
-#: With at least this many MAV-flights at once, ``auto`` picks the batched engine.
-#: Measured on 2 cores: a per-MAV step costs ~0.6 ms per MAV, a batched step ~4.5 ms
-#: for 3 to 10 MAVs and ~6 ms for 50 (torch's per-operation overhead dominates), so
-#: the crossover is near 8 (benchmarks/bench_simulation.py).
-BATCH_MIN = 8
 #: torch intra-op threads for the batched engine: its tensors are small (B x 3), so a
 #: second thread costs more in synchronisation than it gains (measured), and leaves
 #: the other core to a second worker.
@@ -72,17 +73,13 @@ def has_batched() -> bool:
     return all(importlib.util.find_spec(m) is not None for m in ("torch", "torchdiffeq", "roma"))
 
 
-def choose_engine(engine: str, flights: int) -> str:
-    """The engine that ``engine`` ('auto', 'per-mav', 'batched') means for this many MAV-flights."""
+def choose_engine(engine: str) -> str:
+    """The engine that ``engine`` ('auto', 'compiled', 'per-mav', 'batched') means: 'auto' is 'compiled'."""
     if engine not in ENGINES:
         raise SwarmpathError(f"engine must be one of {', '.join(ENGINES)} (got {engine!r})")
-    if engine == "batched":
-        if not has_batched():
-            raise SwarmpathError(f"the batched engine needs torch, torchdiffeq and roma: {_INSTALL_BATCHED}")
-        return engine
-    if engine == "auto":
-        return "batched" if flights >= BATCH_MIN and has_batched() else "per-mav"
-    return engine
+    if engine == "batched" and not has_batched():
+        raise SwarmpathError(f"the batched engine needs torch, torchdiffeq and roma: {_INSTALL_BATCHED}")
+    return "compiled" if engine == "auto" else engine
 
 
 def vehicle_params(vehicle: str) -> dict:
@@ -301,7 +298,7 @@ def fly_batched(mission: Mission, *, threads: int | None = None) -> Flown:
     threads: torch intra-op threads for this call (restored after); default BATCH_THREADS.
     """
     require_rotorpy()
-    choose_engine("batched", mission.B)  # a clear error when the extras are missing
+    choose_engine("batched")  # a clear error when the extras are missing
     import torch
     from rotorpy.controllers.quadrotor_control import BatchedSE3Control
     from rotorpy.vehicles.multirotor import BatchedMultirotor, BatchedMultirotorParams
@@ -360,6 +357,38 @@ def _fly_batched(mission, torch, BatchedMultirotor, BatchedMultirotorParams, Bat
             state = vehicle.step(state, control, h, every)
         X[k + 1], V[k + 1] = state["x"].numpy(), state["v"].numpy()
     return _hold_lost(X, V, t, flats[0][:, mav_of])
+
+
+def fly_compiled(mission: Mission) -> Flown:
+    """Fly all B MAV-flights with the compiled engine (:mod:`swarmpath.simulation.kernels`):
+    RotorPy's model and controller, each constant read off RotorPy's own objects here."""
+    Multirotor, SE3Control, _, _ = require_rotorpy()
+    from swarmpath.simulation import kernels
+    from swarmpath.simulation.control import Integral, thrust_rates
+
+    nominal = vehicle_params(mission.vehicle)
+    if nominal.get("motor_noise_std", 0.0) != 0.0:  # RotorPy draws it from NumPy's global state
+        raise SwarmpathError(f"the compiled engine flies noiseless motors; {mission.vehicle} has motor noise")
+    body = Multirotor(nominal, _initial_state(nominal, np.zeros(3)), control_abstraction="cmd_motor_speeds", aero=True)
+    law = SE3Control(nominal)
+    integral = Integral()
+    vp = np.array([getattr(body, name) for name in kernels.VEHICLE], dtype=float)
+    cp = np.array([*law.kp_pos, *law.kd_pos, law.kp_att, law.kd_att, law.g, law.k_d, law.k_z, law.c_Dx, law.c_Dy,
+                   law.c_Dz, law.k_eta, *integral.ki, integral.limit, integral.window], dtype=float)
+    t, n, B = mission.t, mission.n, mission.B
+    flat = np.ascontiguousarray(np.stack([mission.flat[key] for key in FLAT_KEYS]), dtype=float)
+    wff, aff = thrust_rates(flat[2], flat[3], flat[4])
+    m = t.shape[0]
+    X, V, lost = np.empty((m, B, 3)), np.empty((m, B, 3)), np.empty(B)
+    mode = {"plain": kernels.PLAIN, "feedforward": kernels.FEEDFORWARD, "integral": kernels.INTEGRAL}[mission.controller]
+    kernels.fly(t, flat, np.ascontiguousarray(wff), np.ascontiguousarray(aff), np.arange(B) % n,
+                np.ascontiguousarray(mission.start, dtype=float), nominal["mass"] * np.asarray(mission.mass_factor, float),
+                np.ascontiguousarray(mission.wind, dtype=float), float(law.mass), vp, cp, body.inertia.astype(float),
+                body.inv_inertia.astype(float), body.rotor_geometry.astype(float), np.asarray(body.rotor_dir, float),
+                law.TM_to_f.astype(float), np.array([body.rotor_speed_min, body.rotor_speed_max], dtype=float), mode,
+                mission.dt / SUBSTEPS[mission.vehicle], SUBSTEPS[mission.vehicle], MAX_SPEED, MAX_POSITION_ERROR,
+                X, V, lost)
+    return Flown(X, V, lost)
 
 
 def _hold_lost(X: np.ndarray, V: np.ndarray, t: np.ndarray, planned: np.ndarray) -> Flown:

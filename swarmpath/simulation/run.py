@@ -62,7 +62,7 @@ def simulate_team(scenario, timed_path, *, vehicle: str = "crazyflie", disturban
     rng : draws the start offsets and per-MAV mass errors (default ``default_rng(0)``)
     dt : s, control and sample period (default 0.01, RotorPy's 100 Hz)
     t_extra : s, hover time simulated after the plan's end
-    engine : 'auto' | 'per-mav' | 'batched' (see :mod:`swarmpath.simulation.rotorpy_adapter`)
+    engine : 'auto' (compiled) | 'compiled' | 'per-mav' | 'batched' (see :mod:`swarmpath.simulation.rotorpy_adapter`)
     workers : processes for the per-MAV engine (MAVs split between them)
     controller : 'plain' | 'feedforward' | 'integral' (default), see
         :mod:`swarmpath.simulation.control`
@@ -84,9 +84,10 @@ def simulate_teams(scenario, timed_path, disturbances: Sequence[Disturbance], *,
                    controller: str = adapter.DEFAULT_CONTROLLER) -> list[Flight]:
     """Fly the same plan once per disturbance (with its own rng): Monte Carlo in one go.
 
-    The flights are independent, so they are simulated together: with the batched engine
-    as one batch of ``len(disturbances) * n`` vehicles. Same parameters as
-    :func:`simulate_team`, plus ``threads`` (torch threads for the batched engine).
+    The flights are independent, so they are simulated together, as one mission of
+    ``len(disturbances) * n`` MAV-flights (the batched engine steps them as one batch).
+    Same parameters as :func:`simulate_team`, plus ``threads`` (torch threads for the
+    batched engine).
     """
     adapter.require_rotorpy()
     if vehicle not in adapter.VEHICLES:
@@ -116,8 +117,10 @@ def simulate_teams(scenario, timed_path, disturbances: Sequence[Disturbance], *,
         winds.append(adapter.wind_series(d, t, phases[-1]))
     mission = adapter.Mission(t=t, flat=flat, start=np.concatenate(starts), mass_factor=np.concatenate(masses),
                               wind=np.concatenate(winds, axis=1), vehicle=vehicle, controller=controller)
-    chosen = adapter.choose_engine(engine, mission.B)
-    if chosen == "batched":
+    chosen = adapter.choose_engine(engine)
+    if chosen == "compiled":
+        flown = adapter.fly_compiled(mission)
+    elif chosen == "batched":
         flown = adapter.fly_batched(mission, threads=threads)
     else:
         flown = adapter.fly_per_mav_parallel(mission, workers)

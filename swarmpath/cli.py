@@ -523,7 +523,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     from swarmpath.scenario.model import MARGIN_CHOICES
     from swarmpath.simulation.disturbance import DEFAULT_LEVEL, LEVELS
-    from swarmpath.simulation.options import CONTROLLERS, VEHICLES
+    from swarmpath.simulation.options import CONTROLLERS, ENGINES, VEHICLES
     from swarmpath.timing.profiles import PROFILES, profiles_help
 
     LEVEL_NAMES = tuple(LEVELS)
@@ -584,8 +584,8 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--mass-error", type=float, default=0.0, help="mass error of every MAV, fraction (-0.3 to 0.3)")
     g.add_argument("--mass-spread", type=float, default=0.0, help="per-MAV uniform mass error, fraction (0 to 0.3)")
     g = p.add_argument_group("engine")
-    g.add_argument("--engine", choices=("auto", "per-mav", "batched"), default="auto",
-                   help="RotorPy per-MAV stepping or batched (torch); auto picks by team size")
+    g.add_argument("--engine", choices=ENGINES, default="auto",
+                   help="compiled (RotorPy's model and controller in Numba; auto), RotorPy per-MAV stepping, or batched (torch)")
     g.add_argument("--workers", type=int, help="processes splitting the MAVs (default: CPU count, at most one per MAV)")
     g.add_argument("--no-animation", action="store_true", help="skip flight.gif")
     p.set_defaults(func=_simulate)

@@ -299,16 +299,40 @@ def slacks_at(scenario: Scenario, P: np.ndarray, *, checker: FeasibilityChecker 
     (negative when only longer edges would keep it, -inf when none can, line of sight).
     """
     P = np.asarray(P, dtype=float)
-    n = P.shape[1]
+    P = np.asarray(P, dtype=float)
     clear = clearances_at(scenario, P).min(axis=1)
+    return np.column_stack([clear, *_pair_slacks(scenario, P, checker)])
+
+
+def least_slacks(scenario: Scenario, P: np.ndarray, *, checker: FeasibilityChecker | None = None,
+                 least_distance: float | None = None) -> np.ndarray:
+    """``slacks_at(scenario, P).min(axis=0)``, (3,) m, with the costly part known: the least
+    signed distance of any centre of P to the obstacle union (``least_distance``; measured
+    when None). Flights are judged by their least slacks, and the least distance over
+    thousands of samples needs exact distances only where it may be least
+    (:func:`swarmpath.simulation.verdict.judge`)."""
+    P = np.asarray(P, dtype=float)
+    if least_distance is None or not scenario.world.obstacles:
+        clear = float(clearances_at(scenario, P).min())
+    else:
+        clear = min(float(_bounds_distance(scenario, P).min()), least_distance) - scenario.team.mav_radius
+    m, n = P.shape[:2]
+    size = max(1, 2_000_000 // max(1, n * (n - 1) // 2))  # all-pairs arrays stay small for big teams
+    parts = [_pair_slacks(scenario, P[k:k + size], checker) for k in range(0, m, size)]
+    return np.array([clear, min(p[0].min() for p in parts), min(p[1].min() for p in parts)])
+
+
+def _pair_slacks(scenario: Scenario, P: np.ndarray, checker) -> tuple[np.ndarray, np.ndarray]:
+    """``separation_slack`` and ``range_slack`` of each configuration of P (m, n, 2): two (m,)."""
     c = scenario.constraints
+    n = P.shape[1]
     d = pair_distances(P)
     if c.line_of_sight and scenario.world.obstacles:
         checker = checker or FeasibilityChecker(scenario)
         I, J = pair_indices(n)
         sight = checker.sight_clear(shapely.linestrings(np.stack([P[:, I], P[:, J]], axis=2).reshape(-1, 2, 2)))
         d = np.where(sight.reshape(d.shape), d, np.inf)
-    return np.stack([clear, d.min(axis=1) - c.min_separation, c.max_range - _best_edge_set(d, n, c)], axis=1)
+    return d.min(axis=1) - c.min_separation, c.max_range - _best_edge_set(d, n, c)
 
 
 def clearances_at(scenario: Scenario, P: np.ndarray) -> np.ndarray:
@@ -318,13 +342,18 @@ def clearances_at(scenario: Scenario, P: np.ndarray) -> np.ndarray:
     mav_radius; negative outside the bounds or inside an obstacle (by the depth).
     """
     P = np.asarray(P, dtype=float)
-    xmin, ymin, xmax, ymax = scenario.world.bounds
-    x, y = P[..., 0], P[..., 1]
-    clear = np.minimum.reduce([x - xmin, xmax - x, y - ymin, ymax - y])
+    clear = _bounds_distance(scenario, P)
     union = obstacle_union(scenario)
     if union is not None:
         clear = np.minimum(clear, signed_distance(union, P.reshape(-1, 2)).reshape(P.shape[:-1]))
     return clear - scenario.team.mav_radius
+
+
+def _bounds_distance(scenario: Scenario, P: np.ndarray) -> np.ndarray:
+    """Each centre's distance to the bounds' edge, negative outside: P (..., 2) -> (...)."""
+    xmin, ymin, xmax, ymax = scenario.world.bounds
+    x, y = P[..., 0], P[..., 1]
+    return np.minimum.reduce([x - xmin, xmax - x, y - ymin, ymax - y])
 
 
 def clearance_points(scenario: Scenario, points: np.ndarray) -> np.ndarray:

@@ -7,7 +7,7 @@ this package needs neither. Public API:
 - :class:`Disturbance` (wind, gusts, start and mass errors; :meth:`Disturbance.draw`)
 - :func:`simulate_team`, :func:`simulate_teams` -> :class:`Flight`
 - :func:`judge` -> :class:`FlightReport`
-- :func:`fly`, :func:`fly_batch` -> plain dicts (time, fly and judge one plan); :func:`summarise`, a flight's dict
+- :func:`fly`, :func:`fly_batch`, :func:`fly_timed` -> plain dicts (time, fly and judge one plan); :func:`summarise`, a flight's dict
 - :func:`save_flight`, :func:`load_flight` (``flight.npz`` + ``flight.json``)
 
 The names load their module on first use (PEP 562): the command line reads the option
@@ -21,8 +21,9 @@ import importlib
 #: public name -> the module that defines it
 _HOME = {
     "Disturbance": "disturbance", "Flight": "flight", "load_flight": "flight", "save_flight": "flight",
-    "FlightReport": "verdict", "FlightViolation": "verdict", "judge": "verdict",
-    "DEFAULT_DT": "run", "DEFAULT_T_EXTRA": "run", "fly": "run", "fly_batch": "run",
+    "FlightReport": "verdict", "FlightViolation": "verdict", "judge": "verdict", "Reference": "verdict",
+    "reference": "verdict", "DEFAULT_DT": "run", "DEFAULT_T_EXTRA": "run", "fly": "run", "fly_batch": "run",
+    "fly_timed": "run", "reference_of": "run",
     "simulate_team": "run", "simulate_teams": "run", "summarise": "run",
 }
 __all__ = sorted(_HOME)

@@ -9,7 +9,8 @@ feasibility checker judges the flown centres at every simulation sample.
 - :func:`simulate_teams` flies many disturbance draws at once (Monte Carlo; one batched
   simulation when torch is installed).
 - :func:`fly` and :func:`fly_batch` go from waypoints to plain dicts of results, one per
-  draw, for the command line and the experiment store.
+  draw, for the command line and the experiment store; :func:`fly_timed` from a timed
+  plan (the flights of one plan share its timing and its :class:`~.verdict.Reference`).
 """
 
 from __future__ import annotations
@@ -23,12 +24,17 @@ from swarmpath.errors import SwarmpathError
 from swarmpath.simulation import rotorpy_adapter as adapter
 from swarmpath.simulation.disturbance import Disturbance
 from swarmpath.simulation.flight import Flight, save_flight
-from swarmpath.simulation.verdict import FlightReport, judge
+from swarmpath.simulation.verdict import FlightReport, judge, reference
 
 #: RotorPy's default simulation rate is 100 Hz.
 DEFAULT_DT = 0.01
 #: Hover this long after the plan ends, s, so late tracking errors are seen settling.
 DEFAULT_T_EXTRA = 2.0
+
+
+def sample_times(duration: float, dt: float = DEFAULT_DT, t_extra: float = DEFAULT_T_EXTRA) -> np.ndarray:
+    """The simulation's time grid, s: every dt from 0 to the plan's duration plus t_extra."""
+    return np.arange(int(np.ceil((duration + t_extra) / dt - 1e-9)) + 1) * dt
 
 
 def flat_outputs(path, t: np.ndarray, altitude: float) -> dict:
@@ -103,8 +109,7 @@ def simulate_teams(scenario, timed_path, disturbances: Sequence[Disturbance], *,
     if timed_path.n != n:
         raise SwarmpathError(f"the timed plan is for {timed_path.n} MAVs but {scenario.source} has {n}")
     started = time.perf_counter()
-    m = int(np.ceil((timed_path.duration + t_extra) / dt - 1e-9)) + 1
-    t = np.arange(m) * dt
+    t = sample_times(timed_path.duration, dt, t_extra)
     altitude = scenario.motion.altitude
     flat = flat_outputs(timed_path, t, altitude)
     starts, masses, phases, winds = [], [], [], []
@@ -180,24 +185,56 @@ def fly_batch(scenario, waypoints, *, profile: str = "smooth", vehicle: str = "c
     from swarmpath.geometry.feasibility import FeasibilityChecker
     from swarmpath.timing.parametrise import parametrise
 
-    if len(seeds) != len(disturbances):
-        raise ValueError("give one seed per disturbance")
     started = time.perf_counter()
     checker = FeasibilityChecker(scenario)
     timing = parametrise(np.asarray(waypoints, dtype=float), timing_checker or checker, profile=profile)
-    flights = simulate_teams(scenario, timing.path, disturbances, vehicle=vehicle,
-                             rngs=[np.random.default_rng(s) for s in seeds], dt=dt, t_extra=t_extra,
-                             engine=engine, workers=workers, threads=threads, controller=controller)
-    results = [summarise(judge(flight, checker, scenario), flight, scenario, profile=profile, seed=seed)
-               for flight, seed in zip(flights, seeds)]
+    results, flights = fly_timed(scenario, timing.path, disturbances, seeds, profile=profile, vehicle=vehicle, dt=dt,
+                                 t_extra=t_extra, engine=engine, workers=workers, threads=threads,
+                                 controller=controller, checker=checker, keep=out is not None)
     for result in results:  # timing, simulation and judging, shared out over the draws
-        result["wall_time_s"] = (time.perf_counter() - started) / len(flights)
+        result["wall_time_s"] = (time.perf_counter() - started) / len(results)
     if out is not None:
         from pathlib import Path
 
         for j, (flight, result) in enumerate(zip(flights, results)):
             save_flight(Path(out) if len(flights) == 1 else Path(out) / f"run-{j}", flight, result)
     return results
+
+
+def fly_timed(scenario, timed_path, disturbances: Sequence[Disturbance], seeds: Sequence[int], *,
+              profile: str | None = None, vehicle: str = "crazyflie", dt: float = DEFAULT_DT,
+              t_extra: float = DEFAULT_T_EXTRA, engine: str = "auto", workers: int = 1, threads: int | None = None,
+              controller: str = adapter.DEFAULT_CONTROLLER, checker=None, against=None,
+              keep: bool = False) -> tuple[list[dict], list[Flight]]:
+    """Fly and judge draws of one timed plan: (the plain dicts of :func:`fly`, one per draw,
+    and the flights when ``keep``, else an empty list).
+
+    ``checker`` judges the flights (default the scenario's rules as written); ``against``,
+    the :class:`~swarmpath.simulation.verdict.Reference` of the plan at these samples
+    (:func:`reference_of`), measured once for every flight of the plan (made when None).
+    Each result's ``wall_time_s`` is its share of the simulation and the judging.
+    """
+    from swarmpath.geometry.feasibility import FeasibilityChecker
+
+    if len(seeds) != len(disturbances):
+        raise ValueError("give one seed per disturbance")
+    started = time.perf_counter()
+    checker = checker or FeasibilityChecker(scenario)
+    flights = simulate_teams(scenario, timed_path, disturbances, vehicle=vehicle,
+                             rngs=[np.random.default_rng(s) for s in seeds], dt=dt, t_extra=t_extra,
+                             engine=engine, workers=workers, threads=threads, controller=controller)
+    against = against or reference(flights[0].planned, checker, scenario)  # one timed plan: the same for every draw
+    results = [summarise(judge(flight, checker, scenario, against=against), flight, scenario, profile=profile, seed=seed)
+               for flight, seed in zip(flights, seeds)]
+    for result in results:
+        result["wall_time_s"] = (time.perf_counter() - started) / len(results)
+    return results, flights if keep else []
+
+
+def reference_of(scenario, timed_path, checker, *, dt: float = DEFAULT_DT, t_extra: float = DEFAULT_T_EXTRA):
+    """The :class:`~swarmpath.simulation.verdict.Reference` of a timed plan at its flights' samples."""
+    t = sample_times(timed_path.duration, dt, t_extra)
+    return reference(flat_outputs(timed_path, t, scenario.motion.altitude)["x"], checker, scenario)
 
 
 def summarise(report: FlightReport, flight: Flight, scenario, *, profile: str | None = None,

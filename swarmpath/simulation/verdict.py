@@ -96,7 +96,36 @@ class FlightReport:
         return out
 
 
-def judge(flight: Flight, checker, scenario=None) -> FlightReport:
+@dataclass(frozen=True)
+class Reference:
+    """A timed plan at the samples of its flights, measured once for all of them.
+
+    planned (m, n, 3) m, the plan's centres; min_separation m, their closest approach;
+    slacks, their least ``clearance``, ``separation_slack`` and ``range_slack``
+    (:func:`swarmpath.metrics.least_slacks`); distances (m, n) m, each centre's signed
+    distance to the obstacle union (None without obstacles), which bounds a flown centre's
+    from both sides by its tracking error.
+    """
+
+    planned: np.ndarray
+    min_separation: float
+    slacks: dict
+    distances: np.ndarray | None
+
+
+def reference(planned: np.ndarray, checker, scenario=None) -> Reference:
+    """The :class:`Reference` of a timed plan sampled at a flight's times, planned (m, n, 3) m."""
+    scenario = scenario or checker.scenario
+    Q = np.ascontiguousarray(planned[..., :2])
+    distances = None
+    if checker.union is not None:
+        distances = metrics.signed_distance(checker.union, Q.reshape(-1, 2)).reshape(Q.shape[:2])
+    least = metrics.least_slacks(scenario, Q, checker=checker,
+                                 least_distance=None if distances is None else float(distances.min()))
+    return Reference(planned=planned, min_separation=_closest(Q)[0], slacks=_slack_dict(least), distances=distances)
+
+
+def judge(flight: Flight, checker, scenario=None, *, against: Reference | None = None) -> FlightReport:
     """Judge a flight with the feasibility checker at every simulation sample.
 
     Parameters
@@ -104,30 +133,32 @@ def judge(flight: Flight, checker, scenario=None) -> FlightReport:
     flight : the flown mission (positions (m, n, 3), m)
     checker : FeasibilityChecker of the plan's scenario (its min_separation, max_range)
     scenario : defaults to ``checker.scenario``
+    against : the :class:`Reference` of ``flight.planned`` (:func:`reference`), when many
+        flights of one plan are judged; made here when None
 
     Returns
     -------
     FlightReport
     """
     scenario = scenario or checker.scenario
+    ref = against if against is not None else reference(flight.planned, checker, scenario)
     t = flight.t
     P = np.ascontiguousarray(flight.positions[..., :2])
     violations = _episodes(checker, P, t) + _lost(flight)
     violations.sort(key=lambda v: (v.time, v.rule, v.mavs))
 
     d_min, k_min, p_min = _closest(P)
-    planned_min = _closest(np.ascontiguousarray(flight.planned[..., :2]))[0]
     I, J = pair_indices(flight.n)
     localized = _chunked(lambda Q: checker.localization_valid(Q, Q), P)
-    clearance, c_time, c_mav = _clearance(checker, P, t)
     err = flight.tracking_error
+    clearance, c_time, c_mav = _clearance(checker, P, t, ref.distances, err)
     return FlightReport(
         feasible=not violations,
         violations=tuple(violations),
         min_separation=d_min,
         min_separation_time=float(t[k_min]),
         min_separation_pair=(int(I[p_min]), int(J[p_min])),
-        planned_min_separation=planned_min,
+        planned_min_separation=ref.min_separation,
         localized_share=float(localized.mean()),
         min_clearance=clearance,
         min_clearance_time=c_time,
@@ -138,13 +169,12 @@ def judge(flight: Flight, checker, scenario=None) -> FlightReport:
         lost=tuple(int(i) for i in np.flatnonzero(np.isfinite(flight.lost_at))),
         duration=float(t[-1]),
         samples=int(t.shape[0]),
-        slacks=_least_slacks(scenario, P, checker),
-        planned_slacks=_least_slacks(scenario, np.ascontiguousarray(flight.planned[..., :2]), checker),
+        slacks=_slack_dict(metrics.least_slacks(scenario, P, checker=checker, least_distance=clearance)),
+        planned_slacks=dict(ref.slacks),
     )
 
 
-def _least_slacks(scenario, P: np.ndarray, checker) -> dict:
-    least = _chunked(lambda Q: metrics.slacks_at(scenario, Q, checker=checker), P).min(axis=0)
+def _slack_dict(least: np.ndarray) -> dict:
     return {name: float(v) for name, v in zip(metrics.SLACK_NAMES, least)}
 
 
@@ -206,11 +236,24 @@ def _closest(P: np.ndarray, chunk: int = 512) -> tuple[float, int, int]:
     return best
 
 
-def _clearance(checker, P: np.ndarray, t: np.ndarray):
-    """Least signed distance from any centre to the obstacle union (negative inside)."""
+def _clearance(checker, P: np.ndarray, t: np.ndarray, planned: np.ndarray | None, err: np.ndarray):
+    """Least signed distance from any centre to the obstacle union (negative inside): (m, s, MAV).
+
+    A signed distance to a set changes by at most the distance moved, so a flown centre's
+    lies within its tracking error ``err`` (m, n) of the planned centre's (``planned``
+    (m, n), None: unknown); only centres whose lower bound is within reach of the least
+    upper bound can hold the least, and only theirs are measured (exactly, with GEOS).
+    """
     union = checker.union
     if union is None:
         return None, None, None
-    d = metrics.signed_distance(union, P.reshape(-1, 2))
-    k, i = np.unravel_index(int(np.argmin(d)), P.shape[:2])
-    return float(d.min()), float(t[k]), int(i)
+    flat = P.reshape(-1, 2)
+    if planned is None:
+        idx = np.arange(flat.shape[0])
+    else:
+        lower, upper = (planned - err).ravel(), (planned + err).ravel()
+        idx = np.flatnonzero(lower <= upper.min() + 1e-9)  # 1e-9 m for the rounding of the bounds
+    d = metrics.signed_distance(union, flat[idx])
+    best = int(np.argmin(d))
+    k, i = np.unravel_index(int(idx[best]), P.shape[:2])
+    return float(d[best]), float(t[k]), int(i)

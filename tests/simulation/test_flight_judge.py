@@ -1,9 +1,12 @@
 """judge() on synthetic flights with known answers, and the flight files. No RotorPy needed."""
 
+import functools
 import json
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from conftest import make_scenario
 from swarmpath.geometry.feasibility import FeasibilityChecker
@@ -74,3 +77,44 @@ def test_a_lost_mav_is_a_violation_and_the_dict_is_json(open_field, tmp_path):
     doc = json.loads((tmp_path / "flight.json").read_text())
     assert doc["format"] == "swarmpath.flight/1" and doc["summary"]["lost"] == [1]
     assert not list(tmp_path.glob(".*"))  # no temporary files left behind
+
+
+@functools.cache
+def _forest():
+    from conftest import ROOT
+    from swarmpath.scenario.io import load_scenario
+
+    return load_scenario(ROOT / "swarmpath" / "scenarios" / "forest.yaml")
+
+
+@settings(max_examples=15, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.floats(0.001, 0.5))
+def test_judged_against_a_reference_equals_judged_alone(seed, spread):
+    """A Reference measured once gives every flight of the plan the same report, and the
+    least clearance measured where it may be least is the least over every centre."""
+    from swarmpath import metrics
+    from swarmpath.simulation import reference
+
+    scenario = _forest()
+    checker = FeasibilityChecker(scenario)
+    rng = np.random.default_rng(seed)
+    t = np.arange(600) * DT
+    xmin, ymin, xmax, ymax = scenario.world.bounds
+    a, b = rng.uniform([xmin, ymin], [xmax, ymax], (2, scenario.n, 2))
+    planned = np.zeros((t.size, scenario.n, 3))
+    planned[..., :2] = a + (b - a) * (t / t[-1])[:, None, None]
+    planned[..., 2] = 2.0
+    wobble = spread * np.sin(rng.uniform(0.5, 3.0, (1, scenario.n, 2)) * t[:, None, None] + rng.uniform(0, 6, (scenario.n, 2)))
+    flight = Flight(t=t, positions=planned + np.concatenate([wobble, np.zeros((t.size, scenario.n, 1))], axis=2),
+                    planned=planned, velocities=np.zeros_like(planned), lost_at=np.full(scenario.n, np.inf))
+    alone = judge(flight, checker)
+    assert judge(flight, checker, against=reference(planned, checker, scenario)) == alone
+    P = flight.positions[..., :2]
+    every = metrics.signed_distance(checker.union, P.reshape(-1, 2))
+    assert alone.min_clearance == every.min()
+    k, i = np.unravel_index(int(np.argmin(every)), P.shape[:2])
+    assert (alone.min_clearance_time, alone.min_clearance_mav) == (t[k], i)
+    want = metrics.slacks_at(scenario, P).min(axis=0)
+    assert [alone.slacks[name] for name in metrics.SLACK_NAMES] == pytest.approx(want, abs=1e-12)
+    assert [alone.planned_slacks[name] for name in metrics.SLACK_NAMES] == pytest.approx(
+        metrics.slacks_at(scenario, planned[..., :2]).min(axis=0), abs=1e-12)

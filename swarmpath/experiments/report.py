@@ -104,7 +104,7 @@ def _first_rules(flights) -> str:
 def reliability_summary(store: Store) -> tuple[list[str], list[list]]:
     """Per scenario and timing profile: success rate (95 % Wilson interval), flown
     minimum separation, tracking error, and the margin the planner would need."""
-    from swarmpath.experiments.reliability import wilson
+    from swarmpath.stats import wilson
 
     header = ["scenario", "profile", "runs", "success", "95 % interval", "min separation flown m: median [IQR]",
               "5th pct", "tracking error m: median [IQR]", "95th pct", "margin needed m: median", "95th pct", "max",

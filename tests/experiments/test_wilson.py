@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from hypothesis import given, strategies as st
 
-from swarmpath.experiments.reliability import wilson
+from swarmpath.stats import wilson
 
 
 def closed_form(k, n, z=1.959963984540054):

@@ -16,6 +16,9 @@ from swarmpath.errors import SwarmpathError
 
 
 class Executor(Protocol):
+    #: how many tasks run at once (a batch keeps that many busy, and one waiting)
+    slots: int
+
     def submit(self, fn: Callable, *args: Any) -> Any: ...
 
     def wait_any(self, futures: list) -> list:
@@ -32,6 +35,7 @@ class LocalExecutor:
         if workers < 1:
             raise SwarmpathError(f"workers must be >= 1 (got {workers})", key="workers")
         self.pool = cf.ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"))
+        self.slots = workers
 
     def submit(self, fn, *args):
         return self.pool.submit(fn, *args)
@@ -46,6 +50,8 @@ class LocalExecutor:
 
 class InlineExecutor:
     """Runs each task at once in this process (tests, debugging, ``--workers 0``)."""
+
+    slots = 1
 
     def submit(self, fn, *args):
         f = cf.Future()
@@ -75,6 +81,7 @@ class DaskExecutor:
             self.client = distributed.Client(address, timeout=timeout_s, set_as_default=False)
         except (OSError, TimeoutError) as exc:
             raise SwarmpathError(f"scheduler {address}: cannot reach the Dask scheduler ({exc})", key="scheduler") from None
+        self.slots = max(1, sum(self.client.nthreads().values()))
 
     def submit(self, fn, *args):
         return self.client.submit(fn, *args, pure=False)

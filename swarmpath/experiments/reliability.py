@@ -2,13 +2,16 @@
 
 For each map, ``plans`` planner seeds each give a final (shortcut and minimised) path;
 each path is timed with every profile and flown ``runs`` times, draw j of the
-disturbances being the same for every profile (paired comparison). Draws are simulated
-in chunks (RotorPy's batched engine steps a chunk together); each finished chunk is
-committed at once, and a batch started again skips the runs already stored.
+disturbances being the same for every profile (paired comparison). Draws are flown in
+tasks of ``chunk`` (the compiled engine flies a MAV-flight in about a millisecond, so a
+task of one flight costs little more than one of many; a worker keeps the timed plan it
+last flew); each finished task is committed at once, and a batch started again skips the
+runs already stored.
 """
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 from dataclasses import dataclass, field
@@ -19,6 +22,7 @@ import numpy as np
 from swarmpath.errors import SwarmpathError
 from swarmpath.experiments.executors import Executor
 from swarmpath.experiments.store import Store
+from swarmpath.stats import wilson  # noqa: F401  (its home was here; callers import it from both)
 
 
 @dataclass(frozen=True)
@@ -37,7 +41,7 @@ class Reliability:
     #: the flight controller (swarmpath.simulation.control): plain, feedforward, integral
     controller: str = "integral"
     seed: int = 0
-    chunk: int = 25
+    chunk: int = 1
     planner_options: dict = field(default_factory=dict)
 
     @property
@@ -80,17 +84,18 @@ def flight_task(scenario_text: str, label: str, final_path: str, profile: str, v
     """Worker: fly one timed plan under the disturbances drawn from ``seeds`` at ``severity``
     (a number in [0, 1], or a level's name); ``flights`` rows. The plan is timed keeping the
     safety margins ``timing_margins`` (default none: the rules as written, which judge the flights)."""
-    from swarmpath.pipeline import planning_checker
-    from swarmpath.scenario.io import scenario_from_text, with_safety
-    from swarmpath.simulation import Disturbance, fly_batch
+    import time
 
-    scenario = scenario_from_text(scenario_text, label)
-    timing_checker = planning_checker(with_safety(scenario, timing_margins)) if timing_margins else None
-    W = np.array(json.loads(final_path), dtype=float)
+    from swarmpath.simulation import Disturbance, fly_timed
+
+    started = time.perf_counter()
+    scenario, checker, path, against = _timed_plan(scenario_text, label, final_path, profile,
+                                                   json.dumps(timing_margins or {}, sort_keys=True))
     draws = [Disturbance.draw_level(np.random.default_rng(s), severity) if isinstance(severity, str)
              else Disturbance.draw(np.random.default_rng(s), severity) for s in seeds]
-    results = fly_batch(scenario, W, profile=profile, vehicle=vehicle, disturbances=draws, seeds=seeds,
-                        controller=controller, timing_checker=timing_checker)
+    results, _ = fly_timed(scenario, path, draws, seeds, profile=profile, vehicle=vehicle, controller=controller,
+                           checker=checker, against=against)
+    wall = (time.perf_counter() - started) / len(seeds)
     rows = []
     for result in results:
         first = result["violations"][0]["text"] if result["violations"] else None
@@ -99,10 +104,28 @@ def flight_task(scenario_text: str, label: str, final_path: str, profile: str, v
             "success": int(result["feasible"]), "violations": result["n_violations"], "first_violation": first,
             "planned_min_separation": result["planned_min_separation"], "flown_min_separation": result["min_separation"],
             "localized_share": result["localized_share"], "min_clearance": result["min_clearance"],
-            "max_tracking_error": result["worst_tracking_error"], "wall_time": result["wall_time_s"],
+            "max_tracking_error": result["worst_tracking_error"], "wall_time": wall,
             **result["slacks"], **{f"planned_{k}": v for k, v in result["planned_slacks"].items()},
         })
     return rows
+
+
+@functools.lru_cache(maxsize=4)
+def _timed_plan(scenario_text: str, label: str, final_path: str, profile: str, timing_margins: str):
+    """A worker's timed plan, kept for its next tasks (a round's flights all fly one plan):
+    (scenario, the checker of the rules as written, the TimedPath, its flights' Reference)."""
+    from swarmpath.geometry.feasibility import FeasibilityChecker
+    from swarmpath.pipeline import planning_checker
+    from swarmpath.scenario.io import scenario_from_text, with_safety
+    from swarmpath.simulation import reference_of
+    from swarmpath.timing.parametrise import parametrise
+
+    scenario = scenario_from_text(scenario_text, label)
+    checker = FeasibilityChecker(scenario)
+    margins = json.loads(timing_margins)
+    timing_checker = planning_checker(with_safety(scenario, margins)) if margins else checker
+    path = parametrise(np.array(json.loads(final_path), dtype=float), timing_checker, profile=profile).path
+    return scenario, checker, path, reference_of(scenario, path, checker)
 
 
 def flight_rows(eid: int, trajectory: int, profile: str, plan_seed: int, repeats: list[int], seeds: list[int],
@@ -113,11 +136,12 @@ def flight_rows(eid: int, trajectory: int, profile: str, plan_seed: int, repeats
 
 
 def run_reliability(batches: list[Reliability], store: Store, executor: Executor, *, progress: bool = True) -> dict:
-    """Run every missing flight of ``batches``; returns counts."""
+    """Run every missing flight of ``batches``; returns counts (``runs``, ``skipped``,
+    ``failed``) and the batches' ``experiments`` (their ids in the store)."""
     from tqdm import tqdm
 
     pending: dict = {}
-    counts = {"runs": 0, "skipped": 0, "failed": 0}
+    counts = {"runs": 0, "skipped": 0, "failed": 0, "experiments": []}
     total = sum(b.plans * b.runs * len(b.profiles) for b in batches)
     bar = tqdm(total=total, unit="flight", disable=not progress, dynamic_ncols=True)
 
@@ -133,6 +157,7 @@ def run_reliability(batches: list[Reliability], store: Store, executor: Executor
     for b in batches:
         eid = store.experiment(key=b.key, kind="reliability", scenario=Path(b.label).stem, scenario_text=b.scenario_text,
                                config=b.config)
+        counts["experiments"].append(eid)
         done = store.done("flights", eid, ("trajectory", "profile", "repeat"))
         planned = {r["trajectory"]: r for r in store.rows(
             "SELECT trajectory, status, final_path FROM trajectories WHERE experiment_id = ?", (eid,))}
@@ -171,17 +196,3 @@ def run_reliability(batches: list[Reliability], store: Store, executor: Executor
     finally:
         bar.close()
     return counts
-
-
-def wilson(successes: int, n: int, confidence: float = 0.95) -> tuple[float, float]:
-    """Wilson score interval of a success rate (scipy's ``binomtest``); (0, 1) when n = 0.
-
-    >>> [round(x, 4) for x in wilson(190, 200)]
-    [0.9104, 0.9726]
-    """
-    if n == 0:
-        return (0.0, 1.0)
-    from scipy.stats import binomtest
-
-    ci = binomtest(int(successes), int(n)).proportion_ci(confidence_level=confidence, method="wilson")
-    return (float(ci.low), float(ci.high))

@@ -9,27 +9,34 @@ rule, its deviation: the least slack of the timed reference minus the least slac
 A flight keeps a rule exactly when that deviation is at most the reference's least slack,
 so margins of a high quantile of the deviations keep the rules in that share of flights.
 
-Stopping rule, per round, on its flights in order (waves, each a prefix of the round's
-draws, so a resumed run replays the same decisions from the stored flights):
+Stopping rule, per round, on its flights in draw order (each judged as it lands; a
+resumed run replays the same decisions from the stored flights, a prefix of the draws):
 
-- fly ``calibration`` flights first, then as many more as would bring the Wilson lower
-  bound (95 %) to the target if all of them succeeded (with no failure 381 flights in all
-  for 0.99, 125 for 0.97; with one, 563 for 0.99), at most ``max_flights``;
-- **confirmed** when the Wilson lower bound reaches the target: the round's flights are
-  the confirmation, all drawn afresh after its margins were fixed (the margins come from
+- **confirmed** as soon as the successes put the Wilson lower bound at the target
+  (:class:`swarmpath.stats.Confirmation`: the bound's level is raised from 95 % until the
+  rule, looking after every flight, confirms a plan whose success rate is only the target
+  with probability at most ``alpha``, exactly; at 0.99 within 600 flights 417 successes
+  in a row, and one failure puts the target out of reach); the round's flights are the
+  confirmation, all drawn afresh after its margins were fixed (the margins come from
   earlier rounds' flights only);
-- otherwise (the failures so far put the target out of reach within ``max_flights``:
-  for 0.99 and 600, a second failure) the margins grow to ``factor`` times the deviations' quantile
-  ``1 - (1 - target) / 3`` (a third of the allowed failures per rule) over this round's
-  flights plus the allowance, never shrinking, and by at least the allowance for a rule
-  that broke; the next round re-plans with them.
+- **out of reach** as soon as the failures leave no number of flights up to
+  ``max_flights`` at which the bound could reach the target, once ``calibration``
+  flights have measured the deviations: the margins grow to ``factor`` times the
+  deviations' quantile ``1 - (1 - target) / 3`` (a third of the allowed failures per rule)
+  over this round's flights plus the allowance, never shrinking, and by at least the
+  allowance for a rule that broke; the next round re-plans with them.
 - It stops without confirmation, saying why, when the margins no longer fit the map
   (the start or the limits refuse them, or the planner finds no path), the length cost
   exceeds ``max_length_cost``, or ``rounds`` rounds have flown.
+
+Flights fly in tasks of ``chunk`` draws, as many at once as the executor runs and one
+more waiting, never beyond the flights at which the rule could next decide; flights that
+land after the decision are dropped, unstored.
 """
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import math
@@ -41,10 +48,11 @@ import numpy as np
 
 from swarmpath.errors import SwarmpathError
 from swarmpath.experiments.executors import Executor
-from swarmpath.experiments.reliability import final_path_task, flight_rows, flight_task, wilson
+from swarmpath.experiments.reliability import final_path_task, flight_rows, flight_task
 from swarmpath.experiments.store import Store
 from swarmpath.metrics import SLACK_NAMES
 from swarmpath.scenario.model import SAFETY_KEYS
+from swarmpath.stats import Confirmation, wilson
 
 #: The margin that keeps each slack (metrics.SLACK_NAMES -> scenario safety key).
 MARGIN_OF = dict(zip(SLACK_NAMES, SAFETY_KEYS))
@@ -67,16 +75,19 @@ class Robust:
     seed: int = 0
     calibration: int = 60
     max_flights: int = 600
+    #: the largest probability of confirming a plan whose success rate is only the target
+    alpha: float = 0.025
     rounds: int = 5
     factor: float = 1.25
     allowance: float = 0.02
     max_length_cost: float = 0.25
-    chunk: int = 100
+    chunk: int = 1
     planner_options: dict = field(default_factory=dict)
 
     def __post_init__(self):
         checks = (("target", 0 < self.target < 1, "in (0, 1)"), ("calibration", self.calibration >= 1, ">= 1"),
                   ("max_flights", self.max_flights >= self.calibration, ">= calibration"),
+                  ("alpha", 0 < self.alpha < 0.5, "in (0, 0.5)"),
                   ("rounds", self.rounds >= 1, ">= 1"), ("factor", self.factor >= 1, ">= 1"),
                   ("allowance", 0 <= self.allowance <= 0.5, "in [0, 0.5] m"),
                   ("max_length_cost", self.max_length_cost > 0, "> 0"), ("chunk", self.chunk >= 1, ">= 1"))
@@ -106,30 +117,10 @@ class Robust:
     def timing_margins(self, margins: dict) -> dict:
         return {k: round(max(0.0, v - self.allowance), 9) for k, v in margins.items()}
 
-
-def needed_flights(successes: int, n: int, target: float, cap: int = 10**7) -> int:
-    """The least N >= n at which the Wilson lower bound reaches ``target`` if the N - n flights
-    still to fly all succeed (doubling, then bisection: the bound grows with N); ``cap + 1``
-    when that is beyond ``cap``.
-
-    >>> needed_flights(0, 0, 0.99), needed_flights(0, 0, 0.97), needed_flights(0, 2, 0.99, 600)
-    (381, 125, 601)
-    """
-    def reached(N: int) -> bool:
-        return N > 0 and wilson(successes + N - n, N)[0] >= target
-
-    if reached(n):
-        return n
-    hi = max(n, 1)
-    while not reached(hi):
-        if hi > cap:
-            return cap + 1
-        hi *= 2
-    lo = max(hi // 2, n)
-    while lo + 1 < hi:  # reached(hi) holds, reached(lo) does not (or lo == n)
-        mid = (lo + hi) // 2
-        lo, hi = (lo, mid) if reached(mid) else (mid, hi)
-    return hi if hi <= cap else cap + 1
+    @functools.cached_property
+    def rule(self) -> Confirmation:
+        """The sequential rule a round flies by (:class:`swarmpath.stats.Confirmation`)."""
+        return Confirmation.design(self.target, self.max_flights, self.alpha)
 
 
 def deviations(rows: list[dict]) -> dict[str, np.ndarray]:
@@ -154,15 +145,9 @@ def next_margins(b: Robust, margins: dict, rows: list[dict]) -> dict:
 
 
 def decide(b: Robust, rows: list[dict]) -> tuple[str, int]:
-    """('confirmed' | 'fly' | 'grow', flights the round should have): the stopping rule."""
-    n = len(rows)
-    s = sum(int(r["success"]) for r in rows)
-    if n < b.calibration:
-        return "fly", b.calibration
-    if wilson(s, n)[0] >= b.target:
-        return "confirmed", n
-    want = needed_flights(s, n, b.target, b.max_flights)
-    return ("fly", want) if want <= b.max_flights else ("grow", n)
+    """('confirmed' | 'grow', n) where the stopping rule decides on the round's flights
+    ``rows`` in draw order, or ('fly', N): fly on, N the least flights at which it may."""
+    return b.rule.decide([bool(r["success"]) for r in rows], b.calibration)
 
 
 def _duration(scenario, W: np.ndarray, margins: dict, profile: str) -> dict:
@@ -190,7 +175,7 @@ def run_robust(b: Robust, store: Store, executor: Executor, *, progress: bool = 
         "SELECT trajectory, status, message, final_path, margins FROM trajectories WHERE experiment_id = ?", (eid,))}
     flown: dict[tuple[int, int], dict] = {(r["trajectory"], r["repeat"]): dict(r) for r in store.rows(
         "SELECT * FROM flights WHERE experiment_id = ?", (eid,))}
-    bar = tqdm(total=0, unit="flight", disable=not progress, dynamic_ncols=True)
+    bar = tqdm(total=0, unit="flight", disable=not progress, dynamic_ncols=True, smoothing=0.1)
     margins = {k: 0.0 for k in SAFETY_KEYS}
     rounds, reason, baseline, confirmed = [], None, None, False
     try:
@@ -220,6 +205,7 @@ def run_robust(b: Robust, store: Store, executor: Executor, *, progress: bool = 
                 reason = (f"length cost {100 * summary['length_cost']:.1f} % exceeds max_length_cost "
                           f"{100 * b.max_length_cost:g} % at margins {_margins_text(margins)}")
                 break
+            bar.set_description(f"round {r}")
             rows, verdict = _fly_round(b, store, executor, eid, r, plan["final_path"], margins, flown, bar)
             s = sum(int(x["success"]) for x in rows)
             low, high = wilson(s, len(rows))
@@ -251,6 +237,8 @@ def run_robust(b: Robust, store: Store, executor: Executor, *, progress: bool = 
     result = {
         "scenario": scenario.name, "level": b.level, "vehicle": b.vehicle, "controller": b.controller,
         "profile": b.profile, "target": b.target, "confidence": 0.95, "reached": confirmed,
+        "rule": {"alpha": b.alpha, "error": b.rule.error, "z": b.rule.z, "confidence": b.rule.confidence,
+                 "boundary": list(b.rule.boundary), "calibration": b.calibration, "max_flights": b.max_flights},
         "reason": None if confirmed else reason,
         "success": final.get("success"), "flights": final.get("flights"), "successes": final.get("successes"),
         "wilson_low": final.get("wilson_low"), "wilson_high": final.get("wilson_high"),
@@ -271,32 +259,56 @@ def run_robust(b: Robust, store: Store, executor: Executor, *, progress: bool = 
 
 def _fly_round(b: Robust, store: Store, executor: Executor, eid: int, r: int, final_path: str, margins: dict,
                flown: dict, bar) -> tuple[list[dict], str]:
-    """Fly round r's waves until :func:`decide` says confirmed or grow; (its rows in order, verdict)."""
+    """Fly round r's draws in order until the rule decides; (the round's rows in draw order, verdict).
+
+    Tasks of ``b.chunk`` draws run ``slots + 1`` at a time (the executor's parallel slots,
+    and one waiting), never beyond the flights at which the rule may next decide. Results
+    land in any order; each extends the prefix the rule judges, and only that prefix is
+    stored (a killed run resumes from it), so the round's rows are exactly draws 0 to n - 1.
+    The bar counts the prefix against the flights the rule may still ask for.
+    """
     timing = b.timing_margins(margins)
-    have = sorted(j for (t, j) in flown if t == r)
-    bar.total += len(have)
-    bar.update(len(have))
-    want = 0
-    while True:
-        verdict, want = decide(b, [flown[(r, j)] for j in range(want)] if want else [])
-        if verdict != "fly":
-            return [flown[(r, j)] for j in range(want)], verdict
-        missing = [j for j in range(want) if (r, j) not in flown]
-        if missing:
-            bar.total += len(missing)
-            bar.refresh()
-        parts = np.array_split(np.array(missing, dtype=int), max(1, math.ceil(len(missing) / b.chunk)))
-        futures = {executor.submit(flight_task, b.scenario_text, b.label, final_path, b.profile, b.vehicle, b.level,
-                                   [b.sim_seed(r, int(j)) for j in part], b.controller, timing): [int(j) for j in part]
-                   for part in parts if part.size}
-        while futures:
+    base = bar.n
+    rows = []
+    while (r, len(rows)) in flown:
+        rows.append(flown[(r, len(rows))])
+    verdict, n = decide(b, rows)
+    landed: dict[int, dict] = {}  # draws beyond the prefix, waiting for the ones before them
+    futures: dict = {}
+    nxt = len(rows)
+    room = getattr(executor, "slots", 1) + 1
+    try:
+        while True:
+            if verdict != "fly":
+                del rows[n:]
+            ok = sum(int(x["success"]) for x in rows)
+            bar.total = base + (n if verdict == "fly" else len(rows))
+            bar.set_postfix_str(f"{ok}/{len(rows)} succeeded", refresh=False)
+            bar.update(base + len(rows) - bar.n)
+            if verdict != "fly":
+                break
+            while len(futures) < room and nxt < n:
+                part = list(range(nxt, min(nxt + b.chunk, n)))
+                futures[executor.submit(flight_task, b.scenario_text, b.label, final_path, b.profile, b.vehicle,
+                                        b.level, [b.sim_seed(r, j) for j in part], b.controller, timing)] = part
+                nxt = part[-1] + 1
+            if not futures:
+                raise RuntimeError(f"round {r}: the rule waits for flights {len(rows)}..{n} that were never asked for")
             for f in executor.wait_any(list(futures)):
                 part = futures.pop(f)
-                rows = flight_rows(eid, r, b.profile, b.seed, part, [b.sim_seed(r, j) for j in part], f.result())
-                store.insert_many("flights", rows)
-                for j, row in zip(part, rows):
-                    flown[(r, j)] = row
-                bar.update(len(rows))
+                for row in flight_rows(eid, r, b.profile, b.seed, part, [b.sim_seed(r, j) for j in part], f.result()):
+                    landed[row["repeat"]] = row
+            start = len(rows)
+            while len(rows) in landed:
+                rows.append(landed.pop(len(rows)))
+            verdict, n = decide(b, rows)
+            new = rows[start:n]
+            store.insert_many("flights", new)
+            flown.update({(r, row["repeat"]): row for row in new})
+    finally:
+        for f in futures:  # after the decision, or on an error: what has not started never will
+            f.cancel()
+    return rows, verdict
 
 
 def _rule_counts(rows: list[dict]) -> dict[str, int]:

@@ -5,17 +5,23 @@ from __future__ import annotations
 
 import json
 import math
+import os
+import signal
+import sqlite3
+import subprocess
+import sys
+import time
 
 import numpy as np
 import pytest
 
 from swarmpath.experiments.executors import InlineExecutor
-from swarmpath.experiments.reliability import wilson
-from swarmpath.experiments.robust import Robust, decide, needed_flights, run_robust, write_outputs
+from swarmpath.experiments.robust import Robust, decide, run_robust, write_outputs
 from swarmpath.experiments.store import open_store
 from swarmpath.geometry.feasibility import FeasibilityChecker
 from swarmpath.plans import load_plan
 from swarmpath.scenario.io import scenario_from_text
+from swarmpath.stats import wilson
 
 pytest.importorskip("rotorpy")
 pytest.importorskip("torch")
@@ -116,6 +122,45 @@ def test_a_resumed_run_flies_nothing_new(tiny_run):
         assert again[key] == result[key]
 
 
+def _flights(db) -> list[tuple]:
+    try:
+        with sqlite3.connect(db, timeout=5) as con:
+            return con.execute("SELECT trajectory, repeat, sim_seed, success, clearance, separation_slack, range_slack"
+                               " FROM flights ORDER BY trajectory, repeat").fetchall()
+    except sqlite3.OperationalError:  # not made yet
+        return []
+
+
+def test_a_killed_run_resumes_to_the_same_result(tiny_run, tmp_path):
+    b, result, flights, _, out = tiny_run
+    (tmp_path / "tiny.yaml").write_text(TINY)
+    command = [sys.executable, "-m", "swarmpath", "robust", str(tmp_path / "tiny.yaml"), "--out", str(tmp_path / "r"),
+               "--level", b.level, "--target", str(b.target), "--profile", b.profile, "--seed", str(b.seed),
+               "--calibration", str(b.calibration), "--max-flights", str(b.max_flights), "--rounds", str(b.rounds),
+               "--workers", "2", "--quiet", "--no-figure"]
+    db = tmp_path / "r" / "robust.sqlite"
+    proc = subprocess.Popen(command, start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 300
+    while len(_flights(db)) < b.calibration + 2 and time.time() < deadline and proc.poll() is None:
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    before = _flights(db)
+    assert b.calibration < len(before) < len(flights), "the kill should land in round 1"
+    for t in {f[0] for f in before}:  # what is stored is a prefix of each round's draws
+        assert [f[1] for f in before if f[0] == t] == list(range(sum(f[0] == t for f in before)))
+    done = subprocess.run(command, capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    after = _flights(db)
+    assert after[:len(before)] == before
+    want = [(f["trajectory"], f["repeat"], f["sim_seed"], f["success"], f["clearance"], f["separation_slack"],
+             f["range_slack"]) for f in flights]
+    assert after == want  # the same flights as the run never killed, each once
+    again = json.loads((tmp_path / "r" / "robust.json").read_text())
+    for key in ("margins", "flights", "successes", "wilson_low", "round", "total_flights"):
+        assert again[key] == result[key]
+
+
 def test_written_plan_keeps_the_rules(tiny_run):
     _, result, _, _, out = tiny_run
     scenario = scenario_from_text(TINY, "tiny.yaml")
@@ -127,14 +172,20 @@ def test_written_plan_keeps_the_rules(tiny_run):
 
 def test_stopping_rule():
     b = Robust(label="x", scenario_text=TINY, target=0.99, calibration=60, max_flights=600)
-    assert needed_flights(0, 0, 0.99) == 381 and needed_flights(0, 0, 0.97) == 125
-    ok = {"success": 1}
-    assert decide(b, [ok] * 10) == ("fly", 60)
-    assert decide(b, [ok] * 60) == ("fly", 381)
-    assert decide(b, [ok] * 381) == ("confirmed", 381)
-    assert decide(b, [ok] * 59 + [{"success": 0}]) == ("fly", needed_flights(59, 60, 0.99))
-    assert decide(b, [ok] * 50 + [{"success": 0}] * 10) == ("grow", 60)  # out of reach
-    assert decide(b, [ok] * 395 + [{"success": 0}] * 4)[0] == "grow"  # 0.99 out of reach within 600
+    assert b.rule.boundary == (417,) and b.rule.error <= b.alpha  # one failure puts 0.99 out of reach
+    ok, bad = {"success": 1}, {"success": 0}
+    assert decide(b, [ok] * 10) == ("fly", 417)
+    assert decide(b, [ok] * 416) == ("fly", 417)
+    assert decide(b, [ok] * 417) == ("confirmed", 417)
+    assert decide(b, [ok] * 420) == ("confirmed", 417)  # decided on the prefix
+    assert decide(b, [bad] + [ok] * 10) == ("fly", 60)  # out of reach: the deviations' sample first
+    assert decide(b, [bad] + [ok] * 59) == ("grow", 60)
+    assert decide(b, [ok] * 100 + [bad]) == ("grow", 101)  # past the sample: at once
+    loose = Robust(label="x", scenario_text=TINY, target=0.97, calibration=60, max_flights=600)
+    first, second = loose.rule.boundary[:2]
+    assert decide(loose, [ok] * first) == ("confirmed", first)
+    assert decide(loose, [bad] + [ok] * (first - 1)) == ("fly", second)
+    assert decide(loose, [bad] + [ok] * (second - 1)) == ("confirmed", second)
 
 
 def test_bad_options_are_one_line_errors(tmp_path, capsys):

@@ -31,13 +31,17 @@ def _fixed(value: float | None) -> str:
     return "-" if value is None else f"{value:.4f}"
 
 
+def markdown(header: list[str], rows: list[list]) -> str:
+    """A Markdown table."""
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    return "\n".join(lines + ["| " + " | ".join(str(c) for c in row) + " |" for row in rows])
+
+
 def _write_table(out: Path, stem: str, header: list[str], rows: list[list], title: str) -> list[Path]:
     buf = io.StringIO()
     csv.writer(buf).writerows([header, *rows])
     write_atomic(out / f"{stem}.csv", buf.getvalue())
-    md = [f"# {title}", "", "| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    md += ["| " + " | ".join(str(c) for c in row) + " |" for row in rows]
-    write_atomic(out / f"{stem}.md", "\n".join(md) + "\n")
+    write_atomic(out / f"{stem}.md", f"# {title}\n\n{markdown(header, rows)}\n")
     return [out / f"{stem}.csv", out / f"{stem}.md"]
 
 
@@ -101,25 +105,57 @@ def _first_rules(flights) -> str:
     return ", ".join(f"{rule} {k}" for rule, k in counts.most_common()) or "-"
 
 
+#: timing profiles in the tables' order
+PROFILE_ORDER = {"constant": 0, "stop": 1, "smooth": 2, "blend": 3, "snap": 4}
+
+
+def _rate(successes: int, n: int) -> list[str]:
+    """The success rate and its 95 % Wilson interval, as the tables print them."""
+    from swarmpath.stats import wilson
+
+    lo, hi = wilson(successes, n)
+    return [f"{successes / n:.1%}" if n else "-", f"[{lo:.1%}, {hi:.1%}]"]
+
+
+def success_table(store: Store, experiment_ids: list[int], *, by_round: bool = False) -> tuple[list[str], list[list]]:
+    """Per experiment and timing profile (``by_round``: and round, robust's trajectories, with
+    its margins): flights, successes, success rate and its 95 % Wilson interval."""
+    header = ["scenario", "profile"] + (["round", "margins obstacle / separation / range m"] if by_round else [])
+    header += ["flights", "successes", "success", "95 % Wilson interval"]
+    rows = []
+    for eid in experiment_ids:
+        scenario = store.rows("SELECT scenario FROM experiments WHERE id = ?", (eid,))[0][0]
+        margins = {t: json.loads(m) for t, m in store.rows(
+            "SELECT trajectory, margins FROM trajectories WHERE experiment_id = ? AND margins IS NOT NULL", (eid,))}
+        keys = "profile, trajectory" if by_round else "profile"
+        groups = store.rows(f"SELECT {keys}, COUNT(*), SUM(success) FROM flights WHERE experiment_id = ? AND status = 'ok'"
+                            f" GROUP BY {keys}", (eid,))
+        for g in sorted(groups, key=lambda g: (g[1] if by_round else 0, PROFILE_ORDER.get(g[0], 9), g[0])):
+            n, ok = g[-2], int(g[-1] or 0)
+            where = []
+            if by_round:
+                m = margins.get(g[1], {})
+                where = [g[1], " / ".join(f"{m[k]:.3f}" for k in ("obstacle_margin", "separation_margin", "range_margin"))
+                         if m else "-"]
+            rows.append([scenario, g[0], *where, n, ok, *_rate(ok, n)])
+    return header, rows
+
+
 def reliability_summary(store: Store) -> tuple[list[str], list[list]]:
     """Per scenario and timing profile: success rate (95 % Wilson interval), flown
     minimum separation, tracking error, and the margin the planner would need."""
-    from swarmpath.stats import wilson
-
     header = ["scenario", "profile", "runs", "success", "95 % interval", "min separation flown m: median [IQR]",
               "5th pct", "tracking error m: median [IQR]", "95th pct", "margin needed m: median", "95th pct", "max",
               "obstacle clearance m: 5th pct", "first broken rule", "mission s"]
     rows = []
     for e in store.rows("SELECT * FROM experiments WHERE kind = 'reliability' ORDER BY id"):
         profiles = [r[0] for r in store.rows("SELECT DISTINCT profile FROM flights WHERE experiment_id = ? ORDER BY profile", (e["id"],))]
-        order = {"constant": 0, "stop": 1, "smooth": 2, "blend": 3}
-        for profile in sorted(profiles, key=lambda p: order.get(p, 9)):
+        for profile in sorted(profiles, key=lambda p: PROFILE_ORDER.get(p, 9)):
             f = store.rows("SELECT * FROM flights WHERE experiment_id = ? AND profile = ? AND status = 'ok'", (e["id"], profile))
             n, ok = len(f), sum(r["success"] for r in f)
-            lo, hi = wilson(ok, n)
             margin = [r["planned_min_separation"] - r["flown_min_separation"] for r in f]
             rows.append([
-                e["scenario"], profile, n, f"{ok / n:.1%}" if n else "-", f"[{lo:.1%}, {hi:.1%}]",
+                e["scenario"], profile, n, *_rate(ok, n),
                 _median_iqr(r["flown_min_separation"] for r in f), _quantile([r["flown_min_separation"] for r in f], 5),
                 _median_iqr(r["max_tracking_error"] for r in f), _quantile([r["max_tracking_error"] for r in f], 95),
                 _quantile(margin, 50), _quantile(margin, 95), f"{max(margin):.3f}" if margin else "-",

@@ -214,7 +214,18 @@ def _reliability(args: argparse.Namespace) -> int:
                for label, text in _scenario_texts(args.scenarios)]
     counts = _run_batches(args, run_reliability, batches)
     print(f"{args.db}: {counts['runs']} flights done, {counts['skipped']} already there, {counts['failed']} failed")
+    _print_successes(args.db, counts["experiments"])
     return 0
+
+
+def _print_successes(db, experiment_ids: list[int], *, by_round: bool = False) -> None:
+    """The success table of these experiments (report.success_table), as Markdown."""
+    from swarmpath.experiments.report import markdown, success_table
+    from swarmpath.experiments.store import open_store
+
+    with open_store(db, must_exist=True) as store:
+        header, rows = success_table(store, experiment_ids, by_round=by_round)
+    print(markdown(header, rows))
 
 
 def _robust(args: argparse.Namespace) -> int:
@@ -226,17 +237,21 @@ def _robust(args: argparse.Namespace) -> int:
     planner_options = {k: getattr(args, k) for k in PLANNER_OPTIONS if getattr(args, k) is not None}
     b = Robust(label=label, scenario_text=text, level=args.level, target=args.target, vehicle=args.vehicle,
                controller=args.controller, profile=args.profile, seed=args.seed, calibration=args.calibration,
-               max_flights=args.max_flights, rounds=args.rounds, factor=args.factor, allowance=args.allowance,
+               max_flights=args.max_flights, alpha=args.alpha, rounds=args.rounds, factor=args.factor,
+               allowance=args.allowance,
                max_length_cost=args.max_length_cost, chunk=args.chunk, planner_options=planner_options)
     from swarmpath.files import make_folder
 
     out = make_folder(args.out)
-    with open_store(args.db or out / "robust.sqlite") as store:
+    db = args.db or out / "robust.sqlite"
+    with open_store(db) as store:
         executor = make_executor(workers=args.workers, scheduler=args.scheduler)
         try:
             result = run_robust(b, store, executor, progress=not args.quiet)
         finally:
             executor.close()
+        eid = store.experiment(key=b.key, kind="robust", scenario=Path(b.label).stem, scenario_text=b.scenario_text,
+                               config=b.config)
     files = write_outputs(b, result, out, figures=not args.no_figure)
     m = result["margins"]
     print(f"{result['scenario']}: {result['level']} level, {result['vehicle']}, round {result['round']} margins "
@@ -247,6 +262,7 @@ def _robust(args: argparse.Namespace) -> int:
           f"({100 * result['duration_cost_blend']:+.1f} % against blend); {result['total_flights']} flights in "
           f"{len(result['rounds'])} rounds, {result['wall_time_s']:.0f} s")
     print(f"  target {args.target}: " + ("reached" if result["reached"] else f"NOT reached: {result['reason']}"))
+    _print_successes(db, [eid], by_round=True)
     for f in files:
         print(f"wrote {f}")
     return 0 if result["reached"] else 1
@@ -613,7 +629,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--severity", type=float,
                    help="expert: disturbance severity in [0, 1] instead of a level: at 1 wind up to 6 m/s, gusts up to 2 m/s, 0.2 m start "
                         "errors, +-20 %% mass error")
-    p.add_argument("--chunk", type=int, default=25, help="flights simulated together per task (25)")
+    p.add_argument("--chunk", type=int, default=1, help="flights simulated together per task (1)")
     _batch_options(p)
     _planner_options(p)
     p.set_defaults(func=_reliability)
@@ -636,14 +652,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--no-figure", action="store_true", help="do not draw the figures")
     g = p.add_argument_group("stopping rule (README: robust)")
-    g.add_argument("--calibration", type=int, default=60, help="flights per round before any decision (60)")
+    g.add_argument("--calibration", type=int, default=60,
+                   help="flights a round measures the deviations on before its margins may grow (60)")
     g.add_argument("--max-flights", type=int, default=600, help="flights per round at most (600)")
+    g.add_argument("--alpha", type=float, default=0.025,
+                   help="the largest chance of confirming a plan whose success rate is only the target (0.025)")
     g.add_argument("--rounds", type=int, default=5, help="rounds (plans) at most (5)")
     g.add_argument("--factor", type=float, default=1.25, help="margins = factor x the deviations' quantile + allowance (1.25)")
     g.add_argument("--allowance", type=float, default=0.02,
                    help="m the timing may use of each margin, so snap flies corners instead of stopping (0.02)")
     g.add_argument("--max-length-cost", type=float, default=0.25, help="give up beyond this length cost (0.25)")
-    g.add_argument("--chunk", type=int, default=100, help="flights simulated together per task, at most (100)")
+    g.add_argument("--chunk", type=int, default=1, help="flights simulated together per task (1)")
     _planner_options(p)
     p.set_defaults(func=_robust)
 

@@ -80,6 +80,9 @@ def test_reliability_batch_and_report(tmp_path):
         rows = con.execute("SELECT profile, repeat, sim_seed FROM flights ORDER BY profile, repeat").fetchall()
     assert [r[:2] for r in rows] == [("blend", 0), ("blend", 1), ("stop", 0), ("stop", 1)]
     assert rows[0][2] == rows[2][2]  # the same disturbance draw for every profile
+    table = [line for line in out.stdout.splitlines() if line.startswith("| forest |")]  # it ends with the successes
+    assert "| scenario | profile | flights | successes | success | 95 % Wilson interval |" in out.stdout
+    assert [line.split(" | ")[1:3] for line in table] == [["stop", "2"], ["blend", "2"]]
     again = swarmpath("reliability", "forest", "--runs", "2", "--chunk", "2", "--profiles", "stop,blend", "--db", db,
                       "--workers", "0", "--quiet")
     assert "0 flights done, 4 already there" in again.stdout

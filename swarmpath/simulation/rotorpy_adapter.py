@@ -32,8 +32,11 @@ control step to be integrated accurately (6e-5 m from tight RK45 instead of 4e-3
 
 from __future__ import annotations
 
+import contextlib
 import copy
+import importlib
 import importlib.util
+import sys
 from dataclasses import dataclass
 
 import numpy as np
@@ -57,15 +60,43 @@ _INSTALL = "pip install 'swarmpath[simulation]' (rotorpy==3.0.0)"
 _INSTALL_BATCHED = "pip install 'swarmpath[simulation-batched]' (torch==2.13.0, torchdiffeq==0.2.5, roma==1.8.0)"
 
 
-def require_rotorpy():
-    """RotorPy's modules used here, or a SwarmpathError telling how to install it."""
+#: RotorPy's modules used here; each imports torch (in a ``try``) when it is installed
+_ROTORPY = ("rotorpy.controllers.quadrotor_control", "rotorpy.vehicles.multirotor", "rotorpy.wind.default_winds")
+_TORCH = ("torch", "torchdiffeq", "roma")
+
+
+def require_rotorpy(*, batched: bool = False):
+    """RotorPy's modules used here, or a SwarmpathError telling how to install it.
+
+    Importing torch costs a process 2.6 s alone and 17 s under load (measured at load 15,
+    against 2.6 s for RotorPy without it), and only the batched engine uses it: RotorPy's
+    modules are imported with torch hidden unless it is already there, and imported again
+    with it for the batched engine (``batched``), which fills in the names they lacked.
+    """
     try:
-        from rotorpy.controllers.quadrotor_control import SE3Control
-        from rotorpy.vehicles.multirotor import Multirotor
-        from rotorpy.wind.default_winds import ConstantWind, SinusoidWind
+        if batched:
+            for name in _ROTORPY:
+                if name in sys.modules and "torch" not in vars(sys.modules[name]):
+                    importlib.reload(sys.modules[name])
+        with _hidden(_TORCH if "torch" not in sys.modules and not batched else ()):
+            from rotorpy.controllers.quadrotor_control import SE3Control
+            from rotorpy.vehicles.multirotor import Multirotor
+            from rotorpy.wind.default_winds import ConstantWind, SinusoidWind
     except ImportError as exc:
         raise SwarmpathError(f"simulation needs RotorPy ({exc.name or exc} is missing): {_INSTALL}") from None
     return Multirotor, SE3Control, ConstantWind, SinusoidWind
+
+
+@contextlib.contextmanager
+def _hidden(names: tuple[str, ...]):
+    """Within: ``import`` of these modules fails (they are not installed, as far as it knows)."""
+    for name in names:
+        sys.modules[name] = None
+    try:
+        yield
+    finally:
+        for name in names:
+            del sys.modules[name]
 
 
 def has_batched() -> bool:
@@ -297,8 +328,8 @@ def fly_batched(mission: Mission, *, threads: int | None = None) -> Flown:
 
     threads: torch intra-op threads for this call (restored after); default BATCH_THREADS.
     """
-    require_rotorpy()
     choose_engine("batched")  # a clear error when the extras are missing
+    require_rotorpy(batched=True)
     import torch
     from rotorpy.controllers.quadrotor_control import BatchedSE3Control
     from rotorpy.vehicles.multirotor import BatchedMultirotor, BatchedMultirotorParams

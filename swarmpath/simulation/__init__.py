@@ -9,6 +9,7 @@ this package needs neither. Public API:
 - :func:`judge` -> :class:`FlightReport`
 - :func:`fly`, :func:`fly_batch`, :func:`fly_timed` -> plain dicts (time, fly and judge one plan); :func:`summarise`, a flight's dict
 - :func:`save_flight`, :func:`load_flight` (``flight.npz`` + ``flight.json``)
+- :func:`check` -> :class:`CheckResult` (N draws of a level flown and counted)
 
 The names load their module on first use (PEP 562): the command line reads the option
 names (:mod:`.options`) and the disturbance levels at every start without importing
@@ -23,7 +24,7 @@ _HOME = {
     "Disturbance": "disturbance", "Flight": "flight", "load_flight": "flight", "save_flight": "flight",
     "FlightReport": "verdict", "FlightViolation": "verdict", "judge": "verdict", "Reference": "verdict",
     "reference": "verdict", "DEFAULT_DT": "run", "DEFAULT_T_EXTRA": "run", "fly": "run", "fly_batch": "run",
-    "fly_timed": "run", "reference_of": "run",
+    "fly_timed": "run", "reference_of": "run", "check": "montecarlo", "CheckResult": "montecarlo",
     "simulate_team": "run", "simulate_teams": "run", "summarise": "run",
 }
 __all__ = sorted(_HOME)

@@ -10,7 +10,7 @@ logging.getLogger(__name__).addHandler(logging.NullHandler())
 _API = {
     **{name: "swarmpath.api" for name in (
         "load_scenario", "scenario_to_mapping", "load_plan", "save_plan", "run", "flight_margins", "plan", "smooth",
-        "time", "verify", "simulate", "view", "replay_of", "export_plan", "trajectory", "margins_for",
+        "time", "verify", "simulate", "check", "view", "replay_of", "export_plan", "trajectory", "margins_for",
         "predicted_success", "TimedPlan", "SimulationResult")},
     "SmoothingConfig": "swarmpath.pipeline", "RunResult": "swarmpath.pipeline", "Plan": "swarmpath.plans",
     "Scenario": "swarmpath.scenario.model", "SwarmpathError": "swarmpath.errors",

@@ -335,6 +335,38 @@ def predicted_success(scenario: Scenario, plan, margins: Mapping | None = None, 
     return predict(scenario, plan, margins, level=level, vehicle=vehicle, controller=controller, **options)
 
 
+def check(scenario: Scenario, plan: PlanLike, *, level: str = "moderate", flights: int = 100,
+          vehicle: str = "crazyflie", controller: str = "integral", seed: int = 0, profile: str | None = None,
+          progress=False):
+    """Fly ``flights`` random draws of a disturbance ``level`` through a plan and count the
+    flights that broke no rule, as ``swarmpath run --check N``.
+
+    Parameters
+    ----------
+    plan : a timed plan (its own pieces are flown) or anything :func:`time` takes (timed
+        with ``profile``, default smooth)
+    level : 'calm' | 'light' | 'moderate' | 'strong'
+    flights : draws to fly; draw j's seed derives from ``seed`` and j
+    progress : True for a progress bar, or a callable given (flights done, successes) after each flight
+
+    Returns
+    -------
+    :class:`~swarmpath.simulation.CheckResult`: ``successes``, ``flights``, ``wilson_low``,
+    ``wilson_high`` (95 %), ``first_violations`` (rule -> flights), ``least_slacks``
+    (per slack, each flight's least, m), ``seeds``.
+
+    Raises
+    ------
+    SwarmpathError
+        when RotorPy is missing, or for a bad level, vehicle, controller or count.
+    """
+    from swarmpath.simulation import check as fly_and_count
+
+    path, _ = trajectory(scenario, plan, profile=profile)
+    return fly_and_count(scenario, path, level=level, flights=flights, vehicle=vehicle, controller=controller,
+                         seed=seed, progress=progress)
+
+
 def view(scenario: Scenario, plan: PlanLike, out: str | os.PathLike, *, flight=None, dt: float = 0.05,
          profile: str | None = None):
     """Write the replay page of a plan (and a :class:`~swarmpath.simulation.Flight` of it),

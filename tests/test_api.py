@@ -86,3 +86,15 @@ def test_simulate_returns_flight_and_report():
     assert sim.flight.positions.shape[1:] == (3, 3) and sim.report.feasible
     planned = timed.timing.path.evaluate(sim.flight.t)
     assert np.abs(sim.flight.planned[..., :2] - planned).max() < 1e-9  # the plan's own pieces were flown
+
+
+@pytest.mark.slow
+def test_check_counts_the_flights_of_a_level():
+    pytest.importorskip("rotorpy")
+    scenario = swarmpath.load_scenario(CORRIDOR)
+    timed = swarmpath.time(scenario, load_plan(EXAMPLE, scenario), profile="blend")
+    seen = []
+    result = swarmpath.check(scenario, timed, level="calm", flights=2, progress=lambda done, ok: seen.append(done))
+    assert (result.successes, result.flights, seen) == (2, 2, [1, 2])
+    assert result.wilson_low < 1.0 == result.wilson_high and result.first_violations == {}
+    assert swarmpath.check(scenario, timed, level="light", flights=2, seed=1).seeds != result.seeds

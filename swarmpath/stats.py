@@ -10,15 +10,17 @@ a round by, judging each flight as it lands (in draw order), and its error rates
   could reach the target (f >= ``len(boundary)``).
 
 Looking after every flight is a sequential test, and a bound checked at every n confirms
-more often than its level says: at z = 1.96 (the 95 % interval, 2.5 % beyond each end)
-and a target of 0.99 within 600 flights, a plan whose success rate is exactly 0.99 is
-confirmed with probability 3.5 %, at 0.97 with 8.3 %. So z is raised to the least value
-(never below 1.96) at which the probability of confirming a plan of success rate
-``target`` is at most ``alpha``, computed exactly (:func:`operating`: the rule's boundary
-on the lattice of flights and failures, a dynamic programme over every path); a lower
-success rate is confirmed less often still (the rule confirms on successes). Whatever
-the round's flights, the chance that it confirms a plan no better than the target is at
-most alpha, while the descriptive 95 % Wilson interval of those flights is reported beside.
+more often than a fixed batch would: at z = 1.96 (the 95 % interval, 2.5 % beyond each
+end) a plan whose success rate is exactly the target is confirmed with probability 3.5 %
+for 0.99 within 600 flights (2.2 % for 381 flights at once), 8.3 % for 0.97, 9.4 % for 0.9
+within 200. So z is raised to the least value (never below 1.96) at which the probability
+of confirming a plan of success rate ``target`` is at most ``alpha`` (default 5 %: 95 %
+confidence that the rate is at least the target), computed exactly (:func:`operating`: the
+rule's boundary on the lattice of flights and failures, a dynamic programme over every
+path); a lower success rate is confirmed less often still (the rule confirms on
+successes). At 0.99 within 600 flights 1.96 keeps it (3.5 %): 381 flights without a
+failure, or 563 with one; at 0.97, z = 2.13 (147 flights without a failure, 209 with one).
+The descriptive 95 % Wilson interval of a round's flights is reported beside.
 """
 
 from __future__ import annotations
@@ -123,7 +125,7 @@ class Confirmation:
     error: float
 
     @classmethod
-    def design(cls, target: float, max_flights: int, alpha: float = 0.025) -> "Confirmation":
+    def design(cls, target: float, max_flights: int, alpha: float = 0.05) -> "Confirmation":
         """The least z >= 1.96 (to 1e-6) whose rule confirms a plan of success rate ``target``
         with probability at most ``alpha``; the error falls as z grows (the boundary moves out)."""
         def error(z: float) -> float:

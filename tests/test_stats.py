@@ -84,10 +84,10 @@ def test_error_rates_equal_an_enumeration_of_every_sequence(target, max_flights,
     assert operating(rule.boundary, p, max_flights, calibration) == pytest.approx((confirm, grow, flights), rel=1e-10, abs=1e-12)
 
 
-@pytest.mark.parametrize("target, max_flights", [(0.99, 600), (0.97, 600), (0.9, 200), (0.6, 16)])
+@pytest.mark.parametrize("target, max_flights", [(0.99, 600), (0.97, 600), (0.9, 200), (0.6, 16), (0.99, 1000)])
 def test_the_design_keeps_alpha_and_is_the_least_z_that_does(target, max_flights):
     rule = Confirmation.design(target, max_flights)
-    assert rule.error <= rule.alpha == 0.025 and rule.z >= Z95
+    assert rule.error <= rule.alpha == 0.05 and rule.z >= Z95
     assert operating(rule.boundary, target, max_flights)[0] == rule.error
     if rule.z > Z95:  # just below, the rule confirms a plan of rate `target` too often
         looser = boundary(target, max_flights, rule.z - 1e-5)
@@ -100,7 +100,8 @@ def test_hand_built_cases():
     # 563 with one, and it confirms a 0.99 plan 3.5 % of the time, not 2.5 %
     assert boundary(0.99, 600, Z95).tolist() == [381, 563]
     assert operating([381, 563], 0.99, 600)[0] == pytest.approx(0.99**381 + 381 * 0.01 * 0.99**562)
-    rule = Confirmation.design(0.99, 600)
+    assert Confirmation.design(0.99, 600).boundary == (381, 563)  # 3.5 % is within 5 %
+    rule = Confirmation.design(0.99, 600, alpha=0.025)
     assert rule.boundary == (417,) and rule.error == pytest.approx(0.99**417)
     assert rule.decide([True] * 417) == ("confirmed", 417)
     assert rule.decide([True] * 200 + [False], calibration=60) == ("grow", 201)

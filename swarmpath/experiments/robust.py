@@ -15,8 +15,9 @@ resumed run replays the same decisions from the stored flights, a prefix of the 
 - **confirmed** as soon as the successes put the Wilson lower bound at the target
   (:class:`swarmpath.stats.Confirmation`: the bound's level is raised from 95 % until the
   rule, looking after every flight, confirms a plan whose success rate is only the target
-  with probability at most ``alpha``, exactly; at 0.99 within 600 flights 417 successes
-  in a row, and one failure puts the target out of reach); the round's flights are the
+  with probability at most ``alpha``, exactly; at 0.99 within 600 flights and alpha 5 %
+  the 95 % bound keeps it: 381 flights without a failure, 563 with one, and a second
+  failure puts the target out of reach); the round's flights are the
   confirmation, all drawn afresh after its margins were fixed (the margins come from
   earlier rounds' flights only);
 - **out of reach** as soon as the failures leave no number of flights up to
@@ -76,7 +77,7 @@ class Robust:
     calibration: int = 60
     max_flights: int = 600
     #: the largest probability of confirming a plan whose success rate is only the target
-    alpha: float = 0.025
+    alpha: float = 0.05
     rounds: int = 5
     factor: float = 1.25
     allowance: float = 0.02

@@ -172,15 +172,18 @@ def test_written_plan_keeps_the_rules(tiny_run):
 
 def test_stopping_rule():
     b = Robust(label="x", scenario_text=TINY, target=0.99, calibration=60, max_flights=600)
-    assert b.rule.boundary == (417,) and b.rule.error <= b.alpha  # one failure puts 0.99 out of reach
+    assert b.rule.boundary == (381, 563) and b.rule.error <= b.alpha == 0.05  # the 95 % bound keeps alpha here
     ok, bad = {"success": 1}, {"success": 0}
-    assert decide(b, [ok] * 10) == ("fly", 417)
-    assert decide(b, [ok] * 416) == ("fly", 417)
-    assert decide(b, [ok] * 417) == ("confirmed", 417)
-    assert decide(b, [ok] * 420) == ("confirmed", 417)  # decided on the prefix
-    assert decide(b, [bad] + [ok] * 10) == ("fly", 60)  # out of reach: the deviations' sample first
-    assert decide(b, [bad] + [ok] * 59) == ("grow", 60)
-    assert decide(b, [ok] * 100 + [bad]) == ("grow", 101)  # past the sample: at once
+    assert decide(b, [ok] * 10) == ("fly", 381)
+    assert decide(b, [ok] * 380) == ("fly", 381)
+    assert decide(b, [ok] * 381) == ("confirmed", 381)
+    assert decide(b, [ok] * 390) == ("confirmed", 381)  # decided on the prefix
+    assert decide(b, [bad] + [ok] * 400) == ("fly", 563)
+    assert decide(b, [bad, bad] + [ok] * 10) == ("fly", 60)  # out of reach: the deviations' sample first
+    assert decide(b, [bad, bad] + [ok] * 58) == ("grow", 60)
+    assert decide(b, [ok] * 100 + [bad] + [ok] * 100 + [bad]) == ("grow", 202)  # past the sample: at once
+    strict = Robust(label="x", scenario_text=TINY, target=0.99, alpha=0.025)
+    assert strict.rule.boundary == (417,) and decide(strict, [ok] * 100 + [bad]) == ("grow", 101)
     loose = Robust(label="x", scenario_text=TINY, target=0.97, calibration=60, max_flights=600)
     first, second = loose.rule.boundary[:2]
     assert decide(loose, [ok] * first) == ("confirmed", first)

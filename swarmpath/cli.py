@@ -655,8 +655,8 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--calibration", type=int, default=60,
                    help="flights a round measures the deviations on before its margins may grow (60)")
     g.add_argument("--max-flights", type=int, default=600, help="flights per round at most (600)")
-    g.add_argument("--alpha", type=float, default=0.025,
-                   help="the largest chance of confirming a plan whose success rate is only the target (0.025)")
+    g.add_argument("--alpha", type=float, default=0.05,
+                   help="the largest chance of confirming a plan whose success rate is only the target (0.05)")
     g.add_argument("--rounds", type=int, default=5, help="rounds (plans) at most (5)")
     g.add_argument("--factor", type=float, default=1.25, help="margins = factor x the deviations' quantile + allowance (1.25)")
     g.add_argument("--allowance", type=float, default=0.02,

@@ -89,12 +89,12 @@ def flight_task(scenario_text: str, label: str, final_path: str, profile: str, v
     from swarmpath.simulation import Disturbance, fly_timed
 
     started = time.perf_counter()
-    scenario, checker, path, against = _timed_plan(scenario_text, label, final_path, profile,
-                                                   json.dumps(timing_margins or {}, sort_keys=True))
+    scenario, checker, path, samples, against = _timed_plan(scenario_text, label, final_path, profile,
+                                                            json.dumps(timing_margins or {}, sort_keys=True))
     draws = [Disturbance.draw_level(np.random.default_rng(s), severity) if isinstance(severity, str)
              else Disturbance.draw(np.random.default_rng(s), severity) for s in seeds]
     results, _ = fly_timed(scenario, path, draws, seeds, profile=profile, vehicle=vehicle, controller=controller,
-                           checker=checker, against=against)
+                           checker=checker, samples=samples, against=against)
     wall = (time.perf_counter() - started) / len(seeds)
     rows = []
     for result in results:
@@ -113,11 +113,11 @@ def flight_task(scenario_text: str, label: str, final_path: str, profile: str, v
 @functools.lru_cache(maxsize=4)
 def _timed_plan(scenario_text: str, label: str, final_path: str, profile: str, timing_margins: str):
     """A worker's timed plan, kept for its next tasks (a round's flights all fly one plan):
-    (scenario, the checker of the rules as written, the TimedPath, its flights' Reference)."""
+    (scenario, the checker of the rules as written, the TimedPath, its Samples, their Reference)."""
     from swarmpath.geometry.feasibility import FeasibilityChecker
     from swarmpath.pipeline import planning_checker
     from swarmpath.scenario.io import scenario_from_text, with_safety
-    from swarmpath.simulation import reference_of
+    from swarmpath.simulation import reference_of, samples_of
     from swarmpath.timing.parametrise import parametrise
 
     scenario = scenario_from_text(scenario_text, label)
@@ -125,7 +125,8 @@ def _timed_plan(scenario_text: str, label: str, final_path: str, profile: str, t
     margins = json.loads(timing_margins)
     timing_checker = planning_checker(with_safety(scenario, margins)) if margins else checker
     path = parametrise(np.array(json.loads(final_path), dtype=float), timing_checker, profile=profile).path
-    return scenario, checker, path, reference_of(scenario, path, checker)
+    samples = samples_of(path, scenario.motion.altitude)
+    return scenario, checker, path, samples, reference_of(scenario, samples, checker)
 
 
 def flight_rows(eid: int, trajectory: int, profile: str, plan_seed: int, repeats: list[int], seeds: list[int],

@@ -24,8 +24,8 @@ _HOME = {
     "Disturbance": "disturbance", "Flight": "flight", "load_flight": "flight", "save_flight": "flight",
     "FlightReport": "verdict", "FlightViolation": "verdict", "judge": "verdict", "Reference": "verdict",
     "reference": "verdict", "DEFAULT_DT": "run", "DEFAULT_T_EXTRA": "run", "fly": "run", "fly_batch": "run",
-    "fly_timed": "run", "reference_of": "run", "check": "montecarlo", "CheckResult": "montecarlo",
-    "simulate_team": "run", "simulate_teams": "run", "summarise": "run",
+    "fly_timed": "run", "reference_of": "run", "Samples": "run", "samples_of": "run", "check": "montecarlo",
+    "CheckResult": "montecarlo", "simulate_team": "run", "simulate_teams": "run", "summarise": "run",
 }
 __all__ = sorted(_HOME)
 

@@ -76,14 +76,15 @@ def check(scenario, timed_path, *, level: str = "moderate", flights: int = 100, 
         :func:`~swarmpath.simulation.simulate_teams` refuses.
     """
     from swarmpath.geometry.feasibility import FeasibilityChecker
-    from swarmpath.simulation.run import fly_timed, reference_of
+    from swarmpath.simulation.run import fly_timed, reference_of, samples_of
 
     if level not in LEVELS:
         raise SwarmpathError(f"level must be one of {', '.join(LEVELS)} (got {level!r})")
     if flights < 1:
         raise SwarmpathError(f"flights must be >= 1 (got {flights})")
     checker = FeasibilityChecker(scenario)
-    against = reference_of(scenario, timed_path, checker)
+    samples = samples_of(timed_path, scenario.motion.altitude)
+    against = reference_of(scenario, samples, checker)
     seeds = [draw_seed(seed, j) for j in range(flights)]
     bar = None
     if progress is True:
@@ -96,7 +97,7 @@ def check(scenario, timed_path, *, level: str = "moderate", flights: int = 100, 
         for j, s in enumerate(seeds):
             draw = Disturbance.draw_level(np.random.default_rng(s), level)
             (result,), _ = fly_timed(scenario, timed_path, [draw], [s], vehicle=vehicle, controller=controller,
-                                     checker=checker, against=against)
+                                     checker=checker, samples=samples, against=against)
             successes += bool(result["feasible"])
             if result["violations"]:
                 rule = result["violations"][0]["rule"]

@@ -177,7 +177,8 @@ class Mission:
     t (m,) s, shared time grid, dt apart; flat: dict of (m, n, 3) flat outputs x, x_dot,
     x_ddot, x_dddot, x_ddddot (m, m/s, ...; yaw held at 0); start (B, 3) m, true start
     positions; mass_factor (B,), true over nominal mass; wind (m, B, 3) m/s; vehicle name;
-    controller, one of ``CONTROLLERS``.
+    controller, one of ``CONTROLLERS``; rates, :func:`feedforward_rates` of flat when
+    known (the compiled engine's feed-forward; made when None).
     """
 
     t: np.ndarray
@@ -187,6 +188,7 @@ class Mission:
     wind: np.ndarray
     vehicle: str
     controller: str = DEFAULT_CONTROLLER
+    rates: tuple | None = None
 
     @property
     def n(self) -> int:
@@ -390,12 +392,21 @@ def _fly_batched(mission, torch, BatchedMultirotor, BatchedMultirotorParams, Bat
     return _hold_lost(X, V, t, flats[0][:, mav_of])
 
 
+def feedforward_rates(flat: dict) -> tuple[np.ndarray, np.ndarray]:
+    """The world-frame body rates and angular accelerations (m, n, 3) the flat outputs'
+    jerk and snap demand (``control.thrust_rates``), which the controllers feed forward."""
+    require_rotorpy()
+    from swarmpath.simulation.control import thrust_rates
+
+    return thrust_rates(flat["x_ddot"], flat["x_dddot"], flat["x_ddddot"])
+
+
 def fly_compiled(mission: Mission) -> Flown:
     """Fly all B MAV-flights with the compiled engine (:mod:`swarmpath.simulation.kernels`):
     RotorPy's model and controller, each constant read off RotorPy's own objects here."""
     Multirotor, SE3Control, _, _ = require_rotorpy()
     from swarmpath.simulation import kernels
-    from swarmpath.simulation.control import Integral, thrust_rates
+    from swarmpath.simulation.control import Integral
 
     nominal = vehicle_params(mission.vehicle)
     if nominal.get("motor_noise_std", 0.0) != 0.0:  # RotorPy draws it from NumPy's global state
@@ -408,7 +419,7 @@ def fly_compiled(mission: Mission) -> Flown:
                    law.c_Dz, law.k_eta, *integral.ki, integral.limit, integral.window], dtype=float)
     t, n, B = mission.t, mission.n, mission.B
     flat = np.ascontiguousarray(np.stack([mission.flat[key] for key in FLAT_KEYS]), dtype=float)
-    wff, aff = thrust_rates(flat[2], flat[3], flat[4])
+    wff, aff = mission.rates if mission.rates is not None else feedforward_rates(mission.flat)
     m = t.shape[0]
     X, V, lost = np.empty((m, B, 3)), np.empty((m, B, 3)), np.empty(B)
     mode = {"plain": kernels.PLAIN, "feedforward": kernels.FEEDFORWARD, "integral": kernels.INTEGRAL}[mission.controller]

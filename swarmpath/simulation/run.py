@@ -16,6 +16,7 @@ feasibility checker judges the flown centres at every simulation sample.
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np
@@ -54,6 +55,27 @@ def flat_outputs(path, t: np.ndarray, altitude: float) -> dict:
     return out
 
 
+@dataclass(frozen=True)
+class Samples:
+    """A timed plan at its flights' times, kept for many flights of it (:func:`samples_of`).
+
+    t (m,) s; flat, the flat outputs at t (:func:`flat_outputs`); rates, the body rates and
+    angular accelerations the reference's jerk and snap demand, two (m, n, 3) (the
+    controllers' feed-forward, ``control.thrust_rates``).
+    """
+
+    t: np.ndarray
+    flat: dict
+    rates: tuple
+
+
+def samples_of(timed_path, altitude: float, dt: float = DEFAULT_DT, t_extra: float = DEFAULT_T_EXTRA) -> Samples:
+    """The :class:`Samples` of a timed plan flown at ``altitude`` m."""
+    t = sample_times(timed_path.duration, dt, t_extra)
+    flat = flat_outputs(timed_path, t, altitude)
+    return Samples(t=t, flat=flat, rates=adapter.feedforward_rates(flat))
+
+
 def simulate_team(scenario, timed_path, *, vehicle: str = "crazyflie", disturbance: Disturbance | None = None,
                   rng: np.random.Generator | None = None, dt: float = DEFAULT_DT, t_extra: float = DEFAULT_T_EXTRA,
                   engine: str = "auto", workers: int = 1, controller: str = adapter.DEFAULT_CONTROLLER) -> Flight:
@@ -87,13 +109,14 @@ def simulate_team(scenario, timed_path, *, vehicle: str = "crazyflie", disturban
 def simulate_teams(scenario, timed_path, disturbances: Sequence[Disturbance], *, vehicle: str = "crazyflie",
                    rngs: Sequence[np.random.Generator], dt: float = DEFAULT_DT, t_extra: float = DEFAULT_T_EXTRA,
                    engine: str = "auto", workers: int = 1, threads: int | None = None,
-                   controller: str = adapter.DEFAULT_CONTROLLER) -> list[Flight]:
+                   controller: str = adapter.DEFAULT_CONTROLLER, samples: Samples | None = None) -> list[Flight]:
     """Fly the same plan once per disturbance (with its own rng): Monte Carlo in one go.
 
     The flights are independent, so they are simulated together, as one mission of
     ``len(disturbances) * n`` MAV-flights (the batched engine steps them as one batch).
     Same parameters as :func:`simulate_team`, plus ``threads`` (torch threads for the
-    batched engine).
+    batched engine) and ``samples``, the plan's :class:`Samples` at this dt and t_extra
+    when the caller keeps them for its many calls (made here when None).
     """
     adapter.require_rotorpy()
     if vehicle not in adapter.VEHICLES:
@@ -109,9 +132,9 @@ def simulate_teams(scenario, timed_path, disturbances: Sequence[Disturbance], *,
     if timed_path.n != n:
         raise SwarmpathError(f"the timed plan is for {timed_path.n} MAVs but {scenario.source} has {n}")
     started = time.perf_counter()
-    t = sample_times(timed_path.duration, dt, t_extra)
     altitude = scenario.motion.altitude
-    flat = flat_outputs(timed_path, t, altitude)
+    samples = samples or samples_of(timed_path, altitude, dt, t_extra)
+    t, flat = samples.t, samples.flat
     starts, masses, phases, winds = [], [], [], []
     for d, rng in zip(disturbances, rngs):
         x0 = flat["x"][0].copy()
@@ -121,7 +144,8 @@ def simulate_teams(scenario, timed_path, disturbances: Sequence[Disturbance], *,
         phases.append(d.gust_phases(n, rng))
         winds.append(adapter.wind_series(d, t, phases[-1]))
     mission = adapter.Mission(t=t, flat=flat, start=np.concatenate(starts), mass_factor=np.concatenate(masses),
-                              wind=np.concatenate(winds, axis=1), vehicle=vehicle, controller=controller)
+                              wind=np.concatenate(winds, axis=1), vehicle=vehicle, controller=controller,
+                              rates=samples.rates)
     chosen = adapter.choose_engine(engine)
     if chosen == "compiled":
         flown = adapter.fly_compiled(mission)
@@ -204,15 +228,16 @@ def fly_batch(scenario, waypoints, *, profile: str = "smooth", vehicle: str = "c
 def fly_timed(scenario, timed_path, disturbances: Sequence[Disturbance], seeds: Sequence[int], *,
               profile: str | None = None, vehicle: str = "crazyflie", dt: float = DEFAULT_DT,
               t_extra: float = DEFAULT_T_EXTRA, engine: str = "auto", workers: int = 1, threads: int | None = None,
-              controller: str = adapter.DEFAULT_CONTROLLER, checker=None, against=None,
-              keep: bool = False) -> tuple[list[dict], list[Flight]]:
+              controller: str = adapter.DEFAULT_CONTROLLER, checker=None, samples: Samples | None = None,
+              against=None, keep: bool = False) -> tuple[list[dict], list[Flight]]:
     """Fly and judge draws of one timed plan: (the plain dicts of :func:`fly`, one per draw,
     and the flights when ``keep``, else an empty list).
 
-    ``checker`` judges the flights (default the scenario's rules as written); ``against``,
-    the :class:`~swarmpath.simulation.verdict.Reference` of the plan at these samples
-    (:func:`reference_of`), measured once for every flight of the plan (made when None).
-    Each result's ``wall_time_s`` is its share of the simulation and the judging.
+    ``checker`` judges the flights (default the scenario's rules as written); ``samples``
+    (:func:`samples_of`) and ``against``, the plan's
+    :class:`~swarmpath.simulation.verdict.Reference` at them (:func:`reference_of`), are the
+    same for every flight of the plan: callers flying it many times keep them (made here
+    when None). Each result's ``wall_time_s`` is its share of the simulation and the judging.
     """
     from swarmpath.geometry.feasibility import FeasibilityChecker
 
@@ -222,7 +247,7 @@ def fly_timed(scenario, timed_path, disturbances: Sequence[Disturbance], seeds: 
     checker = checker or FeasibilityChecker(scenario)
     flights = simulate_teams(scenario, timed_path, disturbances, vehicle=vehicle,
                              rngs=[np.random.default_rng(s) for s in seeds], dt=dt, t_extra=t_extra,
-                             engine=engine, workers=workers, threads=threads, controller=controller)
+                             engine=engine, workers=workers, threads=threads, controller=controller, samples=samples)
     against = against or reference(flights[0].planned, checker, scenario)  # one timed plan: the same for every draw
     results = [summarise(judge(flight, checker, scenario, against=against), flight, scenario, profile=profile, seed=seed)
                for flight, seed in zip(flights, seeds)]
@@ -231,10 +256,9 @@ def fly_timed(scenario, timed_path, disturbances: Sequence[Disturbance], seeds: 
     return results, flights if keep else []
 
 
-def reference_of(scenario, timed_path, checker, *, dt: float = DEFAULT_DT, t_extra: float = DEFAULT_T_EXTRA):
-    """The :class:`~swarmpath.simulation.verdict.Reference` of a timed plan at its flights' samples."""
-    t = sample_times(timed_path.duration, dt, t_extra)
-    return reference(flat_outputs(timed_path, t, scenario.motion.altitude)["x"], checker, scenario)
+def reference_of(scenario, samples: Samples, checker):
+    """The :class:`~swarmpath.simulation.verdict.Reference` of a timed plan at its :class:`Samples`."""
+    return reference(samples.flat["x"], checker, scenario)
 
 
 def summarise(report: FlightReport, flight: Flight, scenario, *, profile: str | None = None,

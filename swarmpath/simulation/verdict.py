@@ -144,12 +144,15 @@ def judge(flight: Flight, checker, scenario=None, *, against: Reference | None =
     ref = against if against is not None else reference(flight.planned, checker, scenario)
     t = flight.t
     P = np.ascontiguousarray(flight.positions[..., :2])
-    violations = _episodes(checker, P, t) + _lost(flight)
+    valid = _chunked(checker.is_valid_configs, P)  # fast yes/no first, records only where needed
+    violations = _episodes(checker, P, t, valid) + _lost(flight)
     violations.sort(key=lambda v: (v.time, v.rule, v.mavs))
 
     d_min, k_min, p_min = _closest(P)
     I, J = pair_indices(flight.n)
-    localized = _chunked(lambda Q: checker.localization_valid(Q, Q), P)
+    localized = valid.copy()  # a sample that keeps every rule keeps rule 4: ask only of the others
+    if not valid.all():
+        localized[~valid] = _chunked(lambda Q: checker.localization_valid(Q, Q), P[~valid])
     err = flight.tracking_error
     clearance, c_time, c_mav = _clearance(checker, P, t, ref.distances, err)
     return FlightReport(
@@ -178,9 +181,11 @@ def _slack_dict(least: np.ndarray) -> dict:
     return {name: float(v) for name, v in zip(metrics.SLACK_NAMES, least)}
 
 
-def _episodes(checker, P: np.ndarray, t: np.ndarray) -> list[FlightViolation]:
-    """The checker's sample violations, merged over consecutive samples."""
-    bad = np.flatnonzero(~_chunked(checker.is_valid_configs, P))  # fast yes/no first, records only where needed
+def _episodes(checker, P: np.ndarray, t: np.ndarray, valid: np.ndarray | None = None) -> list[FlightViolation]:
+    """The checker's sample violations, merged over consecutive samples (``valid``, its verdicts (m,) when known)."""
+    if valid is None:
+        valid = _chunked(checker.is_valid_configs, P)  # fast yes/no first, records only where needed
+    bad = np.flatnonzero(~valid)
     if bad.size == 0:
         return []
     open_: dict[tuple, list] = {}  # (rule, mavs) -> [first k, last k, record]
@@ -236,13 +241,14 @@ def _closest(P: np.ndarray, chunk: int = 512) -> tuple[float, int, int]:
     return best
 
 
-def _clearance(checker, P: np.ndarray, t: np.ndarray, planned: np.ndarray | None, err: np.ndarray):
+def _clearance(checker, P: np.ndarray, t: np.ndarray, planned: np.ndarray | None = None, err: np.ndarray | None = None):
     """Least signed distance from any centre to the obstacle union (negative inside): (m, s, MAV).
 
     A signed distance to a set changes by at most the distance moved, so a flown centre's
     lies within its tracking error ``err`` (m, n) of the planned centre's (``planned``
-    (m, n), None: unknown); only centres whose lower bound is within reach of the least
-    upper bound can hold the least, and only theirs are measured (exactly, with GEOS).
+    (m, n); None: every centre is measured); only centres whose lower bound is within
+    reach of the least upper bound can hold the least, and only theirs are measured
+    (exactly, with GEOS).
     """
     union = checker.union
     if union is None:

@@ -110,6 +110,8 @@ def test_judged_against_a_reference_equals_judged_alone(seed, spread):
     alone = judge(flight, checker)
     assert judge(flight, checker, against=reference(planned, checker, scenario)) == alone
     P = flight.positions[..., :2]
+    assert alone.localized_share == checker.localization_valid(P, P).mean()
+    assert alone.feasible == bool(checker.is_valid_configs(P).all())
     every = metrics.signed_distance(checker.union, P.reshape(-1, 2))
     assert alone.min_clearance == every.min()
     k, i = np.unravel_index(int(np.argmin(every)), P.shape[:2])

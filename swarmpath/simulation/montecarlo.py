@@ -79,9 +79,9 @@ def check(scenario, timed_path, *, level: str = "moderate", flights: int = 100, 
     from swarmpath.simulation.run import fly_timed, reference_of, samples_of
 
     if level not in LEVELS:
-        raise SwarmpathError(f"level must be one of {', '.join(LEVELS)} (got {level!r})")
+        raise SwarmpathError(f"level must be one of {', '.join(LEVELS)} (got {level!r})", key="level")
     if flights < 1:
-        raise SwarmpathError(f"flights must be >= 1 (got {flights})")
+        raise SwarmpathError(f"flights must be >= 1 (got {flights})", key="flights")
     checker = FeasibilityChecker(scenario)
     samples = samples_of(timed_path, scenario.motion.altitude)
     against = reference_of(scenario, samples, checker)

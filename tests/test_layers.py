@@ -14,7 +14,7 @@ ROOT = Path(swarmpath.__file__).parent
 #: The layers, lowest first (docs/architecture.md): a module imports its own package and the
 #: layers below it, never one above or beside it.
 LAYERS = (
-    ("errors",), ("files",), ("scenario",), ("plans",), ("geometry",), ("metrics",),
+    ("errors",), ("files",), ("scenario",), ("plans",), ("geometry",), ("metrics",), ("stats",),
     ("planning", "smoothing", "optimisation"), ("pipeline",), ("timing",), ("verification", "plots"),
     ("simulation",), ("replay",), ("export",), ("api",), ("experiments",), ("cli",), ("__main__",),
 )

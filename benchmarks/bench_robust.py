@@ -7,7 +7,7 @@ earlier commit is unpacked with ``git archive`` into a temporary folder):
    each map of ``--maps`` (default corridor, 3 MAVs, and forest-10, 10 MAVs), new code and
    old, one after the other, on ``--workers`` processes (default 2, the CPU count).
    Wall time of the whole command (process start, planning every round, flights, judging,
-   the store, the files), rounds, flights, the confirming flights' successes and Wilson
+   the store, the files), its CPU seconds (the command's and its workers'), rounds, flights, the confirming flights' successes and Wilson
    interval, as robust.json says. The old run of a map in ``--old-cap`` (default
    forest-10, which took 82 min) is stopped after ``--old-timeout`` s (default 900) and its
    flights stored by then are counted (each task of 100 flights commits when it ends).
@@ -29,6 +29,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import shutil
 import signal
 import sqlite3
@@ -84,6 +85,13 @@ def load() -> str:
     return "/".join(f"{x:.1f}" for x in os.getloadavg())
 
 
+def children_cpu() -> float:
+    """CPU seconds (user + system) of the waited-for child processes so far: a whole run's
+    command and its workers (reaped by it), not a run stopped with SIGKILL (its workers are not)."""
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
 def unpack(commit: str) -> Path:
     """The tree of ``commit`` in a temporary folder (git archive: nothing registered in the repository)."""
     tree = Path(tempfile.mkdtemp(prefix=f"swarmpath-{commit}-"))
@@ -104,7 +112,7 @@ def whole_run(tree: Path, name: str, out: Path, workers: int, timeout: float | N
     env = dict(os.environ, PYTHONPATH=str(tree))
     command = [sys.executable, "-m", "swarmpath", "robust", name, "--out", str(out), "--level", "moderate",
                "--target", "0.99", "--workers", str(workers), "--quiet", "--no-figure"]
-    started, at = time.perf_counter(), load()
+    started, at, cpu = time.perf_counter(), load(), children_cpu()
     proc = subprocess.Popen(command, cwd=tree, env=env, start_new_session=True, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
     try:
@@ -115,7 +123,7 @@ def whole_run(tree: Path, name: str, out: Path, workers: int, timeout: float | N
         proc.communicate()
         stopped = True
     wall = time.perf_counter() - started
-    row = {"wall": wall, "load": at, "stopped": stopped}
+    row = {"wall": wall, "load": at, "stopped": stopped, "cpu": None if stopped else children_cpu() - cpu}
     if not stopped:
         if not (out / "robust.json").exists():
             raise RuntimeError(f"{name}: robust failed: {err.strip()[-500:]}")
@@ -160,8 +168,8 @@ def main() -> None:
         print(f"({args.workers} workers; old runs of {', '.join(sorted(capped & set(maps))) or 'no map'} stopped at "
               f"{args.old_timeout:.0f} s)\n")
         print("| map | code | load (1/5/15 min) | wall s | rounds | flights | confirming flights | success "
-              "| 95 % Wilson interval | margins o/s/r m | new / old wall |")
-        print("|---|---|---|---:|---:|---:|---:|---|---|---|---:|")
+              "| 95 % Wilson interval | margins o/s/r m | CPU s | new / old wall |")
+        print("|---|---|---|---:|---:|---:|---:|---|---|---|---:|---:|")
         for name in maps:
             rows = {}
             for label, tree in trees.items():
@@ -169,12 +177,13 @@ def main() -> None:
                 rows[label] = r = whole_run(tree, name, out / f"{name}-{label}", args.workers, timeout)
                 if r["stopped"]:
                     cells = [f"stopped at {r['wall']:.0f}", str(r["rounds"]), str(r["flights"]), "-",
-                             "; ".join(f"round {t}: {ok}/{c}" for t, c, ok in r["per_round"]), "-", "-"]
+                             "; ".join(f"round {t}: {ok}/{c}" for t, c, ok in r["per_round"]), "-", "-", "-"]
                 else:
                     m = r["margins"]
                     cells = [f"{r['wall']:.0f}", str(r["rounds"]), str(r["flights"]), str(r["confirming"]),
                              f"{r['successes']}/{r['confirming']}", f"{100 * r['low']:.1f}-{100 * r['high']:.1f} %",
-                             " / ".join(f"{m[k]:.3f}" for k in ("obstacle_margin", "separation_margin", "range_margin"))]
+                             " / ".join(f"{m[k]:.3f}" for k in ("obstacle_margin", "separation_margin", "range_margin")),
+                             f"{r['cpu']:.0f}"]
                 ratio = ""
                 if label != "new":
                     ratio = (f"{rows['new']['wall'] / r['wall']:.3f}" if not r["stopped"]

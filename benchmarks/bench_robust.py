@@ -7,7 +7,8 @@ earlier commit is unpacked with ``git archive`` into a temporary folder):
    each map of ``--maps`` (default corridor, 3 MAVs, and forest-10, 10 MAVs), new code and
    old, one after the other, on ``--workers`` processes (default 2, the CPU count).
    Wall time of the whole command (process start, planning every round, flights, judging,
-   the store, the files), its CPU seconds (the command's and its workers'), rounds, flights, the confirming flights' successes and Wilson
+   the store, the files), its CPU seconds (the command's and its workers': its session's
+   processes read from /proc every 0.5 s, so up to 0.5 s of each process's last work is missed), rounds, flights, the confirming flights' successes and Wilson
    interval, as robust.json says. The old run of a map in ``--old-cap`` (default
    forest-10, which took 82 min) is stopped after ``--old-timeout`` s (default 900) and its
    flights stored by then are counted (each task of 100 flights commits when it ends).
@@ -29,7 +30,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import resource
 import shutil
 import signal
 import sqlite3
@@ -85,11 +85,17 @@ def load() -> str:
     return "/".join(f"{x:.1f}" for x in os.getloadavg())
 
 
-def children_cpu() -> float:
-    """CPU seconds (user + system) of the waited-for child processes so far: a whole run's
-    command and its workers (reaped by it), not a run stopped with SIGKILL (its workers are not)."""
-    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
-    return usage.ru_utime + usage.ru_stime
+def session_cpu(session: int, seen: dict) -> None:
+    """Record in ``seen`` (pid -> CPU seconds, user + system) each live process of ``session``:
+    a run's command, its Dask nannies and workers (none of them calls setsid)."""
+    tick = os.sysconf("SC_CLK_TCK")
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            rest = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:  # gone meanwhile
+            continue
+        if int(rest[3]) == session:
+            seen[stat.parent.name] = max(seen.get(stat.parent.name, 0.0), (int(rest[11]) + int(rest[12])) / tick)
 
 
 def unpack(commit: str) -> Path:
@@ -112,18 +118,23 @@ def whole_run(tree: Path, name: str, out: Path, workers: int, timeout: float | N
     env = dict(os.environ, PYTHONPATH=str(tree))
     command = [sys.executable, "-m", "swarmpath", "robust", name, "--out", str(out), "--level", "moderate",
                "--target", "0.99", "--workers", str(workers), "--quiet", "--no-figure"]
-    started, at, cpu = time.perf_counter(), load(), children_cpu()
-    proc = subprocess.Popen(command, cwd=tree, env=env, start_new_session=True, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
-    try:
-        _, err = proc.communicate(timeout=timeout)
+    started, at, cpu = time.perf_counter(), load(), {}
+    out.mkdir(parents=True, exist_ok=True)
+    with open(out.with_suffix(".log"), "w+") as log:
+        proc = subprocess.Popen(command, cwd=tree, env=env, start_new_session=True, stdout=log, stderr=log)
         stopped = False
-    except subprocess.TimeoutExpired:
-        os.killpg(proc.pid, signal.SIGKILL)
-        proc.communicate()
-        stopped = True
+        while proc.poll() is None:
+            session_cpu(proc.pid, cpu)
+            if timeout is not None and time.perf_counter() - started > timeout:
+                os.killpg(proc.pid, signal.SIGKILL)
+                proc.wait()
+                stopped = True
+                break
+            time.sleep(0.5)
+        log.seek(0)
+        err = log.read()
     wall = time.perf_counter() - started
-    row = {"wall": wall, "load": at, "stopped": stopped, "cpu": None if stopped else children_cpu() - cpu}
+    row = {"wall": wall, "load": at, "stopped": stopped, "cpu": sum(cpu.values())}
     if not stopped:
         if not (out / "robust.json").exists():
             raise RuntimeError(f"{name}: robust failed: {err.strip()[-500:]}")
@@ -177,7 +188,8 @@ def main() -> None:
                 rows[label] = r = whole_run(tree, name, out / f"{name}-{label}", args.workers, timeout)
                 if r["stopped"]:
                     cells = [f"stopped at {r['wall']:.0f}", str(r["rounds"]), str(r["flights"]), "-",
-                             "; ".join(f"round {t}: {ok}/{c}" for t, c, ok in r["per_round"]), "-", "-", "-"]
+                             "; ".join(f"round {t}: {ok}/{c}" for t, c, ok in r["per_round"]), "-", "-",
+                             f"{r['cpu']:.0f}"]
                 else:
                     m = r["margins"]
                     cells = [f"{r['wall']:.0f}", str(r["rounds"]), str(r["flights"]), str(r["confirming"]),

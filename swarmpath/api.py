@@ -101,7 +101,7 @@ def scenario_to_mapping(scenario: Scenario) -> dict:
 def run(scenario: Scenario, *, seed: int = 0, planner: Mapping | None = None,
         smoothing: SmoothingConfig = SmoothingConfig(), planner_name: str = "auto",
         routes: int | None = None, level: str = DEFAULT_LEVEL, margins: str = "auto", vehicle: str = "crazyflie",
-        controller: str = "integral", progress: Progress | None = None) -> RunResult:
+        controller: str = "integral", check: int = 0, progress: Progress | None = None) -> RunResult:
     """Plan, shortcut and minimise, as ``swarmpath run``: the plan to fly at ``level``.
 
     Parameters
@@ -118,6 +118,9 @@ def run(scenario: Scenario, *, seed: int = 0, planner: Mapping | None = None,
         tracking envelope of ``vehicle`` with ``controller`` at ``level``
         (:func:`flight_margins`); ``none``: they are 0. Margins the scenario gives are kept.
     vehicle, controller : what will fly the plan (the calibration's entry)
+    check : draws of ``level`` to fly once the plan is timed (0: none, so ``run`` stays fast):
+        :func:`time` of the result flies them (:func:`check`, seeded by ``seed``) and puts
+        their count in ``meta.flight.check``
     progress : called with each :class:`~swarmpath.pipeline.Stage` as it ends and its route's index
 
     Returns
@@ -134,12 +137,16 @@ def run(scenario: Scenario, *, seed: int = 0, planner: Mapping | None = None,
 
     from swarmpath.scenario.io import with_safety
 
+    if isinstance(check, bool) or not isinstance(check, (int, np.integer)) or check < 0:
+        raise SwarmpathError(f"check must be a whole number of flights >= 0 (got {check!r})", key="check")
     solved, flight = flight_margins(scenario, level=level, margins=margins, vehicle=vehicle, controller=controller)
     # the margins chosen for the flight carry an allowance the timing may use: the path may too
     trim = planning_checker(with_safety(solved, flight["timing_margins"])) if flight["allowance"] else None
     result = pipeline.run(solved, seed=seed, planner_options=dict(planner or {}), smoothing=smoothing,
                           checker=planning_checker(solved), planner=planner_name, routes=routes, progress=progress,
                           trim=trim)
+    if check:
+        flight = dict(flight, check={"flights": int(check), "seed": seed})  # flown by time(), once timed
     return replace(result, options={**result.options, "flight": flight})
 
 
@@ -217,7 +224,7 @@ def smooth(scenario: Scenario, W: np.ndarray, *, seed: int = 0, smoothing: Smoot
 
 
 def time(scenario: Scenario, plan: PlanLike, *, profile: str = "snap", dt: float = MAX_SAMPLE_DT,
-         with_margins: bool | None = None, compare: tuple[str, ...] = PROFILES) -> TimedPlan:
+         with_margins: bool | None = None, compare: tuple[str, ...] = PROFILES, progress=False) -> TimedPlan:
     """Time a plan, as ``swarmpath time``: fill ``times``, ``pieces`` and ``samples``.
 
     Parameters
@@ -234,7 +241,10 @@ def time(scenario: Scenario, plan: PlanLike, *, profile: str = "snap", dt: float
 
     A RunResult planned for a flight level gets ``meta.flight``: the level, the margins and
     where they came from, and the success per flight the tracking envelope predicts for the
-    timed plan (``predicted_success``: p, low, high), without flying it.
+    timed plan (``predicted_success``: p, low, high), without flying it. A run asked to
+    ``check`` N flights has them flown here, through the timed plan (:func:`check`):
+    ``meta.flight.check`` is ``{flights, successes, wilson_low, wilson_high, seed}``;
+    ``progress`` as :func:`check`'s (True: a bar; a callable given (flights done, successes)).
 
     Raises
     ------
@@ -258,7 +268,20 @@ def time(scenario: Scenario, plan: PlanLike, *, profile: str = "snap", dt: float
     timed, timing, durations = schedule(_plan(scenario, plan), checker, profile=profile, dt=dt, compare=compare)
     if flight:
         timed.meta["flight"] = dict(flight, predicted_success=_predicted(scenario, timed, flight))
+        if flight.get("check"):
+            timed.meta["flight"]["check"] = _flown(scenario, timing.path, flight, progress)
     return TimedPlan(plan=timed, timing=timing, durations=durations)
+
+
+def _flown(scenario: Scenario, path, flight: Mapping, progress) -> dict:
+    """The count of the check a run asked for: its draws of the run's level flown through ``path``."""
+    from swarmpath.simulation import check as fly_and_count
+
+    asked = flight["check"]
+    result = fly_and_count(scenario, path, level=flight["level"], flights=asked["flights"], vehicle=flight["vehicle"],
+                           controller=flight["controller"], seed=asked["seed"], progress=progress)
+    return {"flights": result.flights, "successes": result.successes, "wilson_low": result.wilson_low,
+            "wilson_high": result.wilson_high, "seed": asked["seed"]}
 
 
 def _predicted(scenario: Scenario, timed: Plan, flight: Mapping) -> dict | None:
@@ -335,7 +358,7 @@ def predicted_success(scenario: Scenario, plan, margins: Mapping | None = None, 
     return predict(scenario, plan, margins, level=level, vehicle=vehicle, controller=controller, **options)
 
 
-def check(scenario: Scenario, plan: PlanLike, *, level: str = "moderate", flights: int = 100,
+def check(scenario: Scenario, plan: PlanLike, *, level: str = DEFAULT_LEVEL, flights: int = 100,
           vehicle: str = "crazyflie", controller: str = "integral", seed: int = 0, profile: str | None = None,
           progress=False):
     """Fly ``flights`` random draws of a disturbance ``level`` through a plan and count the
@@ -344,8 +367,8 @@ def check(scenario: Scenario, plan: PlanLike, *, level: str = "moderate", flight
     Parameters
     ----------
     plan : a timed plan (its own pieces are flown) or anything :func:`time` takes (timed
-        with ``profile``, default smooth)
-    level : 'calm' | 'light' | 'moderate' | 'strong'
+        with ``profile``, default snap)
+    level : 'calm' | 'light' (the default, as ``run``'s) | 'moderate' | 'strong'
     flights : draws to fly; draw j's seed derives from ``seed`` and j
     progress : True for a progress bar, or a callable given (flights done, successes) after each flight
 

@@ -17,7 +17,7 @@ import numpy as np
 
 from swarmpath.errors import SwarmpathError
 from swarmpath.metrics import SLACK_NAMES
-from swarmpath.simulation.disturbance import LEVELS, Disturbance
+from swarmpath.simulation.disturbance import DEFAULT_LEVEL, LEVELS, Disturbance
 from swarmpath.stats import wilson
 
 
@@ -53,7 +53,7 @@ def draw_seed(seed: int, j: int) -> int:
     return int(np.random.SeedSequence([seed, j, 23]).generate_state(1)[0])
 
 
-def check(scenario, timed_path, *, level: str = "moderate", flights: int = 100, vehicle: str = "crazyflie",
+def check(scenario, timed_path, *, level: str = DEFAULT_LEVEL, flights: int = 100, vehicle: str = "crazyflie",
           controller: str = "integral", seed: int = 0,
           progress: bool | Callable[[int, int], None] = False) -> CheckResult:
     """Fly ``flights`` draws of ``level`` through a timed plan and count the successes.

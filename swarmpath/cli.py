@@ -82,8 +82,8 @@ def _run(args: argparse.Namespace) -> int:
     result = api.run(scenario, seed=args.seed, planner=planner_options, smoothing=smoothing,
                      planner_name=_run_choice(args, "planner"), routes=_run_choice(args, "routes"),
                      level=args.level, margins=_run_choice(args, "margins"), vehicle=args.vehicle,
-                     controller=args.controller, progress=_stage_progress)
-    timed = api.time(scenario, result, profile=profile, compare=RUN_COMPARED)
+                     controller=args.controller, check=args.check, progress=_stage_progress)
+    timed = api.time(scenario, result, profile=profile, compare=RUN_COMPARED, progress=bool(args.check))
     plan, timing, durations = timed.plan, timed.timing, timed.durations
     plan.meta["tree_file"] = "tree.npz"
     final = result.final.W
@@ -120,8 +120,8 @@ def _percent(p: float) -> str:
 
 
 def format_flight(flight: dict) -> str:
-    """What the plan was made to fly: the level, the margins and where they came from, and the
-    success the tracking envelope predicts."""
+    """What the plan was made to fly: the level, the margins and where they came from, the
+    success the tracking envelope predicts, and that of the flights of ``--check``."""
     names = {"obstacle_margin": "obstacle", "separation_margin": "separation", "range_margin": "range"}
     where = {"scenario": "the scenario's", "envelope": "tracking envelope", "start": "the start's slack",
              "none": "none"}
@@ -133,6 +133,11 @@ def format_flight(flight: dict) -> str:
     else:
         chance = (f"predicted success {_percent(predicted['p'])} per flight "
                   f"(95 % interval {_percent(predicted['low'])}-{_percent(predicted['high'])})")
+    flown = flight.get("check")
+    if flown:
+        chance += (f"; checked: {flown['successes']}/{flown['flights']} flights succeeded "
+                   f"(95 % Wilson interval [{flown['wilson_low']:.1%}, {flown['wilson_high']:.1%}], "
+                   f"seed {flown['seed']})")
     return (f"flight: {flight['vehicle']}, {flight['controller']} controller, {flight['level']} level; margins "
             f"{margins} ({', '.join(sources)}); {chance}")
 
@@ -199,7 +204,10 @@ def _reliability(args: argparse.Namespace) -> int:
             raise SwarmpathError(f"{name} must be >= 1 (got {value})")
     if args.level is not None and args.severity is not None:
         raise SwarmpathError("give --level or --severity, not both")
-    severity = 1.0 if args.severity is None else args.severity  # the default is the strong level
+    from swarmpath.simulation.disturbance import DEFAULT_LEVEL
+
+    level = DEFAULT_LEVEL if args.level is None and args.severity is None else args.level  # the default is run's level
+    severity = 1.0 if args.severity is None else args.severity
     if not 0 <= severity <= 1:
         raise SwarmpathError(f"--severity must be in [0, 1] (got {severity:g})")
     profiles = tuple(p.strip() for p in args.profiles.split(","))
@@ -208,7 +216,7 @@ def _reliability(args: argparse.Namespace) -> int:
         raise SwarmpathError(f"--profiles: unknown profile {unknown[0]!r} (known: {', '.join(PROFILES)})")
     planner_options = {k: getattr(args, k) for k in PLANNER_OPTIONS if getattr(args, k) is not None}
     batches = [Reliability(label=label, scenario_text=text, plans=args.plans, runs=args.runs, profiles=profiles,
-                           vehicle=args.vehicle, severity=severity, level=args.level, controller=args.controller,
+                           vehicle=args.vehicle, severity=severity, level=level, controller=args.controller,
                            seed=args.seed, chunk=args.chunk,
                            planner_options=planner_options)
                for label, text in _scenario_texts(args.scenarios)]
@@ -567,6 +575,9 @@ def build_parser() -> argparse.ArgumentParser:
                         "tracking envelope at --level; none: they are 0")
     g.add_argument("--vehicle", choices=VEHICLES, default="crazyflie", help="the vehicle's envelope (crazyflie)")
     g.add_argument("--controller", choices=CONTROLLERS, default="integral", help="its controller's (integral)")
+    g.add_argument("--check", type=int, default=0, metavar="N",
+                   help="fly N draws of --level through the timed plan and print the successes with their 95 %% "
+                        "Wilson interval (default 0: no flights; needs RotorPy)")
     g.add_argument("--thesis", action="store_true",
                    help="the thesis's own choices: its RRT alone, one route, Nelder-Mead with the planner's end, "
                         "no margins, constant speed (flags given beside it win)")
@@ -623,7 +634,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--plans", type=int, default=1, help="planner seeds per map (1)")
     p.add_argument("--profiles", default="constant,stop,blend", help="timing profiles, comma-separated")
     p.add_argument("--vehicle", choices=("crazyflie", "hummingbird"), default="crazyflie")
-    p.add_argument("--level", choices=LEVEL_NAMES, help=LEVEL_HELP + " (default: strong, as severity 1)")
+    p.add_argument("--level", choices=LEVEL_NAMES,
+                   help=LEVEL_HELP + f" (default {DEFAULT_LEVEL}, the level run plans for, unless --severity is given)")
     p.add_argument("--controller", choices=CONTROLLERS, default="integral",
                    help="flight controller (see simulate --help; integral)")
     p.add_argument("--severity", type=float,
@@ -639,7 +651,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("scenario", help="scenario file (YAML or JSON) or bundled scenario name")
     p.add_argument("--out", required=True, metavar="DIR",
                    help="plan.json, robust.json, figures and the flights database (robust.sqlite) go here")
-    p.add_argument("--level", choices=LEVEL_NAMES, default="moderate", help=LEVEL_HELP + " (moderate)")
+    p.add_argument("--level", choices=LEVEL_NAMES, default=DEFAULT_LEVEL,
+                   help=LEVEL_HELP + f" (default {DEFAULT_LEVEL}, the level run plans for)")
     p.add_argument("--target", type=float, default=0.99,
                    help="the Wilson lower bound (95 %%) of the success rate to confirm (0.99)")
     p.add_argument("--vehicle", choices=("crazyflie", "hummingbird"), default="crazyflie")

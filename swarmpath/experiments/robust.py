@@ -53,6 +53,7 @@ from swarmpath.experiments.reliability import final_path_task, flight_rows, flig
 from swarmpath.experiments.store import Store
 from swarmpath.metrics import SLACK_NAMES
 from swarmpath.scenario.model import SAFETY_KEYS
+from swarmpath.simulation.disturbance import DEFAULT_LEVEL
 from swarmpath.stats import Confirmation, wilson
 
 #: The margin that keeps each slack (metrics.SLACK_NAMES -> scenario safety key).
@@ -68,7 +69,7 @@ class Robust:
 
     label: str
     scenario_text: str
-    level: str = "moderate"
+    level: str = DEFAULT_LEVEL
     target: float = 0.99
     vehicle: str = "crazyflie"
     controller: str = "integral"

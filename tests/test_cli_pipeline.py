@@ -12,6 +12,7 @@ from conftest import ROOT
 from swarmpath.geometry.feasibility import FeasibilityChecker
 from swarmpath.plans import load_plan
 from swarmpath.scenario.io import load_scenario
+from swarmpath.simulation.disturbance import DEFAULT_LEVEL
 
 EXAMPLE = ROOT / "swarmpath" / "examples" / "corridor-plan.json"
 
@@ -83,6 +84,11 @@ def test_reliability_batch_and_report(tmp_path):
     table = [line for line in out.stdout.splitlines() if line.startswith("| forest |")]  # it ends with the successes
     assert "| scenario | profile | flights | successes | success | 95 % Wilson interval |" in out.stdout
     assert [line.split(" | ")[1:3] for line in table] == [["stop", "2"], ["blend", "2"]]
+    with sqlite3.connect(db) as con:
+        ok = dict(con.execute("SELECT profile, SUM(success) FROM flights GROUP BY profile").fetchall())
+        (config,), = con.execute("SELECT config FROM experiments").fetchall()
+    assert [int(line.split(" | ")[3]) for line in table] == [ok["stop"], ok["blend"]]
+    assert json.loads(config)["level"] == DEFAULT_LEVEL  # run's level, by default
     again = swarmpath("reliability", "forest", "--runs", "2", "--chunk", "2", "--profiles", "stop,blend", "--db", db,
                       "--workers", "0", "--quiet")
     assert "0 flights done, 4 already there" in again.stdout
@@ -100,3 +106,13 @@ def test_level_is_exclusive_of_the_expert_options(tmp_path):
     assert out.returncode == 2 and "give --level or --severity, not both" in out.stderr
     out = swarmpath("simulate", "corridor", EXAMPLE, "--out", tmp_path, "--level", "breezy")
     assert out.returncode == 2 and "invalid choice" in out.stderr
+
+
+def test_robust_and_reliability_fly_run_s_level_by_default():
+    from swarmpath.cli import build_parser
+
+    robust = build_parser().parse_args(["robust", "corridor", "--out", "x"])
+    assert robust.level == DEFAULT_LEVEL and robust.chunk == 1  # one flight per task: the bar moves per flight
+    for command in ("robust", "reliability"):
+        out = swarmpath(command, "--help")
+        assert out.returncode == 0 and f"(default {DEFAULT_LEVEL}, the level run plans for" in " ".join(out.stdout.split())

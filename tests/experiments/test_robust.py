@@ -156,6 +156,12 @@ def test_a_killed_run_resumes_to_the_same_result(tiny_run, tmp_path):
     want = [(f["trajectory"], f["repeat"], f["sim_seed"], f["success"], f["clearance"], f["separation_slack"],
              f["range_slack"]) for f in flights]
     assert after == want  # the same flights as the run never killed, each once
+    # it ends with the success table: per round, its flights and successes as stored
+    assert "| scenario | profile | round | margins obstacle / separation / range m | flights | successes |" in done.stdout
+    table = [line.split(" | ") for line in done.stdout.splitlines() if line.startswith("| tiny |")]
+    rounds = sorted({f[0] for f in after})
+    assert [(int(r[2]), int(r[4]), int(r[5])) for r in table] == [
+        (t, sum(f[0] == t for f in after), sum(f[3] for f in after if f[0] == t)) for t in rounds]
     again = json.loads((tmp_path / "r" / "robust.json").read_text())
     for key in ("margins", "flights", "successes", "wilson_low", "round", "total_flights"):
         assert again[key] == result[key]

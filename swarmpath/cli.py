@@ -82,8 +82,8 @@ def _run(args: argparse.Namespace) -> int:
     result = api.run(scenario, seed=args.seed, planner=planner_options, smoothing=smoothing,
                      planner_name=_run_choice(args, "planner"), routes=_run_choice(args, "routes"),
                      level=args.level, margins=_run_choice(args, "margins"), vehicle=args.vehicle,
-                     controller=args.controller, progress=_stage_progress)
-    timed = api.time(scenario, result, profile=profile, compare=RUN_COMPARED)
+                     controller=args.controller, check=args.check, progress=_stage_progress)
+    timed = api.time(scenario, result, profile=profile, compare=RUN_COMPARED, progress=bool(args.check))
     plan, timing, durations = timed.plan, timed.timing, timed.durations
     plan.meta["tree_file"] = "tree.npz"
     final = result.final.W
@@ -125,8 +125,8 @@ def _percent(p: float) -> str:
 
 
 def format_flight(flight: dict) -> str:
-    """What the plan was made to fly: the level, the margins and where they came from, and the
-    success the tracking envelope predicts."""
+    """What the plan was made to fly: the level, the margins and where they came from, the
+    success the tracking envelope predicts, and that of the flights of ``--check``."""
     names = {"obstacle_margin": "obstacle", "separation_margin": "separation", "range_margin": "range"}
     where = {"scenario": "the scenario's", "envelope": "tracking envelope", "start": "the start's slack",
              "none": "none"}
@@ -139,6 +139,11 @@ def format_flight(flight: dict) -> str:
         low, high = _percent(predicted["low"]), _percent(predicted["high"])
         chance = (f"predicted success {_percent(predicted['p'])} per flight "
                   f"(95 % interval {low if low == high else f'{low} to {high}'})")
+    flown = flight.get("check")
+    if flown:
+        chance += (f"; checked: {flown['successes']}/{flown['flights']} flights succeeded "
+                   f"(95 % Wilson interval {_percent(flown['wilson_low'])} to {_percent(flown['wilson_high'])}, "
+                   f"seed {flown['seed']})")
     return (f"flight: {flight['vehicle']}, {flight['controller']} controller, {flight['level']} level; margins "
             f"{margins} ({', '.join(sources)}); {chance}")
 
@@ -205,7 +210,10 @@ def _reliability(args: argparse.Namespace) -> int:
             raise SwarmpathError(f"{name} must be >= 1 (got {value})")
     if args.level is not None and args.severity is not None:
         raise SwarmpathError("give --level or --severity, not both")
-    severity = 1.0 if args.severity is None else args.severity  # the default is the strong level
+    from swarmpath.simulation.disturbance import DEFAULT_LEVEL
+
+    level = DEFAULT_LEVEL if args.level is None and args.severity is None else args.level  # the default is run's level
+    severity = 1.0 if args.severity is None else args.severity
     if not 0 <= severity <= 1:
         raise SwarmpathError(f"--severity must be in [0, 1] (got {severity:g})")
     profiles = tuple(p.strip() for p in args.profiles.split(","))
@@ -214,13 +222,24 @@ def _reliability(args: argparse.Namespace) -> int:
         raise SwarmpathError(f"--profiles: unknown profile {unknown[0]!r} (known: {', '.join(PROFILES)})")
     planner_options = {k: getattr(args, k) for k in PLANNER_OPTIONS if getattr(args, k) is not None}
     batches = [Reliability(label=label, scenario_text=text, plans=args.plans, runs=args.runs, profiles=profiles,
-                           vehicle=args.vehicle, severity=severity, level=args.level, controller=args.controller,
+                           vehicle=args.vehicle, severity=severity, level=level, controller=args.controller,
                            seed=args.seed, chunk=args.chunk,
                            planner_options=planner_options)
                for label, text in _scenario_texts(args.scenarios)]
     counts = _run_batches(args, run_reliability, batches)
     print(f"{args.db}: {counts['runs']} flights done, {counts['skipped']} already there, {counts['failed']} failed")
+    _print_successes(args.db, counts["experiments"])
     return 0
+
+
+def _print_successes(db, experiment_ids: list[int], *, by_round: bool = False) -> None:
+    """The success table of these experiments (report.success_table), as Markdown."""
+    from swarmpath.experiments.report import markdown, success_table
+    from swarmpath.experiments.store import open_store
+
+    with open_store(db, must_exist=True) as store:
+        header, rows = success_table(store, experiment_ids, by_round=by_round)
+    print(markdown(header, rows))
 
 
 def _robust(args: argparse.Namespace) -> int:
@@ -232,17 +251,21 @@ def _robust(args: argparse.Namespace) -> int:
     planner_options = {k: getattr(args, k) for k in PLANNER_OPTIONS if getattr(args, k) is not None}
     b = Robust(label=label, scenario_text=text, level=args.level, target=args.target, vehicle=args.vehicle,
                controller=args.controller, profile=args.profile, seed=args.seed, calibration=args.calibration,
-               max_flights=args.max_flights, rounds=args.rounds, factor=args.factor, allowance=args.allowance,
+               max_flights=args.max_flights, alpha=args.alpha, rounds=args.rounds, factor=args.factor,
+               allowance=args.allowance,
                max_length_cost=args.max_length_cost, chunk=args.chunk, planner_options=planner_options)
     from swarmpath.files import make_folder
 
     out = make_folder(args.out)
-    with open_store(args.db or out / "robust.sqlite") as store:
+    db = args.db or out / "robust.sqlite"
+    with open_store(db) as store:
         executor = make_executor(workers=args.workers, scheduler=args.scheduler)
         try:
             result = run_robust(b, store, executor, progress=not args.quiet)
         finally:
             executor.close()
+        eid = store.experiment(key=b.key, kind="robust", scenario=Path(b.label).stem, scenario_text=b.scenario_text,
+                               config=b.config)
     files = write_outputs(b, result, out, figures=not args.no_figure)
     m = result["margins"]
     print(f"{result['scenario']}: {result['level']} level, {result['vehicle']}, round {result['round']} margins "
@@ -253,6 +276,7 @@ def _robust(args: argparse.Namespace) -> int:
           f"({100 * result['duration_cost_blend']:+.1f} % against blend); {result['total_flights']} flights in "
           f"{len(result['rounds'])} rounds, {result['wall_time_s']:.0f} s")
     print(f"  target {args.target}: " + ("reached" if result["reached"] else f"NOT reached: {result['reason']}"))
+    _print_successes(db, [eid], by_round=True)
     for f in files:
         print(f"wrote {f}")
     return 0 if result["reached"] else 1
@@ -529,7 +553,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     from swarmpath.scenario.model import MARGIN_CHOICES
     from swarmpath.simulation.disturbance import DEFAULT_LEVEL, LEVELS
-    from swarmpath.simulation.options import CONTROLLERS, VEHICLES
+    from swarmpath.simulation.options import CONTROLLERS, ENGINES, VEHICLES
     from swarmpath.timing.profiles import PROFILES, profiles_help
 
     LEVEL_NAMES = tuple(LEVELS)
@@ -557,6 +581,9 @@ def build_parser() -> argparse.ArgumentParser:
                         "tracking envelope at --level; none: they are 0")
     g.add_argument("--vehicle", choices=VEHICLES, default="crazyflie", help="the vehicle's envelope (crazyflie)")
     g.add_argument("--controller", choices=CONTROLLERS, default="integral", help="its controller's (integral)")
+    g.add_argument("--check", type=int, default=0, metavar="N",
+                   help="fly N draws of --level through the timed plan and print the successes with their 95 %% "
+                        "Wilson interval (default 0: no flights; needs RotorPy)")
     g.add_argument("--thesis", action="store_true",
                    help="the thesis's own choices: its RRT alone, one route, Nelder-Mead with the planner's end, "
                         "no margins, constant speed (flags given beside it win)")
@@ -590,8 +617,8 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--mass-error", type=float, default=0.0, help="mass error of every MAV, fraction (-0.3 to 0.3)")
     g.add_argument("--mass-spread", type=float, default=0.0, help="per-MAV uniform mass error, fraction (0 to 0.3)")
     g = p.add_argument_group("engine")
-    g.add_argument("--engine", choices=("auto", "per-mav", "batched"), default="auto",
-                   help="RotorPy per-MAV stepping or batched (torch); auto picks by team size")
+    g.add_argument("--engine", choices=ENGINES, default="auto",
+                   help="compiled (RotorPy's model and controller in Numba; auto), RotorPy per-MAV stepping, or batched (torch)")
     g.add_argument("--workers", type=int, help="processes splitting the MAVs (default: CPU count, at most one per MAV)")
     g.add_argument("--no-animation", action="store_true", help="skip flight.gif")
     p.set_defaults(func=_simulate)
@@ -613,13 +640,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--plans", type=int, default=1, help="planner seeds per map (1)")
     p.add_argument("--profiles", default="constant,stop,blend", help="timing profiles, comma-separated")
     p.add_argument("--vehicle", choices=("crazyflie", "hummingbird"), default="crazyflie")
-    p.add_argument("--level", choices=LEVEL_NAMES, help=LEVEL_HELP + " (default: strong, as severity 1)")
+    p.add_argument("--level", choices=LEVEL_NAMES,
+                   help=LEVEL_HELP + f" (default {DEFAULT_LEVEL}, the level run plans for, unless --severity is given)")
     p.add_argument("--controller", choices=CONTROLLERS, default="integral",
                    help="flight controller (see simulate --help; integral)")
     p.add_argument("--severity", type=float,
                    help="expert: disturbance severity in [0, 1] instead of a level: at 1 wind up to 6 m/s, gusts up to 2 m/s, 0.2 m start "
                         "errors, +-20 %% mass error")
-    p.add_argument("--chunk", type=int, default=25, help="flights simulated together per task (25)")
+    p.add_argument("--chunk", type=int, default=1, help="flights simulated together per task (1)")
     _batch_options(p)
     _planner_options(p)
     p.set_defaults(func=_reliability)
@@ -629,7 +657,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("scenario", help="scenario file (YAML or JSON) or bundled scenario name")
     p.add_argument("--out", required=True, metavar="DIR",
                    help="plan.json, robust.json, figures and the flights database (robust.sqlite) go here")
-    p.add_argument("--level", choices=LEVEL_NAMES, default="moderate", help=LEVEL_HELP + " (moderate)")
+    p.add_argument("--level", choices=LEVEL_NAMES, default=DEFAULT_LEVEL,
+                   help=LEVEL_HELP + f" (default {DEFAULT_LEVEL}, the level run plans for)")
     p.add_argument("--target", type=float, default=0.99,
                    help="the Wilson lower bound (95 %%) of the success rate to confirm (0.99)")
     p.add_argument("--vehicle", choices=("crazyflie", "hummingbird"), default="crazyflie")
@@ -642,14 +671,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--no-figure", action="store_true", help="do not draw the figures")
     g = p.add_argument_group("stopping rule (README: robust)")
-    g.add_argument("--calibration", type=int, default=60, help="flights per round before any decision (60)")
+    g.add_argument("--calibration", type=int, default=60,
+                   help="flights a round measures the deviations on before its margins may grow (60)")
     g.add_argument("--max-flights", type=int, default=600, help="flights per round at most (600)")
+    g.add_argument("--alpha", type=float, default=0.05,
+                   help="the largest chance of confirming a plan whose success rate is only the target (0.05)")
     g.add_argument("--rounds", type=int, default=5, help="rounds (plans) at most (5)")
     g.add_argument("--factor", type=float, default=1.25, help="margins = factor x the deviations' quantile + allowance (1.25)")
     g.add_argument("--allowance", type=float, default=0.02,
                    help="m the timing may use of each margin, so snap flies corners instead of stopping (0.02)")
     g.add_argument("--max-length-cost", type=float, default=0.25, help="give up beyond this length cost (0.25)")
-    g.add_argument("--chunk", type=int, default=100, help="flights simulated together per task, at most (100)")
+    g.add_argument("--chunk", type=int, default=1, help="flights simulated together per task (1)")
     _planner_options(p)
     p.set_defaults(func=_robust)
 

@@ -1,20 +1,26 @@
 """The module that imports RotorPy (and torch; with control.py, which it imports lazily): vehicles, winds, engines.
 
-Both engines fly RotorPy's quadrotor model (``Multirotor``: rigid body, first-order motor
+Every engine flies RotorPy's quadrotor model (``Multirotor``: rigid body, first-order motor
 lag, rotor drag and induced inflow, aerodynamic drag) with RotorPy's geometric SE(3)
-controller (Lee, Leok and McClamroch, CDC 2010), commanding motor speeds; nothing of the
-dynamics is re-implemented here. They differ in how the work is laid out:
+controller (Lee, Leok and McClamroch, CDC 2010), commanding motor speeds. They differ in
+how the work is laid out:
 
 - ``per-mav``: one ``Multirotor`` and one ``SE3Control`` per MAV, each stepped by its
   own loop (MAVs do not interact, so each flies its whole mission in turn). RotorPy's
   default integrator (``solve_ivp`` RK45) costs 8 evaluations of the dynamics per step;
   a classic fourth-order Runge-Kutta step, handed to ``solve_ivp`` through RotorPy's
   ``integrator_kwargs`` as a one-step ``OdeSolver``, costs 4 and tracks the tight
-  RK45 solution within 1e-7 m for the crazyflie at 100 Hz.
+  RK45 solution within 1e-7 m for the crazyflie at 100 Hz. The reference: RotorPy's own
+  code runs every step.
 - ``batched``: one ``BatchedMultirotor`` and one ``BatchedSE3Control`` for every MAV of
   every Monte Carlo run at once (torch on the CPU, RotorPy's ``rk4`` integrator, the
   same classic RK4 step), so both engines solve the same discrete system and agree to
   round-off.
+- ``compiled`` (``auto``): the same equations and the same RK4 step compiled with Numba
+  (:mod:`swarmpath.simulation.kernels`), every constant read off RotorPy's ``Multirotor``
+  and ``SE3Control`` here; it agrees with ``per-mav`` to round-off (1e-14 m) at about
+  1 us per MAV-step, some 10 to 50 times less than the batched engine's best (thousands of
+  MAV-flights per batch) and 500 times less than ``per-mav`` (benchmarks/bench_robust.py).
 
 The controller (``CONTROLLERS``: RotorPy's ``SE3Control`` as it is, ``plain``, or fed the
 whole reference, ``feedforward``, plus integral action, ``integral``; see
@@ -26,8 +32,11 @@ control step to be integrated accurately (6e-5 m from tight RK45 instead of 4e-3
 
 from __future__ import annotations
 
+import contextlib
 import copy
+import importlib
 import importlib.util
+import sys
 from dataclasses import dataclass
 
 import numpy as np
@@ -42,11 +51,6 @@ DEFAULT_CONTROLLER = "integral"
 #: RotorPy declares a vehicle out of control beyond these (simulate.py's safety exits).
 MAX_SPEED = 100.0  # m/s
 MAX_POSITION_ERROR = 20.0  # m
-#: With at least this many MAV-flights at once, ``auto`` picks the batched engine.
-#: Measured on 2 cores: a per-MAV step costs ~0.6 ms per MAV, a batched step ~4.5 ms
-#: for 3 to 10 MAVs and ~6 ms for 50 (torch's per-operation overhead dominates), so
-#: the crossover is near 8 (benchmarks/bench_simulation.py).
-BATCH_MIN = 8
 #: torch intra-op threads for the batched engine: its tensors are small (B x 3), so a
 #: second thread costs more in synchronisation than it gains (measured), and leaves
 #: the other core to a second worker.
@@ -56,15 +60,43 @@ _INSTALL = "pip install 'swarmpath[simulation]' (rotorpy==3.0.0)"
 _INSTALL_BATCHED = "pip install 'swarmpath[simulation-batched]' (torch==2.13.0, torchdiffeq==0.2.5, roma==1.8.0)"
 
 
-def require_rotorpy():
-    """RotorPy's modules used here, or a SwarmpathError telling how to install it."""
+#: RotorPy's modules used here; each imports torch (in a ``try``) when it is installed
+_ROTORPY = ("rotorpy.controllers.quadrotor_control", "rotorpy.vehicles.multirotor", "rotorpy.wind.default_winds")
+_TORCH = ("torch", "torchdiffeq", "roma")
+
+
+def require_rotorpy(*, batched: bool = False):
+    """RotorPy's modules used here, or a SwarmpathError telling how to install it.
+
+    Importing torch costs a process 2.6 s alone and 17 s under load (measured at load 15,
+    against 2.6 s for RotorPy without it), and only the batched engine uses it: RotorPy's
+    modules are imported with torch hidden unless it is already there, and imported again
+    with it for the batched engine (``batched``), which fills in the names they lacked.
+    """
     try:
-        from rotorpy.controllers.quadrotor_control import SE3Control
-        from rotorpy.vehicles.multirotor import Multirotor
-        from rotorpy.wind.default_winds import ConstantWind, SinusoidWind
+        if batched:
+            for name in _ROTORPY:
+                if name in sys.modules and "torch" not in vars(sys.modules[name]):
+                    importlib.reload(sys.modules[name])
+        with _hidden(_TORCH if "torch" not in sys.modules and not batched else ()):
+            from rotorpy.controllers.quadrotor_control import SE3Control
+            from rotorpy.vehicles.multirotor import Multirotor
+            from rotorpy.wind.default_winds import ConstantWind, SinusoidWind
     except ImportError as exc:
         raise SwarmpathError(f"simulation needs RotorPy ({exc.name or exc} is missing): {_INSTALL}") from None
     return Multirotor, SE3Control, ConstantWind, SinusoidWind
+
+
+@contextlib.contextmanager
+def _hidden(names: tuple[str, ...]):
+    """Within: ``import`` of these modules fails (they are not installed, as far as it knows)."""
+    for name in names:
+        sys.modules[name] = None
+    try:
+        yield
+    finally:
+        for name in names:
+            del sys.modules[name]
 
 
 def has_batched() -> bool:
@@ -72,17 +104,13 @@ def has_batched() -> bool:
     return all(importlib.util.find_spec(m) is not None for m in ("torch", "torchdiffeq", "roma"))
 
 
-def choose_engine(engine: str, flights: int) -> str:
-    """The engine that ``engine`` ('auto', 'per-mav', 'batched') means for this many MAV-flights."""
+def choose_engine(engine: str) -> str:
+    """The engine that ``engine`` ('auto', 'compiled', 'per-mav', 'batched') means: 'auto' is 'compiled'."""
     if engine not in ENGINES:
         raise SwarmpathError(f"engine must be one of {', '.join(ENGINES)} (got {engine!r})")
-    if engine == "batched":
-        if not has_batched():
-            raise SwarmpathError(f"the batched engine needs torch, torchdiffeq and roma: {_INSTALL_BATCHED}")
-        return engine
-    if engine == "auto":
-        return "batched" if flights >= BATCH_MIN and has_batched() else "per-mav"
-    return engine
+    if engine == "batched" and not has_batched():
+        raise SwarmpathError(f"the batched engine needs torch, torchdiffeq and roma: {_INSTALL_BATCHED}")
+    return "compiled" if engine == "auto" else engine
 
 
 def vehicle_params(vehicle: str) -> dict:
@@ -149,7 +177,8 @@ class Mission:
     t (m,) s, shared time grid, dt apart; flat: dict of (m, n, 3) flat outputs x, x_dot,
     x_ddot, x_dddot, x_ddddot (m, m/s, ...; yaw held at 0); start (B, 3) m, true start
     positions; mass_factor (B,), true over nominal mass; wind (m, B, 3) m/s; vehicle name;
-    controller, one of ``CONTROLLERS``.
+    controller, one of ``CONTROLLERS``; rates, :func:`feedforward_rates` of flat when
+    known (the compiled engine's feed-forward; made when None).
     """
 
     t: np.ndarray
@@ -159,6 +188,7 @@ class Mission:
     wind: np.ndarray
     vehicle: str
     controller: str = DEFAULT_CONTROLLER
+    rates: tuple | None = None
 
     @property
     def n(self) -> int:
@@ -300,8 +330,8 @@ def fly_batched(mission: Mission, *, threads: int | None = None) -> Flown:
 
     threads: torch intra-op threads for this call (restored after); default BATCH_THREADS.
     """
-    require_rotorpy()
-    choose_engine("batched", mission.B)  # a clear error when the extras are missing
+    choose_engine("batched")  # a clear error when the extras are missing
+    require_rotorpy(batched=True)
     import torch
     from rotorpy.controllers.quadrotor_control import BatchedSE3Control
     from rotorpy.vehicles.multirotor import BatchedMultirotor, BatchedMultirotorParams
@@ -360,6 +390,47 @@ def _fly_batched(mission, torch, BatchedMultirotor, BatchedMultirotorParams, Bat
             state = vehicle.step(state, control, h, every)
         X[k + 1], V[k + 1] = state["x"].numpy(), state["v"].numpy()
     return _hold_lost(X, V, t, flats[0][:, mav_of])
+
+
+def feedforward_rates(flat: dict) -> tuple[np.ndarray, np.ndarray]:
+    """The world-frame body rates and angular accelerations (m, n, 3) the flat outputs'
+    jerk and snap demand (``control.thrust_rates``), which the controllers feed forward."""
+    require_rotorpy()
+    from swarmpath.simulation.control import thrust_rates
+
+    return thrust_rates(flat["x_ddot"], flat["x_dddot"], flat["x_ddddot"])
+
+
+def fly_compiled(mission: Mission) -> Flown:
+    """Fly all B MAV-flights with the compiled engine (:mod:`swarmpath.simulation.kernels`):
+    RotorPy's model and controller, each constant read off RotorPy's own objects here."""
+    Multirotor, SE3Control, _, _ = require_rotorpy()
+    from swarmpath.simulation import kernels
+    from swarmpath.simulation.control import Integral
+
+    nominal = vehicle_params(mission.vehicle)
+    if nominal.get("motor_noise_std", 0.0) != 0.0:  # RotorPy draws it from NumPy's global state
+        raise SwarmpathError(f"the compiled engine flies noiseless motors; {mission.vehicle} has motor noise")
+    body = Multirotor(nominal, _initial_state(nominal, np.zeros(3)), control_abstraction="cmd_motor_speeds", aero=True)
+    law = SE3Control(nominal)
+    integral = Integral()
+    vp = np.array([getattr(body, name) for name in kernels.VEHICLE], dtype=float)
+    cp = np.array([*law.kp_pos, *law.kd_pos, law.kp_att, law.kd_att, law.g, law.k_d, law.k_z, law.c_Dx, law.c_Dy,
+                   law.c_Dz, law.k_eta, *integral.ki, integral.limit, integral.window], dtype=float)
+    t, n, B = mission.t, mission.n, mission.B
+    flat = np.ascontiguousarray(np.stack([mission.flat[key] for key in FLAT_KEYS]), dtype=float)
+    wff, aff = mission.rates if mission.rates is not None else feedforward_rates(mission.flat)
+    m = t.shape[0]
+    X, V, lost = np.empty((m, B, 3)), np.empty((m, B, 3)), np.empty(B)
+    mode = {"plain": kernels.PLAIN, "feedforward": kernels.FEEDFORWARD, "integral": kernels.INTEGRAL}[mission.controller]
+    kernels.fly(t, flat, np.ascontiguousarray(wff), np.ascontiguousarray(aff), np.arange(B) % n,
+                np.ascontiguousarray(mission.start, dtype=float), nominal["mass"] * np.asarray(mission.mass_factor, float),
+                np.ascontiguousarray(mission.wind, dtype=float), float(law.mass), vp, cp, body.inertia.astype(float),
+                body.inv_inertia.astype(float), body.rotor_geometry.astype(float), np.asarray(body.rotor_dir, float),
+                law.TM_to_f.astype(float), np.array([body.rotor_speed_min, body.rotor_speed_max], dtype=float), mode,
+                mission.dt / SUBSTEPS[mission.vehicle], SUBSTEPS[mission.vehicle], MAX_SPEED, MAX_POSITION_ERROR,
+                X, V, lost)
+    return Flown(X, V, lost)
 
 
 def _hold_lost(X: np.ndarray, V: np.ndarray, t: np.ndarray, planned: np.ndarray) -> Flown:

@@ -9,12 +9,14 @@ feasibility checker judges the flown centres at every simulation sample.
 - :func:`simulate_teams` flies many disturbance draws at once (Monte Carlo; one batched
   simulation when torch is installed).
 - :func:`fly` and :func:`fly_batch` go from waypoints to plain dicts of results, one per
-  draw, for the command line and the experiment store.
+  draw, for the command line and the experiment store; :func:`fly_timed` from a timed
+  plan (the flights of one plan share its timing and its :class:`~.verdict.Reference`).
 """
 
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np
@@ -23,12 +25,17 @@ from swarmpath.errors import SwarmpathError
 from swarmpath.simulation import rotorpy_adapter as adapter
 from swarmpath.simulation.disturbance import Disturbance
 from swarmpath.simulation.flight import Flight, save_flight
-from swarmpath.simulation.verdict import FlightReport, judge
+from swarmpath.simulation.verdict import FlightReport, judge, reference
 
 #: RotorPy's default simulation rate is 100 Hz.
 DEFAULT_DT = 0.01
 #: Hover this long after the plan ends, s, so late tracking errors are seen settling.
 DEFAULT_T_EXTRA = 2.0
+
+
+def sample_times(duration: float, dt: float = DEFAULT_DT, t_extra: float = DEFAULT_T_EXTRA) -> np.ndarray:
+    """The simulation's time grid, s: every dt from 0 to the plan's duration plus t_extra."""
+    return np.arange(int(np.ceil((duration + t_extra) / dt - 1e-9)) + 1) * dt
 
 
 def flat_outputs(path, t: np.ndarray, altitude: float) -> dict:
@@ -48,6 +55,27 @@ def flat_outputs(path, t: np.ndarray, altitude: float) -> dict:
     return out
 
 
+@dataclass(frozen=True)
+class Samples:
+    """A timed plan at its flights' times, kept for many flights of it (:func:`samples_of`).
+
+    t (m,) s; flat, the flat outputs at t (:func:`flat_outputs`); rates, the body rates and
+    angular accelerations the reference's jerk and snap demand, two (m, n, 3) (the
+    controllers' feed-forward, ``control.thrust_rates``).
+    """
+
+    t: np.ndarray
+    flat: dict
+    rates: tuple
+
+
+def samples_of(timed_path, altitude: float, dt: float = DEFAULT_DT, t_extra: float = DEFAULT_T_EXTRA) -> Samples:
+    """The :class:`Samples` of a timed plan flown at ``altitude`` m."""
+    t = sample_times(timed_path.duration, dt, t_extra)
+    flat = flat_outputs(timed_path, t, altitude)
+    return Samples(t=t, flat=flat, rates=adapter.feedforward_rates(flat))
+
+
 def simulate_team(scenario, timed_path, *, vehicle: str = "crazyflie", disturbance: Disturbance | None = None,
                   rng: np.random.Generator | None = None, dt: float = DEFAULT_DT, t_extra: float = DEFAULT_T_EXTRA,
                   engine: str = "auto", workers: int = 1, controller: str = adapter.DEFAULT_CONTROLLER) -> Flight:
@@ -62,7 +90,7 @@ def simulate_team(scenario, timed_path, *, vehicle: str = "crazyflie", disturban
     rng : draws the start offsets and per-MAV mass errors (default ``default_rng(0)``)
     dt : s, control and sample period (default 0.01, RotorPy's 100 Hz)
     t_extra : s, hover time simulated after the plan's end
-    engine : 'auto' | 'per-mav' | 'batched' (see :mod:`swarmpath.simulation.rotorpy_adapter`)
+    engine : 'auto' (compiled) | 'compiled' | 'per-mav' | 'batched' (see :mod:`swarmpath.simulation.rotorpy_adapter`)
     workers : processes for the per-MAV engine (MAVs split between them)
     controller : 'plain' | 'feedforward' | 'integral' (default), see
         :mod:`swarmpath.simulation.control`
@@ -81,12 +109,14 @@ def simulate_team(scenario, timed_path, *, vehicle: str = "crazyflie", disturban
 def simulate_teams(scenario, timed_path, disturbances: Sequence[Disturbance], *, vehicle: str = "crazyflie",
                    rngs: Sequence[np.random.Generator], dt: float = DEFAULT_DT, t_extra: float = DEFAULT_T_EXTRA,
                    engine: str = "auto", workers: int = 1, threads: int | None = None,
-                   controller: str = adapter.DEFAULT_CONTROLLER) -> list[Flight]:
+                   controller: str = adapter.DEFAULT_CONTROLLER, samples: Samples | None = None) -> list[Flight]:
     """Fly the same plan once per disturbance (with its own rng): Monte Carlo in one go.
 
-    The flights are independent, so they are simulated together: with the batched engine
-    as one batch of ``len(disturbances) * n`` vehicles. Same parameters as
-    :func:`simulate_team`, plus ``threads`` (torch threads for the batched engine).
+    The flights are independent, so they are simulated together, as one mission of
+    ``len(disturbances) * n`` MAV-flights (the batched engine steps them as one batch).
+    Same parameters as :func:`simulate_team`, plus ``threads`` (torch threads for the
+    batched engine) and ``samples``, the plan's :class:`Samples` at this dt and t_extra
+    when the caller keeps them for its many calls (made here when None).
     """
     adapter.require_rotorpy()
     if vehicle not in adapter.VEHICLES:
@@ -102,10 +132,9 @@ def simulate_teams(scenario, timed_path, disturbances: Sequence[Disturbance], *,
     if timed_path.n != n:
         raise SwarmpathError(f"the timed plan is for {timed_path.n} MAVs but {scenario.source} has {n}")
     started = time.perf_counter()
-    m = int(np.ceil((timed_path.duration + t_extra) / dt - 1e-9)) + 1
-    t = np.arange(m) * dt
     altitude = scenario.motion.altitude
-    flat = flat_outputs(timed_path, t, altitude)
+    samples = samples or samples_of(timed_path, altitude, dt, t_extra)
+    t, flat = samples.t, samples.flat
     starts, masses, phases, winds = [], [], [], []
     for d, rng in zip(disturbances, rngs):
         x0 = flat["x"][0].copy()
@@ -115,9 +144,12 @@ def simulate_teams(scenario, timed_path, disturbances: Sequence[Disturbance], *,
         phases.append(d.gust_phases(n, rng))
         winds.append(adapter.wind_series(d, t, phases[-1]))
     mission = adapter.Mission(t=t, flat=flat, start=np.concatenate(starts), mass_factor=np.concatenate(masses),
-                              wind=np.concatenate(winds, axis=1), vehicle=vehicle, controller=controller)
-    chosen = adapter.choose_engine(engine, mission.B)
-    if chosen == "batched":
+                              wind=np.concatenate(winds, axis=1), vehicle=vehicle, controller=controller,
+                              rates=samples.rates)
+    chosen = adapter.choose_engine(engine)
+    if chosen == "compiled":
+        flown = adapter.fly_compiled(mission)
+    elif chosen == "batched":
         flown = adapter.fly_batched(mission, threads=threads)
     else:
         flown = adapter.fly_per_mav_parallel(mission, workers)
@@ -177,24 +209,56 @@ def fly_batch(scenario, waypoints, *, profile: str = "smooth", vehicle: str = "c
     from swarmpath.geometry.feasibility import FeasibilityChecker
     from swarmpath.timing.parametrise import parametrise
 
-    if len(seeds) != len(disturbances):
-        raise ValueError("give one seed per disturbance")
     started = time.perf_counter()
     checker = FeasibilityChecker(scenario)
     timing = parametrise(np.asarray(waypoints, dtype=float), timing_checker or checker, profile=profile)
-    flights = simulate_teams(scenario, timing.path, disturbances, vehicle=vehicle,
-                             rngs=[np.random.default_rng(s) for s in seeds], dt=dt, t_extra=t_extra,
-                             engine=engine, workers=workers, threads=threads, controller=controller)
-    results = [summarise(judge(flight, checker, scenario), flight, scenario, profile=profile, seed=seed)
-               for flight, seed in zip(flights, seeds)]
+    results, flights = fly_timed(scenario, timing.path, disturbances, seeds, profile=profile, vehicle=vehicle, dt=dt,
+                                 t_extra=t_extra, engine=engine, workers=workers, threads=threads,
+                                 controller=controller, checker=checker, keep=out is not None)
     for result in results:  # timing, simulation and judging, shared out over the draws
-        result["wall_time_s"] = (time.perf_counter() - started) / len(flights)
+        result["wall_time_s"] = (time.perf_counter() - started) / len(results)
     if out is not None:
         from pathlib import Path
 
         for j, (flight, result) in enumerate(zip(flights, results)):
             save_flight(Path(out) if len(flights) == 1 else Path(out) / f"run-{j}", flight, result)
     return results
+
+
+def fly_timed(scenario, timed_path, disturbances: Sequence[Disturbance], seeds: Sequence[int], *,
+              profile: str | None = None, vehicle: str = "crazyflie", dt: float = DEFAULT_DT,
+              t_extra: float = DEFAULT_T_EXTRA, engine: str = "auto", workers: int = 1, threads: int | None = None,
+              controller: str = adapter.DEFAULT_CONTROLLER, checker=None, samples: Samples | None = None,
+              against=None, keep: bool = False) -> tuple[list[dict], list[Flight]]:
+    """Fly and judge draws of one timed plan: (the plain dicts of :func:`fly`, one per draw,
+    and the flights when ``keep``, else an empty list).
+
+    ``checker`` judges the flights (default the scenario's rules as written); ``samples``
+    (:func:`samples_of`) and ``against``, the plan's
+    :class:`~swarmpath.simulation.verdict.Reference` at them (:func:`reference_of`), are the
+    same for every flight of the plan: callers flying it many times keep them (made here
+    when None). Each result's ``wall_time_s`` is its share of the simulation and the judging.
+    """
+    from swarmpath.geometry.feasibility import FeasibilityChecker
+
+    if len(seeds) != len(disturbances):
+        raise ValueError("give one seed per disturbance")
+    started = time.perf_counter()
+    checker = checker or FeasibilityChecker(scenario)
+    flights = simulate_teams(scenario, timed_path, disturbances, vehicle=vehicle,
+                             rngs=[np.random.default_rng(s) for s in seeds], dt=dt, t_extra=t_extra,
+                             engine=engine, workers=workers, threads=threads, controller=controller, samples=samples)
+    against = against or reference(flights[0].planned, checker, scenario)  # one timed plan: the same for every draw
+    results = [summarise(judge(flight, checker, scenario, against=against), flight, scenario, profile=profile, seed=seed)
+               for flight, seed in zip(flights, seeds)]
+    for result in results:
+        result["wall_time_s"] = (time.perf_counter() - started) / len(results)
+    return results, flights if keep else []
+
+
+def reference_of(scenario, samples: Samples, checker):
+    """The :class:`~swarmpath.simulation.verdict.Reference` of a timed plan at its :class:`Samples`."""
+    return reference(samples.flat["x"], checker, scenario)
 
 
 def summarise(report: FlightReport, flight: Flight, scenario, *, profile: str | None = None,

@@ -4,7 +4,7 @@ VENV   ?= .venv
 PY      = $(VENV)/bin/python
 STAMP   = $(VENV)/.installed
 
-.PHONY: demo test bench install clean
+.PHONY: demo test test-fast bench install clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -19,8 +19,17 @@ demo: $(STAMP)
 	$(VENV)/bin/swarmpath run corridor --out out/corridor --profile blend
 	$(VENV)/bin/swarmpath verify corridor out/corridor/plan.json
 
+# The whole suite over one pytest-xdist worker per core; a module's tests that share a
+# module-scoped fixture stay on one worker (tests/conftest.py). HYPOTHESIS_PROFILE=ci (the
+# default) runs every property test's own number of examples.
+PYTEST = $(PY) -m pytest -q -n auto --dist loadgroup
+
 test: $(STAMP)
-	$(PY) -m pytest -q
+	$(PYTEST)
+
+# While working: the same suite less the tests marked slow, at most 10 hypothesis examples each.
+test-fast: $(STAMP)
+	HYPOTHESIS_PROFILE=dev $(PYTEST) -m "not slow"
 
 bench: $(STAMP)
 	for b in benchmarks/bench_*.py; do $(PY) $$b || exit 1; done

@@ -7,9 +7,10 @@ import sys
 
 import numpy as np
 import pytest
+import yaml
 
 import swarmpath
-from conftest import ROOT, scenario_dict
+from conftest import ROOT, TINY, TINY_WAYPOINTS, scenario_dict
 from swarmpath.pipeline import RunResult
 from swarmpath.plans import load_plan
 from swarmpath.timing.parametrise import TimingResult
@@ -48,19 +49,17 @@ def test_load_scenario_from_name_path_and_mapping():
         swarmpath.load_scenario(scenario_dict(constraints={"max_range": 0.1}))
 
 
-def test_verify_and_time_agree_with_the_commands(tmp_path):
+def test_verify_and_time_agree_with_the_commands(tmp_path, cli):
     scenario = swarmpath.load_scenario(CORRIDOR)
     plan = load_plan(EXAMPLE, scenario)
-    cli = subprocess.run([sys.executable, "-m", "swarmpath", "verify", str(CORRIDOR), str(EXAMPLE), "--json"],
-                         capture_output=True, text=True)
+    out = cli("verify", CORRIDOR, EXAMPLE, "--json")
     report = swarmpath.verify(scenario, plan)
-    assert json.loads(cli.stdout) == json.loads(json.dumps(report))
+    assert json.loads(out.stdout) == json.loads(json.dumps(report))
     assert not isinstance(swarmpath.verify, type(swarmpath))  # the function, never a module
 
     timed = swarmpath.time(scenario, plan.waypoints, profile="stop")
     assert isinstance(timed, swarmpath.TimedPlan) and isinstance(timed.timing, TimingResult)
-    subprocess.run([sys.executable, "-m", "swarmpath", "time", str(CORRIDOR), str(EXAMPLE), "--profile", "stop",
-                    "--out", str(tmp_path / "timed.json")], check=True, capture_output=True)
+    assert cli("time", CORRIDOR, EXAMPLE, "--profile", "stop", "--out", tmp_path / "timed.json").returncode == 0
     by_cli = load_plan(tmp_path / "timed.json", scenario)
     assert np.allclose(timed.plan.times, by_cli.times) and np.allclose(timed.plan.samples_positions, by_cli.samples_positions)
     assert timed.durations["stop"] == pytest.approx(timed.timing.duration)
@@ -80,9 +79,9 @@ def test_run_returns_the_pipeline_result():
 @pytest.mark.slow
 def test_simulate_returns_flight_and_report():
     pytest.importorskip("rotorpy")
-    scenario = swarmpath.load_scenario(CORRIDOR)
-    timed = swarmpath.time(scenario, load_plan(EXAMPLE, scenario), profile="blend")
+    scenario = swarmpath.load_scenario(yaml.safe_load(TINY))  # a short flight: the corridor's is tests/simulation's
+    timed = swarmpath.time(scenario, np.array(TINY_WAYPOINTS), profile="blend")
     sim = swarmpath.simulate(scenario, timed, seed=2, t_extra=0.5)
-    assert sim.flight.positions.shape[1:] == (3, 3) and sim.report.feasible
+    assert sim.flight.positions.shape[1:] == (scenario.n, 3) and sim.report.feasible
     planned = timed.timing.path.evaluate(sim.flight.t)
     assert np.abs(sim.flight.planned[..., :2] - planned).max() < 1e-9  # the plan's own pieces were flown

@@ -1,8 +1,7 @@
-"""The command line: exit codes, JSON report, one-line errors with no traceback."""
+"""The command line, in-process (conftest ``cli``): exit codes, JSON report, one-line errors
+with no traceback. tests/test_cli_process.py runs the real process."""
 
 import json
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -14,12 +13,8 @@ EXAMPLE = ROOT / "swarmpath" / "examples" / "corridor-plan.json"
 CORRIDOR = ROOT / "swarmpath" / "scenarios" / "corridor.yaml"
 
 
-def swarmpath(*args, cwd=None):
-    return subprocess.run([sys.executable, "-m", "swarmpath", *map(str, args)], capture_output=True, text=True, cwd=cwd)
-
-
-def test_verify_bundled_example_json():
-    out = swarmpath("verify", CORRIDOR, EXAMPLE, "--json")
+def test_verify_bundled_example_json(cli):
+    out = cli("verify", CORRIDOR, EXAMPLE, "--json")
     assert out.returncode == 0, out.stderr
     report = json.loads(out.stdout)
     assert report["feasible"] is True and report["violations"] == []
@@ -28,19 +23,19 @@ def test_verify_bundled_example_json():
     assert report["length"] >= report["lower_bound"] > 0
 
 
-def test_verify_by_bundled_name_plain_output():
-    out = swarmpath("verify", "corridor", EXAMPLE)
+def test_verify_by_bundled_name_plain_output(cli):
+    out = cli("verify", "corridor", EXAMPLE)
     assert out.returncode == 0
     assert "feasible" in out.stdout and "lower bound" in out.stdout
 
 
-def test_verify_infeasible_exit_1(tmp_path):
+def test_verify_infeasible_exit_1(tmp_path, cli):
     plan = json.loads(EXAMPLE.read_text())
     W = np.array(plan["waypoints"])
     W[2, 1] = W[2, 0] + [0.1, 0.0]  # MAV 1 onto MAV 0
     plan["waypoints"] = W.tolist()
     (tmp_path / "bad.json").write_text(json.dumps(plan))
-    out = swarmpath("verify", CORRIDOR, tmp_path / "bad.json", "--json")
+    out = cli("verify", CORRIDOR, tmp_path / "bad.json", "--json")
     assert out.returncode == 1
     report = json.loads(out.stdout)
     assert report["feasible"] is False
@@ -68,10 +63,10 @@ BAD_SCENARIOS = {
 
 
 @pytest.mark.parametrize("case", sorted(BAD_SCENARIOS))
-def test_bad_scenarios_one_line_error(tmp_path, case):
+def test_bad_scenarios_one_line_error(tmp_path, case, cli):
     data, text = BAD_SCENARIOS[case]
     path = write(tmp_path, f"{case}.yaml", data)
-    out = swarmpath("verify", path, EXAMPLE)
+    out = cli("verify", path, EXAMPLE)
     assert out.returncode == 2
     assert out.stdout == ""
     lines = out.stderr.strip().splitlines()
@@ -96,32 +91,32 @@ BAD_PLANS = {
 
 
 @pytest.mark.parametrize("case", sorted(BAD_PLANS))
-def test_bad_plans_one_line_error(tmp_path, case):
+def test_bad_plans_one_line_error(tmp_path, case, cli):
     data, text = BAD_PLANS[case]
     path = write(tmp_path, f"{case}.json", data)
-    out = swarmpath("verify", CORRIDOR, path, "--json")
+    out = cli("verify", CORRIDOR, path, "--json")
     assert out.returncode == 2 and out.stdout == ""
     lines = out.stderr.strip().splitlines()
     assert len(lines) == 1 and "Traceback" not in out.stderr, out.stderr
     assert lines[0].startswith(f"swarmpath: error: {path}: ") and text in lines[0], lines[0]
 
 
-def test_missing_files_and_unknown_scenario(tmp_path):
-    out = swarmpath("verify", CORRIDOR, tmp_path / "none.json")
+def test_missing_files_and_unknown_scenario(tmp_path, cli):
+    out = cli("verify", CORRIDOR, tmp_path / "none.json")
     assert out.returncode == 2 and "none.json: no such file" in out.stderr
-    out = swarmpath("verify", "atlantis", EXAMPLE)
+    out = cli("verify", "atlantis", EXAMPLE)
     assert out.returncode == 2 and "bundled: corridor" in out.stderr and "Traceback" not in out.stderr
 
 
-def test_usage_errors_exit_2():
-    out = swarmpath("verify")
+def test_usage_errors_exit_2(cli):
+    out = cli("verify")
     assert out.returncode == 2 and "usage" in out.stderr
 
 
-def test_time_fills_times_and_samples_then_verifies(tmp_path):
+def test_time_fills_times_and_samples_then_verifies(tmp_path, cli):
     plan = tmp_path / "plan.json"
     plan.write_text(EXAMPLE.read_text())
-    out = swarmpath("time", "corridor", plan, "--profile", "blend", "--figures", tmp_path / "fig")
+    out = cli("time", "corridor", plan, "--profile", "blend", "--figures", tmp_path / "fig")
     assert out.returncode == 0, out.stderr
     assert "blend" in out.stdout and "stop" in out.stdout and "<- written" in out.stdout
     data = json.loads(plan.read_text())
@@ -129,23 +124,23 @@ def test_time_fills_times_and_samples_then_verifies(tmp_path):
     assert data["meta"]["timing"]["profile"] == "blend"
     assert np.diff(data["samples"]["t"]).max() <= 0.05 + 1e-9
     assert sorted(p.name for p in (tmp_path / "fig").iterdir()) == ["timing-distances.png", "timing-speed.png"]
-    report = json.loads(swarmpath("verify", "corridor", plan, "--json").stdout)
+    report = json.loads(cli("verify", "corridor", plan, "--json").stdout)
     assert report["feasible"] and report["samples"] == len(data["samples"]["t"])
-    out = swarmpath("export", "corridor", plan, "--format", "csv", "--out", tmp_path / "csv")
+    out = cli("export", "corridor", plan, "--format", "csv", "--out", tmp_path / "csv")
     assert out.returncode == 0 and "blend profile" in out.stdout
     assert len(list((tmp_path / "csv").glob("mav*.csv"))) == 3
 
 
-def test_time_refuses_infeasible_plan_and_bad_dt(tmp_path):
+def test_time_refuses_infeasible_plan_and_bad_dt(tmp_path, cli):
     plan = json.loads(EXAMPLE.read_text())
     W = np.array(plan["waypoints"])
     W[2, 1] = W[2, 0]
     plan["waypoints"] = W.tolist()
     path = tmp_path / "bad.json"
     path.write_text(json.dumps(plan))
-    out = swarmpath("time", "corridor", path)
+    out = cli("time", "corridor", path)
     assert out.returncode == 2 and "infeasible" in out.stderr and "Traceback" not in out.stderr
     good = tmp_path / "good.json"
     good.write_text(EXAMPLE.read_text())
-    out = swarmpath("time", "corridor", good, "--dt", "0.5")
+    out = cli("time", "corridor", good, "--dt", "0.5")
     assert out.returncode == 2 and "--dt must be in" in out.stderr

@@ -1,14 +1,12 @@
-"""The command line end to end: run, plot, simulate, reliability."""
+"""The command line end to end, in-process (conftest ``cli``): run, plot, simulate, reliability."""
 
 import json
 import sqlite3
-import subprocess
-import sys
 
 import numpy as np
 import pytest
 
-from conftest import ROOT
+from conftest import ROOT, TINY, tiny_files
 from swarmpath.geometry.feasibility import FeasibilityChecker
 from swarmpath.plans import load_plan
 from swarmpath.scenario.io import load_scenario
@@ -16,12 +14,8 @@ from swarmpath.scenario.io import load_scenario
 EXAMPLE = ROOT / "swarmpath" / "examples" / "corridor-plan.json"
 
 
-def swarmpath(*args):
-    return subprocess.run([sys.executable, "-m", "swarmpath", *map(str, args)], capture_output=True, text=True)
-
-
-def test_run_writes_a_certified_plan_figure_and_summary(tmp_path):
-    out = swarmpath("run", "forest", "--out", tmp_path, "--seed", "3", "--profile", "blend", "--tree")
+def test_run_writes_a_certified_plan_figure_and_summary(tmp_path, cli):
+    out = cli("run", "forest", "--out", tmp_path, "--seed", "3", "--profile", "blend", "--tree")
     assert out.returncode == 0, out.stderr
     for stage in ("raw", "shortcut", "minimised", "bound"):
         assert stage in out.stdout
@@ -34,15 +28,15 @@ def test_run_writes_a_certified_plan_figure_and_summary(tmp_path):
     assert stages["minimised"]["length"] <= stages["shortcut"]["length"] <= stages["raw"]["length"] + 1e-9
     assert np.asarray(meta["raw_path"]).shape[1:] == (3, 2) and meta["timing"]["profile"] == "blend"
     assert (tmp_path / "plan.png").stat().st_size > 10_000 and (tmp_path / "tree.npz").exists()
-    report = json.loads(swarmpath("verify", "forest", tmp_path / "plan.json", "--json").stdout)
+    report = json.loads(cli("verify", "forest", tmp_path / "plan.json", "--json").stdout)
     assert report["feasible"] and report["length"] / report["lower_bound"] < 1.2
     # same seed, same plan
-    again = swarmpath("run", "forest", "--out", tmp_path / "again", "--seed", "3", "--profile", "blend", "--no-figure")
+    again = cli("run", "forest", "--out", tmp_path / "again", "--seed", "3", "--profile", "blend", "--no-figure")
     assert again.returncode == 0, again.stderr
     assert json.loads((tmp_path / "again" / "plan.json").read_text())["waypoints"] == json.loads(
         (tmp_path / "plan.json").read_text())["waypoints"]
     assert not (tmp_path / "again" / "plan.png").exists()
-    plot = swarmpath("plot", "forest", tmp_path / "plan.json", "--tree", "--out", tmp_path / "tree.png")
+    plot = cli("plot", "forest", tmp_path / "plan.json", "--tree", "--out", tmp_path / "tree.png")
     assert plot.returncode == 0 and (tmp_path / "tree.png").exists()
 
 
@@ -52,48 +46,52 @@ def test_run_writes_a_certified_plan_figure_and_summary(tmp_path):
     (["run", "forest", "--out", "{tmp}", "--iterations", "3"], "no goal area reached within planner.iterations=3"),
     (["run", "forest", "--out", "{tmp}/plan.json/x"], "cannot create the output folder"),
 ])
-def test_run_bad_input(tmp_path, args, text):
+def test_run_bad_input(tmp_path, args, text, cli):
     (tmp_path / "plan.json").write_text("{}")
-    out = swarmpath(*[a.format(tmp=tmp_path) for a in args])
+    out = cli(*[a.format(tmp=tmp_path) for a in args])
     assert out.returncode == 2 and "Traceback" not in out.stderr
     assert len(out.stderr.strip().splitlines()) == 1 and text in out.stderr, out.stderr
 
 
-def test_simulate_example_in_calm_air(tmp_path):
+def test_simulate_in_calm_air(tmp_path, cli):
     pytest.importorskip("rotorpy")
-    out = swarmpath("simulate", "corridor", EXAMPLE, "--out", tmp_path, "--no-animation")
+    scenario, plan = tiny_files(tmp_path)  # the corridor example's calm flight: tests/simulation
+    out = cli("simulate", scenario, plan, "--out", tmp_path / "flight", "--no-animation")
     assert out.returncode == 0, out.stderr
     assert "no violation" in out.stdout and "tracking error" in out.stdout
-    assert {"flight.npz", "flight.json", "flight-distances.png", "flight-paths.png"} <= {p.name for p in tmp_path.iterdir()}
-    bad = swarmpath("simulate", "corridor", EXAMPLE, "--out", tmp_path, "--mass-error", "0.9")
+    assert {"flight.npz", "flight.json", "flight-distances.png", "flight-paths.png"} <= {
+        p.name for p in (tmp_path / "flight").iterdir()}
+    bad = cli("simulate", "corridor", EXAMPLE, "--out", tmp_path / "flight", "--mass-error", "0.9")
     assert bad.returncode == 2 and "mass_error must be in" in bad.stderr
 
 
 @pytest.mark.slow
-def test_reliability_batch_and_report(tmp_path):
+def test_reliability_batch_and_report(tmp_path, cli):
     pytest.importorskip("rotorpy")
     db = tmp_path / "rel.sqlite"
-    out = swarmpath("reliability", "forest", "--runs", "2", "--chunk", "2", "--profiles", "stop,blend", "--db", db,
-                    "--workers", "0", "--quiet")
+    tiny = tmp_path / "tiny.yaml"  # a batch of a bundled map flies the same code, only longer
+    tiny.write_text(TINY)
+    batch = ("reliability", tiny, "--runs", "2", "--chunk", "2", "--profiles", "stop,blend", "--db", db, "--workers", "0",
+             "--quiet")
+    out = cli(*batch)
     assert out.returncode == 0, out.stderr
     with sqlite3.connect(db) as con:
         rows = con.execute("SELECT profile, repeat, sim_seed FROM flights ORDER BY profile, repeat").fetchall()
     assert [r[:2] for r in rows] == [("blend", 0), ("blend", 1), ("stop", 0), ("stop", 1)]
     assert rows[0][2] == rows[2][2]  # the same disturbance draw for every profile
-    again = swarmpath("reliability", "forest", "--runs", "2", "--chunk", "2", "--profiles", "stop,blend", "--db", db,
-                      "--workers", "0", "--quiet")
+    again = cli(*batch)
     assert "0 flights done, 4 already there" in again.stdout
-    rep = swarmpath("report", db, "--out", tmp_path / "rep")
+    rep = cli("report", db, "--out", tmp_path / "rep")
     assert rep.returncode == 0 and "blend" in rep.stdout
     assert (tmp_path / "rep" / "reliability.md").exists() and (tmp_path / "rep" / "reliability-separation.png").exists()
-    bad = swarmpath("reliability", "forest", "--runs", "0", "--db", db)
+    bad = cli("reliability", "forest", "--runs", "0", "--db", db)
     assert bad.returncode == 2 and "--runs must be >= 1" in bad.stderr
 
 
-def test_level_is_exclusive_of_the_expert_options(tmp_path):
-    out = swarmpath("simulate", "corridor", EXAMPLE, "--out", tmp_path, "--level", "light", "--wind", "1,0")
+def test_level_is_exclusive_of_the_expert_options(tmp_path, cli):
+    out = cli("simulate", "corridor", EXAMPLE, "--out", tmp_path, "--level", "light", "--wind", "1,0")
     assert out.returncode == 2 and "give --level or the disturbance fields" in out.stderr
-    out = swarmpath("reliability", "forest", "--level", "moderate", "--severity", "0.5", "--db", tmp_path / "r.sqlite")
+    out = cli("reliability", "forest", "--level", "moderate", "--severity", "0.5", "--db", tmp_path / "r.sqlite")
     assert out.returncode == 2 and "give --level or --severity, not both" in out.stderr
-    out = swarmpath("simulate", "corridor", EXAMPLE, "--out", tmp_path, "--level", "breezy")
+    out = cli("simulate", "corridor", EXAMPLE, "--out", tmp_path, "--level", "breezy")
     assert out.returncode == 2 and "invalid choice" in out.stderr

@@ -10,7 +10,6 @@ minute.
 """
 
 import json
-import subprocess
 import sys
 
 import numpy as np
@@ -123,15 +122,13 @@ def test_pipeline_on_generated_maps(family, seed):
     assert outcome.kind == "certified", outcome.message  # passages are wide enough: the goal is reached
 
 
-def test_cli_run_on_a_generated_file(tmp_path):
+def test_cli_run_on_a_generated_file(tmp_path, cli):
     """The command line on a generated scenario file: a verified plan, exit 0."""
     path = tmp_path / "warehouse-1.yaml"
     path.write_text(yaml.safe_dump(case_mapping("warehouse", 1, **SMALL), default_flow_style=None))
-    out = subprocess.run([sys.executable, "-m", "swarmpath", "run", path, "--out", tmp_path, "--seed", "1",
-                          "--profile", "blend", "--no-figure"], capture_output=True, text=True)
+    out = cli("run", path, "--out", tmp_path, "--seed", "1", "--profile", "blend", "--no-figure")
     assert out.returncode == 0, out.stderr
-    check = subprocess.run([sys.executable, "-m", "swarmpath", "verify", path, tmp_path / "plan.json", "--json"],
-                           capture_output=True, text=True)
+    check = cli("verify", path, tmp_path / "plan.json", "--json")
     assert check.returncode == 0 and json.loads(check.stdout)["feasible"], check.stdout[-500:]
 
 

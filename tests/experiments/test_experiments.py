@@ -128,10 +128,6 @@ def test_report_on_a_small_database(tmp_path):
     assert md.count("\n| ") == 4  # header + 3 repeats of trajectory 1
 
 
-def swarmpath(*args):
-    return subprocess.run([sys.executable, "-m", "swarmpath", *map(str, args)], capture_output=True, text=True)
-
-
 @pytest.mark.parametrize("args, text", [
     (["atlantis", "--db", "{tmp}/r.sqlite"], "no such scenario file or bundled scenario"),
     (["forest", "--repeats", "0", "--db", "{tmp}/r.sqlite"], "--repeats must be >= 1"),
@@ -141,14 +137,14 @@ def swarmpath(*args):
     (["forest", "--db", "{tmp}/junk.sqlite"], "not a usable SQLite database"),
     (["forest", "--db", "/proc/results.sqlite"], "cannot open the results database"),  # unwritable, even for root
 ])
-def test_bad_arguments_one_line_errors(tmp_path, args, text):
+def test_bad_arguments_one_line_errors(tmp_path, args, text, cli):
     (tmp_path / "junk.sqlite").write_text("not a database at all" * 100)
-    out = swarmpath("experiment", *[a.format(tmp=tmp_path) for a in args], "--quiet")
+    out = cli("experiment", *[a.format(tmp=tmp_path) for a in args], "--quiet")
     assert out.returncode == 2 and "Traceback" not in out.stderr
     lines = out.stderr.strip().splitlines()
     assert len(lines) == 1 and text in lines[0], out.stderr
 
 
-def test_report_errors(tmp_path):
-    out = swarmpath("report", tmp_path / "none.sqlite", "--out", tmp_path / "rep")
+def test_report_errors(tmp_path, cli):
+    out = cli("report", tmp_path / "none.sqlite", "--out", tmp_path / "rep")
     assert out.returncode == 2 and "no such results database" in out.stderr

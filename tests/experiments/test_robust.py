@@ -9,6 +9,7 @@ import math
 import numpy as np
 import pytest
 
+from conftest import TINY
 from swarmpath.experiments.executors import InlineExecutor
 from swarmpath.experiments.reliability import wilson
 from swarmpath.experiments.robust import Robust, decide, needed_flights, run_robust, write_outputs
@@ -21,18 +22,6 @@ pytest.importorskip("rotorpy")
 pytest.importorskip("torch")
 pytestmark = pytest.mark.slow  # RotorPy flights: about a CPU minute in all (the stopping rule alone is quick)
 
-TINY = """
-name: tiny
-world:
-  bounds: [0, 0, 5, 3]
-  obstacles:
-    - [[2.3, 0], [2.8, 0], [2.8, 1.5], [2.3, 1.5]]
-  goal_areas:
-    - [[3.6, 0.2], [4.8, 0.2], [4.8, 1.3], [3.6, 1.3]]
-team:
-  start: [[0.7, 0.7], [1.5, 0.7]]
-constraints: {min_separation: 0.5, max_range: 2.5}
-"""
 
 RULES = (("clearance", "obstacle_margin"), ("separation_slack", "separation_margin"), ("range_slack", "range_margin"))
 

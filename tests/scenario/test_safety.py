@@ -56,19 +56,15 @@ def test_every_stage_keeps_the_margins():
     assert np.isfinite(result.lower_bound)
 
 
-def test_run_overrides_and_verify_with_margins(tmp_path):
+def test_run_overrides_and_verify_with_margins(tmp_path, cli):
     import json
-    import subprocess
-    import sys
 
     import yaml
 
     scn = tmp_path / "box.yaml"
     scn.write_text(yaml.safe_dump(scenario_dict(team={"start": [[1, 1], [2.2, 1]]}, safety={"obstacle_margin": 0.1})))
-    exe = [sys.executable, "-m", "swarmpath"]
     out = tmp_path / "out"
-    done = subprocess.run(exe + ["run", str(scn), "--out", str(out), "--separation-margin", "0.3", "--no-figure",
-                                 "--seed", "2"], capture_output=True, text=True)
+    done = cli("run", scn, "--out", out, "--separation-margin", "0.3", "--no-figure", "--seed", "2")
     assert done.returncode == 0, done.stderr
     plan = json.loads((out / "plan.json").read_text())
     safety, flight = plan["meta"]["safety"], plan["meta"]["flight"]
@@ -76,9 +72,8 @@ def test_run_overrides_and_verify_with_margins(tmp_path):
     assert flight["source"] == {"obstacle_margin": "scenario", "separation_margin": "scenario",
                                 "range_margin": "envelope"}  # the one left out is chosen for the flight
     assert 0 < safety["range_margin"] == flight["margins"]["range_margin"] < 0.3
-    report = json.loads(subprocess.run(exe + ["verify", str(scn), str(out / "plan.json"), "--json", "--with-margins"],
-                                       capture_output=True, text=True).stdout)
+    report = json.loads(cli("verify", scn, out / "plan.json", "--json", "--with-margins").stdout)
     assert report["feasible"] and report["with_margins"]
     assert report["clearance"] >= 0.1 - 1e-6 and report["separation_slack"] >= 0.3 - 1e-6
-    bad = subprocess.run(exe + ["run", str(scn), "--out", str(out), "--range-margin", "-1"], capture_output=True, text=True)
+    bad = cli("run", scn, "--out", out, "--range-margin", "-1")
     assert bad.returncode == 2 and "--range-margin must be >= 0" in bad.stderr and "Traceback" not in bad.stderr

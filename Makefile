@@ -19,10 +19,11 @@ demo: $(STAMP)
 	$(VENV)/bin/swarmpath run corridor --out out/corridor --profile blend
 	$(VENV)/bin/swarmpath verify corridor out/corridor/plan.json
 
-# The whole suite over one pytest-xdist worker per core; a module's tests that share a
-# module-scoped fixture stay on one worker (tests/conftest.py). HYPOTHESIS_PROFILE=ci (the
-# default) runs every property test's own number of examples.
-PYTEST = $(PY) -m pytest -q -n auto --dist loadgroup
+# The whole suite over one pytest-xdist worker per core, a module's tests on one worker (so
+# a module-scoped fixture is built once; --dist loadgroup's marks are lost with pytest 9.2,
+# pytest-xdist issue 1386). HYPOTHESIS_PROFILE=ci (the default): each property test's own
+# number of examples (tests/conftest.py).
+PYTEST = $(PY) -m pytest -q -n auto --dist loadscope
 
 test: $(STAMP)
 	$(PYTEST)

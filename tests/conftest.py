@@ -1,5 +1,5 @@
-"""Shared fixtures: bundled scenarios, a small scenario builder, the command line in-process;
-the hypothesis profiles and how tests are spread over pytest-xdist's workers."""
+"""Shared fixtures: bundled scenarios, a small scenario builder, the TINY map and plan, the
+command line in-process; the hypothesis profiles."""
 
 from __future__ import annotations
 
@@ -30,18 +30,15 @@ settings.load_profile(PROFILE)
 
 
 def pytest_collection_modifyitems(config, items):
+    # A test's own @settings(max_examples=...) outranks the profile: dev caps it here.
+    if PROFILE != "dev":
+        return
     for item in items:
-        # A test's own @settings(max_examples=...) outranks the profile: dev caps it here.
         fn = getattr(item, "obj", None)
         own = getattr(fn, "_hypothesis_internal_use_settings", None)
-        if PROFILE == "dev" and own is not None and own.max_examples > DEV_EXAMPLES:
+        if own is not None and own.max_examples > DEV_EXAMPLES:
             fn._hypothesis_internal_use_settings = settings(own, max_examples=DEV_EXAMPLES)
-        # pytest-xdist (make test: --dist loadgroup): the tests of a module that share a
-        # module- or class-scoped fixture go to one worker, which builds it once.
-        fixtures = getattr(item, "_fixtureinfo", None)
-        if fixtures is not None and any(d.scope in ("module", "class", "package")
-                                        for defs in fixtures.name2fixturedefs.values() for d in defs):
-            item.add_marker(pytest.mark.xdist_group(item.module.__name__))
+
 
 BASE = {
     "name": "box",

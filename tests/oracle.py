@@ -34,7 +34,7 @@ import numpy as np
 import shapely
 from scipy.optimize import linear_sum_assignment
 from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import connected_components, shortest_path
+from scipy.sparse.csgraph import shortest_path
 from shapely.geometry import LineString, Point, Polygon, box
 from shapely.geometry.polygon import orient
 from shapely.ops import nearest_points
@@ -246,16 +246,28 @@ def _flags(sc: _Scenario, P: np.ndarray) -> dict:
     elif sc.localization == "nearest":
         loc = (A.sum(axis=2) < sc.min_neighbors).any(axis=1)
     elif sc.localization == "connected":
-        loc = np.zeros(m, dtype=bool)
-        for k in range(m):
-            if A[k, iu, ju].all():
-                continue  # complete graph, trivially connected
-            ncomp, _ = connected_components(csr_matrix(A[k]), directed=False)
-            loc[k] = ncomp > 1
+        loc = ~_reaches_all(A)
     else:
         raise ValueError(f"constraints.localization: unknown value {sc.localization!r}")
 
     return {"bounds": bounds, "obstacles": obst, "separation": sep, "localization": loc}
+
+
+def _reaches_all(A: np.ndarray, chunk: int = 2048) -> np.ndarray:
+    """For range graphs A (m, n, n), bool symmetric: whether MAV 0 reaches every MAV.
+
+    Reachability by squaring (A + I) until it spans paths of n - 1 edges, a batch of
+    graphs at a time; exact, the entries are 0/1 and their sums at most n.
+    """
+    m, n, _ = A.shape
+    steps = max(1, math.ceil(math.log2(max(n - 1, 1))))
+    out = np.empty(m, dtype=bool)
+    for lo in range(0, m, chunk):
+        R = (A[lo:lo + chunk] | np.eye(n, dtype=bool)).astype(np.float32)
+        for _ in range(steps):
+            R = (R @ R > 0).astype(np.float32)
+        out[lo:lo + chunk] = (R[:, 0, :] > 0).all(axis=1)
+    return out
 
 
 def config_violations(scn, q) -> set:

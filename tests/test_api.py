@@ -71,7 +71,7 @@ def test_verify_and_time_agree_with_the_commands(tmp_path, cli):
 def test_run_returns_the_pipeline_result():
     scenario = swarmpath.load_scenario(scenario_dict())
     result = swarmpath.run(scenario, seed=3, smoothing=swarmpath.SmoothingConfig(shortcut_iterations=50))
-    assert isinstance(result, RunResult) and [s.name for s in result.stages] == ["raw", "shortcut", "minimised"]
+    assert isinstance(result, RunResult) and [s.name for s in result.stages] == ["raw", "shortcut", "minimised", "trimmed"]
     assert np.array_equal(result.final.W[0], scenario.team.start)
     assert swarmpath.verify(scenario, result)["feasible"]
 

@@ -186,9 +186,9 @@ def test_export_plan_of_the_api_writes_the_cflib_folder(tmp_path, corridor):
     files = swarmpath.export_plan(scn, plan, tmp_path / "cf", format="cflib", uris=uris)
     assert {f.name for f in files} >= {"cf1.csv", "cf2.csv", "cf3.csv", "trajectories.json", "fly_cflib.py"}
     assert json.loads((tmp_path / "cf" / "trajectories.json").read_text())["uris"] == uris
-    # waypoints alone are timed with smooth first, as the API's other functions do
+    # waypoints alone are timed with snap first, as the API's other functions do
     files = swarmpath.export_plan(scn, plan.waypoints, tmp_path / "wp", format="crazyswarm")
-    assert json.loads((tmp_path / "wp" / "trajectories.json").read_text())["profile"] == "smooth"
+    assert json.loads((tmp_path / "wp" / "trajectories.json").read_text())["profile"] == "snap"
     with pytest.raises(swarmpath.SwarmpathError, match="uris go with format cflib only"):
         swarmpath.export_plan(scn, plan, tmp_path / "x", format="crazyswarm", uris=uris)
     assert not (tmp_path / "x").exists()

@@ -146,8 +146,9 @@ def test_time_refuses_infeasible_plan_and_bad_dt(tmp_path, cli):
     assert out.returncode == 2 and "--dt must be in" in out.stderr
 
 
-def test_a_folder_named_like_a_bundled_scenario_is_passed_over_and_said(tmp_path):
+def test_a_folder_named_like_a_bundled_scenario_is_passed_over_and_said(tmp_path, monkeypatch, cli):
     (tmp_path / "corridor").mkdir()
-    out = swarmpath("verify", "corridor", EXAMPLE, cwd=tmp_path)
+    monkeypatch.chdir(tmp_path)
+    out = cli("verify", "corridor", EXAMPLE)
     assert out.returncode == 0, out.stderr
     assert "using the bundled scenario 'corridor'" in out.stderr and "Traceback" not in out.stderr

@@ -7,11 +7,13 @@ Exit codes: 0 success (``verify``: feasible), 1 ``verify`` found the plan infeas
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
 import os
 import re
 import sys
+import time
 from pathlib import Path
 
 from swarmpath import __version__
@@ -331,14 +333,21 @@ def _simulate(args: argparse.Namespace) -> int:
         disturbance = Disturbance.draw_level(np.random.default_rng([args.seed, 1]), args.level)
     # Per-MAV stepping splits the team over processes: a 3-MAV minute flies in about 7 s on 2 cores.
     workers = args.workers or min(os.cpu_count() or 1, scenario.n)
+    started = time.perf_counter()
+    say = (lambda text: None) if args.quiet else (lambda text: print(f"simulate: {text}", file=sys.stderr, flush=True))
+    say(f"flying {scenario.n} MAVs ({args.vehicle}, {args.engine} engine) ...")
     sim = api.simulate(scenario, plan, vehicle=args.vehicle, disturbance=disturbance, seed=args.seed,
                        profile=args.profile, engine=args.engine, workers=workers, controller=args.controller)
     flight, report = sim.flight, sim.report
+    say(f"flown and judged {flight.t[-1]:.1f} s of flight in {time.perf_counter() - started:.1f} s")
     profile = flight.meta.get("profile") or args.profile or plan.meta.get("timing", {}).get("profile", "pieces")
     result = summarise(report, flight, scenario, profile=profile, seed=args.seed)
     with staged_folder(args.out) as stage:
         save_flight(stage, flight, result)
-        figures = flight_figures(flight, scenario, stage, report=report, animate=not args.no_animation)
+        say("figures" + ("" if args.no_animation else " and the animation"))
+        with _frames_bar(not args.quiet and not args.no_animation) as frame:
+            figures = flight_figures(flight, scenario, stage, report=report, animate=not args.no_animation,
+                                     progress=frame)
     state = "no violation" if result["feasible"] else f"{result['n_violations']} violations"
     air = f"{args.level} level" if args.level else ("calm air" if disturbance.is_calm else "wind")
     print(f"{scenario.name}: {args.vehicle}, {profile} profile, {args.controller} controller, {air}, "
@@ -428,6 +437,23 @@ def _view(args: argparse.Namespace) -> int:
             print(f"{args.flight if source == 'flight' else args.plan}: {what} ({len(found)} violation"
                   f"{'s' if len(found) > 1 else ''}, first: {found[0].text}); the page marks them", file=sys.stderr)
     return 0
+
+
+@contextlib.contextmanager
+def _frames_bar(shown: bool):
+    """A progress bar over an animation's frames (on stderr), as a ``progress(frame, frames)``."""
+    from tqdm import tqdm
+
+    bar = tqdm(total=0, unit="frame", desc="animation", disable=not shown, dynamic_ncols=True, leave=False)
+
+    def frame(i: int, frames: int) -> None:
+        bar.total = frames
+        bar.update(i - bar.n)
+
+    try:
+        yield frame
+    finally:
+        bar.close()
 
 
 def _load_flight_arg(args: argparse.Namespace, scenario=None):
@@ -621,6 +647,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="compiled (RotorPy's model and controller in Numba; auto), RotorPy per-MAV stepping, or batched (torch)")
     g.add_argument("--workers", type=int, help="processes splitting the MAVs (default: CPU count, at most one per MAV)")
     g.add_argument("--no-animation", action="store_true", help="skip flight.gif")
+    g.add_argument("--quiet", action="store_true", help="no progress lines or bar")
     p.set_defaults(func=_simulate)
 
     p = sub.add_parser("experiment", help="batch runs of the thesis's protocol, stored in SQLite (resumable)")

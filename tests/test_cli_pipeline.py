@@ -60,6 +60,7 @@ def test_simulate_in_calm_air(tmp_path, cli):
     out = cli("simulate", scenario, plan, "--out", tmp_path / "flight", "--no-animation")
     assert out.returncode == 0, out.stderr
     assert "no violation" in out.stdout and "tracking error" in out.stdout
+    assert "simulate: flying 2 MAVs" in out.stderr and "s of flight in" in out.stderr  # it says what it does
     assert {"flight.npz", "flight.json", "flight-distances.png", "flight-paths.png"} <= {
         p.name for p in (tmp_path / "flight").iterdir()}
     bad = cli("simulate", "corridor", EXAMPLE, "--out", tmp_path / "flight", "--mass-error", "0.9")

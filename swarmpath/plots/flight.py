@@ -28,14 +28,15 @@ RULE_COLORS = {"separation": "crimson", "localization": "darkorange", "obstacles
                "bounds": "saddlebrown", "control": "black"}
 
 
-def flight_figures(flight, scenario, out_dir, *, report=None, animate: bool = True) -> list[Path]:
-    """Write flight-distances.png, flight-paths.png and (``animate``) flight.gif into out_dir."""
+def flight_figures(flight, scenario, out_dir, *, report=None, animate: bool = True, progress=None) -> list[Path]:
+    """Write flight-distances.png, flight-paths.png and (``animate``) flight.gif into out_dir;
+    ``progress(frame, frames)`` hears of each animation frame written (the slow part)."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     files = [distances_figure(flight, scenario, out_dir / "flight-distances.png", report=report),
              paths_figure(flight, scenario, out_dir / "flight-paths.png", report=report)]
     if animate:
-        files.append(animation(flight, scenario, out_dir / "flight.gif"))
+        files.append(animation(flight, scenario, out_dir / "flight.gif", progress=progress))
     return files
 
 
@@ -177,7 +178,7 @@ def paths_figure(flight, scenario, file, *, report=None) -> Path:
 
 
 def animation(flight, scenario, file, *, fps: int = 10, max_frames: int = 120, trail_s: float = 3.0,
-              dpi: int = 72) -> Path:
+              dpi: int = 72, progress=None) -> Path:
     """An animated GIF of the team over the map: centres, camera footprints, recent trails.
 
     Frames are ``1 / fps`` s of flight apart, or further apart (the clip plays faster than
@@ -236,7 +237,8 @@ def animation(flight, scenario, file, *, fps: int = 10, max_frames: int = 120, t
     fd, tmp = tempfile.mkstemp(dir=file.parent, prefix=f".{file.stem}.", suffix=".gif")
     os.close(fd)
     try:
-        anim.save(tmp, writer=PillowWriter(fps=fps), dpi=dpi)
+        anim.save(tmp, writer=PillowWriter(fps=fps), dpi=dpi,
+                  progress_callback=(lambda i, total: progress(i + 1, total)) if progress else None)
         os.chmod(tmp, 0o644)
         os.replace(tmp, file)
     finally:

@@ -82,7 +82,9 @@ def infeasible(tmp_path_factory):
 
     err = io.StringIO()
     with contextlib.redirect_stderr(err):
-        code = main(["view", str(CORRIDOR), str(file), "--out", str(out)])
+        # stop keeps the team on the segments, through the bad configurations (snap, the
+        # default, rounds those corners and may miss them)
+        code = main(["view", str(CORRIDOR), str(file), "--out", str(out), "--profile", "stop"])
     return out, file, W, code, err.getvalue()
 
 

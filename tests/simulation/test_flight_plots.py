@@ -26,8 +26,10 @@ def test_figures_are_written(tmp_path):
     flight = Flight(t=t, positions=P, planned=P + 0.02, velocities=np.zeros_like(P), lost_at=np.full(3, np.inf),
                     meta={"vehicle": "crazyflie", "plan_duration": 7.0, "disturbance": {"wind": [3, 0], "gust": [0, 1]}})
     report = judge(flight, FeasibilityChecker(scenario))
-    files = flight_figures(flight, scenario, tmp_path, report=report)
+    heard = []
+    files = flight_figures(flight, scenario, tmp_path, report=report, progress=lambda i, n: heard.append((i, n)))
     assert [f.name for f in files] == ["flight-distances.png", "flight-paths.png", "flight.gif"]
     assert all(f.stat().st_size > 5000 for f in files)
     gif = Image.open(files[-1])
     assert gif.n_frames <= 120 and max(gif.size) <= 600
+    assert heard == [(i + 1, gif.n_frames) for i in range(gif.n_frames)]  # every frame, as it is written

@@ -10,6 +10,7 @@ Entry points (all take the *raw* scenario dict as parsed from YAML/JSON):
 
     sample_path(W, per_segment) -> (P, seg, s)
     config_violations(scn, q) -> set[str]
+    localization_edges(scn, q) -> (n, n) bool
     path_violations(scn, W, per_segment=2000, refine=True) -> set[str]
     path_violation_witnesses(scn, W, per_segment=2000, refine=True) -> dict
     samples_violations(scn, positions) -> set[str]
@@ -231,16 +232,7 @@ def _flags(sc: _Scenario, P: np.ndarray) -> dict:
     sep = (dist[:, iu, ju] < sc.min_separation - TOL).any(axis=1)
 
     # 4. localization
-    A = dist <= sc.max_range + TOL
-    A[:, np.arange(n), np.arange(n)] = False
-    if sc.line_of_sight and sc.obstacle_union is not None and sc.eroded_union is not None:
-        kk, ii, jj = np.nonzero(np.triu(A, k=1))
-        if len(kk):
-            segs = np.stack([P[kk, ii], P[kk, jj]], axis=1)  # (e, 2, 2)
-            lines = shapely.linestrings(segs)
-            blocked = shapely.intersects(sc.eroded_union, lines)
-            A[kk[blocked], ii[blocked], jj[blocked]] = False
-            A[kk[blocked], jj[blocked], ii[blocked]] = False
+    A = _edges(sc, P, dist)
     if sc.localization == "all":
         loc = ~A[:, iu, ju].all(axis=1)
     elif sc.localization == "nearest":
@@ -268,6 +260,31 @@ def _reaches_all(A: np.ndarray, chunk: int = 2048) -> np.ndarray:
             R = (R @ R > 0).astype(np.float32)
         out[lo:lo + chunk] = (R[:, 0, :] > 0).all(axis=1)
     return out
+
+
+def _edges(sc: _Scenario, P: np.ndarray, dist: np.ndarray) -> np.ndarray:
+    """Localization edges (m, n, n) of configurations P (m, n, 2) with pair distances dist."""
+    n = P.shape[1]
+    A = dist <= sc.max_range + TOL
+    A[:, np.arange(n), np.arange(n)] = False
+    if sc.line_of_sight and sc.obstacle_union is not None and sc.eroded_union is not None:
+        kk, ii, jj = np.nonzero(np.triu(A, k=1))
+        if len(kk):
+            segs = np.stack([P[kk, ii], P[kk, jj]], axis=1)  # (e, 2, 2)
+            lines = shapely.linestrings(segs)
+            blocked = shapely.intersects(sc.eroded_union, lines)
+            A[kk[blocked], ii[blocked], jj[blocked]] = False
+            A[kk[blocked], jj[blocked], ii[blocked]] = False
+    return A
+
+
+def localization_edges(scn, q) -> np.ndarray:
+    """The localization graph (n, n) bool of MAVs at rest at q (n, 2), any n: in range and,
+    with line of sight, in sight (True off the diagonal where the pair is an edge)."""
+    sc = parse_scenario(scn)
+    P = np.asarray(q, dtype=float).reshape(1, -1, 2)
+    dist = np.sqrt(((P[:, :, None, :] - P[:, None, :, :]) ** 2).sum(axis=-1))
+    return _edges(sc, P, dist)[0]
 
 
 def config_violations(scn, q) -> set:

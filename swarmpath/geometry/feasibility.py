@@ -233,6 +233,33 @@ class FeasibilityChecker:
         Q1 = _as_configs(Q1, self.n)
         return self._localization_ok(Q0, Q1)
 
+    def edges_among(self, P: np.ndarray) -> np.ndarray:
+        """Rule 4's edges among m candidate points, MAVs at rest there: (m, 2) -> (m, m) bool.
+
+        Any number of points (cells a planner may fill, not a team of n): ``A[i, j]`` is
+        the edge the checker finds between MAVs standing at ``P[i]`` and ``P[j]``, within
+        ``max_range`` (the range interval of a pair at rest, with the slack) and, where
+        the rules ask for it, in sight; symmetric, False on the diagonal. Only the pairs
+        a k-d tree finds within reach are judged (at rest an offset does not change),
+        by the closed forms and sight test every configuration is judged by.
+        """
+        from scipy.spatial import cKDTree
+
+        P = np.asarray(P, dtype=float).reshape(-1, 2)
+        A = np.zeros((len(P), len(P)), dtype=bool)
+        if len(P) < 2:
+            return A
+        i, j = cKDTree(P).query_pairs(self.max_range + 2 * SLACK, output_type="ndarray").T
+        D0 = P[i] - P[j]
+        lo, hi = within_interval(D0, np.zeros_like(D0), self.max_range + SLACK)
+        edge = (lo <= 0.0) & (hi >= 1.0)
+        i, j = i[edge], j[edge]
+        if self._sight_block is not None and i.size:
+            seen = self.sight_clear(shapely.linestrings(np.stack([P[i], P[j]], axis=1)))
+            i, j = i[seen], j[seen]
+        A[i, j] = A[j, i] = True
+        return A
+
     def regions_clear(self, geoms: np.ndarray) -> np.ndarray:
         """Rule 2 for regions a MAV centre sweeps (points, lines, polygons): (K,) bool.
 

@@ -155,18 +155,7 @@ def grow_formation(cells: np.ndarray, score: np.ndarray, n: int, checker) -> np.
     (see :func:`_grow`)."""
     if len(cells) < n:
         return None
-    return _grow(_links(cells, checker), n, checker, lambda options: options[np.argmin(score[options])])
-
-
-def _links(cells: np.ndarray, checker) -> np.ndarray:
-    """(m, m) bool: the localization rule's edges between cells, within ``max_range`` (and
-    in sight when the rules ask for it)."""
-    near = np.linalg.norm(cells[:, None] - cells[None], axis=-1) <= checker.max_range - 1e-9
-    if checker.line_of_sight:
-        I, J = np.nonzero(np.triu(near, 1))
-        clear = checker.sight_clear(shapely.linestrings(np.stack([cells[I], cells[J]], axis=1)))
-        near[I[~clear], J[~clear]] = near[J[~clear], I[~clear]] = False
-    return near
+    return _grow(checker.edges_among(cells), n, checker, lambda options: options[np.argmin(score[options])])
 
 
 def _grow(near: np.ndarray, n: int, checker, take) -> np.ndarray | None:
@@ -297,7 +286,7 @@ def _greedy_cover(cells: np.ndarray, score: np.ndarray, goal, footprint, n: int,
         count[i0[k]:i1[k], j0[k]:j1[k]] += 1
         return k
 
-    return _grow(_links(cells, checker), n, checker, take)
+    return _grow(checker.edges_among(cells), n, checker, take)
 
 
 class _Routes:
@@ -408,11 +397,11 @@ def _swap_blocking(routes, s, R, q, checker, paths) -> tuple[int, int] | None:
     returns the pair that traded, or None.
     """
     done = s >= R.length - 1e-12
-    sep = checker.min_separation
+    standing = q[done][None]
     for j in np.flatnonzero(~done):
-        rest = np.vstack([q[j], R.pts[j][R.cum[j] > s[j]]])
-        line = shapely.linestrings(rest) if len(rest) > 1 else shapely.points(rest[0])
-        near = shapely.distance(line, shapely.points(q[done])) < sep + 1e-6
+        rest = np.vstack([q[j], R.pts[j][R.cum[j] > s[j]], R.pts[j][-1:]])
+        # In the way: flying the rest of its route past a standing MAV, j breaks separation.
+        near = ~checker.pair_motions_valid(rest[:-1, None], rest[1:, None], standing, standing).all(axis=0)
         if near.any():
             i = np.flatnonzero(done)[np.argmax(near)]
             new = paths.routes(np.stack([q[i], q[j]]), np.stack([routes[j][-1], routes[i][-1]]))

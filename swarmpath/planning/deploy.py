@@ -604,6 +604,8 @@ def formation_at(p: np.ndarray, n: int, spacing: float, checker, spaces: list[Sh
     passage thins them out).
     """
     for paths in spaces:
+        if paths.space.is_empty:  # shrunk by more than the map's widest passage
+            continue
         point = shapely.points(p)
         q = p if shapely.covers(paths.space, point) else \
             np.asarray(shapely.ops.nearest_points(paths.space, point)[0].coords[0])

@@ -214,3 +214,17 @@ def test_a_team_larger_than_its_goal_watches_all_of_it(n, x, y):
     assert result.status.name == "BEST_COVERAGE" and checker.is_valid_path(result.W)
     value = metrics.coverage_value(scenario, result.W[-1])
     assert value >= 16 - 1e-6 and result.coverage_value == pytest.approx(value)
+
+
+def test_a_waypoint_formation_skips_a_space_shrunk_to_nothing():
+    # Shrunk by half a hop, a narrow map's route space can vanish (a 5-MAV warehouse of
+    # 16 x 15 m raised ValueError there): the next space is asked instead.
+    from swarmpath.planning.deploy import _shrunk
+
+    scenario = bundled("corridor")
+    checker = FeasibilityChecker(scenario)
+    paths = route_space(checker)
+    gone = _shrunk(paths, checker, 100.0)
+    assert gone.space.is_empty
+    cells = formation_at(np.array(scenario.team.start[0]), 3, FORMATION_SPACING * checker.min_separation, checker, [gone, paths])
+    assert cells is not None and checker.is_valid_config(cells)

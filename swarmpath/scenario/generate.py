@@ -35,6 +35,7 @@ asserts it before returning. Families:
 
 from __future__ import annotations
 
+import copy
 import math
 from typing import Any
 
@@ -274,6 +275,39 @@ def passage_scenario(
     goal_list = _goals(rng, team, (x_goal, ymin, xmax, ymax), width, goals or int(rng.integers(1, 4)),
                        avoid=start_area)
     return _mapping(name, bounds, obstacles, goal_list, start, team, width)
+
+
+def tight_goals(mapping: dict[str, Any], *, spare: float = 0.05) -> dict[str, Any]:
+    """The map with each goal area replaced by a rectangle about its centre that holds the
+    team's footprints with little room, where that rectangle lies in the bounds clear of the
+    obstacles (other goal areas are kept as drawn); a new mapping.
+
+    The rectangle is the most nearly square grid of n cells ``max(footprint,
+    min_separation)`` apart (the separation with the safety margin, if any), ``spare``
+    larger in each direction: n disjoint footprints fit, their centres that far apart.
+
+    >>> m = tight_goals(random_scenario(np.random.default_rng(0), size=(12, 16), mavs=(4, 4)))
+    >>> len(m["world"]["goal_areas"][0])
+    4
+    """
+    n = len(mapping["team"]["start"])
+    fw, fh = mapping["camera"]["footprint"]
+    sep = mapping["constraints"]["min_separation"] + mapping.get("safety", {}).get("separation_margin", 0.0)
+    cols = math.ceil(math.sqrt(n))
+    rows = math.ceil(n / cols)
+    gw = (1 + spare) * (fw + (cols - 1) * max(fw, sep))
+    gh = (1 + spare) * (fh + (rows - 1) * max(fh, sep))
+    box = shapely.box(*mapping["world"]["bounds"])
+    obstacles = [shapely.Polygon(p) for p in mapping["world"]["obstacles"]]
+    union = shapely.union_all(obstacles) if obstacles else shapely.Polygon()
+    goals = []
+    for g in mapping["world"]["goal_areas"]:
+        x, y = shapely.Polygon(g).centroid.coords[0]
+        tight = shapely.box(x - gw / 2, y - gh / 2, x + gw / 2, y + gh / 2)
+        goals.append(_ring(tight) if box.contains(tight) and not tight.intersects(union) else g)
+    out = copy.deepcopy(mapping)
+    out["world"]["goal_areas"] = goals
+    return out
 
 
 # ---------------------------------------------------------------------------- checks

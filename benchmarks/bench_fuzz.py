@@ -124,9 +124,7 @@ def certify(plan, checker) -> list[str]:
         found += checker.sample_violations(plan.samples_positions)
     pieces = getattr(plan, "pieces", None)
     if pieces is not None:
-        from swarmpath.geometry.curves import piece_violations
-
-        found += piece_violations([T for T, _ in pieces], [C for _, C in pieces], checker)
+        found += checker.piece_violations([T for T, _ in pieces], [C for _, C in pieces])
     return [str(v) for v in found]
 
 

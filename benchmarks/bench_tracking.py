@@ -10,7 +10,7 @@ obstacles and separation), then these references through its waypoints:
   synchronized at the waypoints, MinSnap does not know the obstacles or each other).
 
 Each reference is certified as a joint trajectory at every instant (the checker with the
-rules as written; swarmpath.geometry.curves), and its speed and acceleration peaks are
+rules as written; ``checker.piece_violations``), and its speed and acceleration peaks are
 given against the scenario's limits. Each is flown by the crazyflie with RotorPy's
 ``SE3Control`` as it is (``plain``) and with swarmpath's ``integral`` controller (fed drag,
 jerk and snap, plus integral action), once in calm air and ``--draws`` times at the
@@ -34,7 +34,6 @@ import numpy as np
 from scipy.interpolate import PPoly
 
 from swarmpath.scenario.io import resolve_scenario
-from swarmpath.geometry.curves import piece_violations
 from swarmpath.geometry.feasibility import FeasibilityChecker
 from swarmpath.pipeline import planning_checker, run
 from swarmpath.scenario.io import load_scenario, with_safety
@@ -120,7 +119,7 @@ def main() -> None:
         for ref, path in refs.items():
             if ref not in args.refs.split(","):
                 continue
-            found = piece_violations(*path.pieces(), checker)
+            found = checker.piece_violations(*path.pieces())
             v, a = peaks(path)
             for controller in args.controllers.split(","):
                 flights = simulate_teams(scenario, path, draws, rngs=[np.random.default_rng([args.seed, 7, j])

@@ -7,7 +7,6 @@ import math
 from dataclasses import asdict
 
 from swarmpath import metrics
-from swarmpath.geometry.curves import piece_violations
 from swarmpath.geometry.feasibility import FeasibilityChecker
 from swarmpath.geometry.visibility import ShortestPaths
 from swarmpath.plans import Plan
@@ -36,7 +35,7 @@ def report(scenario: Scenario, plan: Plan, checker: FeasibilityChecker | None = 
     if plan.samples_positions is not None:
         found += judge.sample_violations(plan.samples_positions)
     if plan.pieces is not None:  # the timed trajectory, certified at every instant
-        found += piece_violations([T for T, _ in plan.pieces], [C for _, C in plan.pieces], judge)
+        found += judge.piece_violations([T for T, _ in plan.pieces], [C for _, C in plan.pieces])
     end = W[-1]
     paths = ShortestPaths(scenario)
     bound = metrics.lower_bound(scenario, W, paths=paths)

@@ -30,7 +30,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from swarmpath.errors import SwarmpathError
-from swarmpath.geometry.curves import piece_violations
 from swarmpath.timing import refit as fit
 from swarmpath.timing.trajectory import TimedPath
 
@@ -156,7 +155,7 @@ def plan_uploads(path: TimedPath, checker, *, tolerance: float = TOLERANCE) -> U
 def certify(path: TimedPath, checker) -> list:
     """The checker's records of every piece of ``path`` not certified at every instant (rules
     1 to 4); empty when all are. The one place the export asks for piece certificates."""
-    return piece_violations(*path.pieces(), checker)
+    return checker.piece_violations(*path.pieces())
 
 
 # ---------------------------------------------------------------------------------------

@@ -20,6 +20,12 @@ Rules and how each is decided, at every instant of a synchronized segment:
    of a quadratic in s) or where one of its ends crosses an obstacle's boundary, so
    those instants join the events. A blocked sight is an open condition in s, so the
    events themselves have at least the edges of the intervals beside them.
+
+Polynomial pieces of a timed plan (:meth:`FeasibilityChecker.is_valid_pieces`,
+:meth:`~FeasibilityChecker.piece_violations`) are judged by the same rules at every
+instant, conservatively: a straight piece by the exact segment test, a curved one from
+the hulls of its Bernstein control points (:mod:`~swarmpath.geometry.curves`), halved
+until decided or refused.
 """
 
 from __future__ import annotations
@@ -29,6 +35,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 import shapely
 
+from swarmpath.geometry import curves
 from swarmpath.geometry.primitives import (
     adjacency,
     graph_ok,
@@ -48,6 +55,10 @@ CHUNK_PAIRS = 2_000_000
 #: pairs a k-d tree finds within reach only (:meth:`FeasibilityChecker._valid_configs_near`):
 #: a 200-MAV plan's 11,500 samples have 19,900 pairs each, a few hundred within range.
 NEAR_PAIRS_FROM = 64
+#: Halvings of a polynomial piece before an undecided rule refuses it (:meth:`FeasibilityChecker.is_valid_pieces`).
+PIECE_MAX_DEPTH = 20
+#: Sub-intervals of one piece open at once before it is refused.
+PIECE_MAX_LIVE = 512
 
 
 @dataclass(frozen=True)
@@ -260,6 +271,33 @@ class FeasibilityChecker:
         if not self.line_of_sight or self._sight_block is None or geoms.size == 0:
             return np.ones(geoms.size, dtype=bool)
         return ~shapely.intersects(geoms, self._sight_block)
+
+    # ------------------------------------------------------------------ timed pieces
+
+    def is_valid_pieces(self, durations, coefs) -> np.ndarray:
+        """Rules 1 to 4 at every instant of J polynomial pieces: (J,) bool, conservative.
+
+        Parameters
+        ----------
+        durations : (J,) piece durations T, s, all > 0
+        coefs : (J, d + 1, n, 2) or a list of (d_j + 1, n, 2), ascending powers of the
+            local time tau in [0, T], m (a plan's ``pieces``, ``TimedPath.pieces()``)
+
+        A piece may be refused though feasible, never accepted though not (FORMATS.md):
+        see :meth:`_pieces`.
+        """
+        return self._pieces(durations, coefs, explain=False)[0]
+
+    def piece_violations(self, durations, coefs) -> list[Violation]:
+        """Every piece :meth:`is_valid_pieces` refuses, as records (kind 'piece', s = tau / T);
+        empty when every piece is certified.
+
+        A piece with a real violation gets the records of :meth:`config_violations` at its
+        first instant found (the detail gives the time, pieces taken as consecutive from
+        t = 0); a piece refused at the subdivision limit gets one record saying it could
+        not be certified.
+        """
+        return self._pieces(durations, coefs, explain=True)[1]
 
     # ------------------------------------------------------------------ detailed
 
@@ -547,6 +585,201 @@ class FeasibilityChecker:
         b = Q0[k, J[cols]] + s * (Q1[k, J[cols]] - Q0[k, J[cols]])
         return shapely.intersects(shapely.linestrings(np.stack([a, b], axis=1)), self._sight_block)
 
+    # ------------------------------------------------------------------ pieces, by hulls
+
+    def _pieces(self, durations, coefs, *, explain: bool) -> tuple[np.ndarray, list[Violation]]:
+        """Verdicts (J,) and, with ``explain``, the records of J polynomial pieces.
+
+        Most pieces fly a straight synchronized segment: recognised from their Bernstein
+        control points (:func:`curves.straight`), they go to the exact segment test for
+        the segment their progress spans. Curved pieces (``blend``'s corner windows), and
+        straight ones that test refuses (to find and name the instant, or to accept a
+        piece whose progress overshoots the segment harmlessly), are judged from hulls of
+        their control points on sub-intervals, each rule by :meth:`_hulls_decide`:
+
+        1. bounds: every control point inside the shrunk box (slack);
+        2. obstacles: each MAV's hull passes :meth:`regions_clear`;
+        3. separation: the least Bernstein coefficient of a pair's ``|offset|^2`` bounds
+           it from below;
+        4. localization: an edge is certain where the largest coefficient is within range
+           (and, with line of sight, the hull of both MAVs' control points passes
+           :meth:`sight_clear`); the rule holds where the certain edges satisfy it.
+
+        Undecided sub-intervals are halved; every new midpoint (and the piece's ends) is
+        checked exactly, so a real violation is found and named. A piece still undecided
+        after :data:`PIECE_MAX_DEPTH` halvings, or with more than :data:`PIECE_MAX_LIVE`
+        sub-intervals open at once, is refused (up to floating-point rounding of the
+        coefficients, far below the 1e-6 m slack).
+        """
+        T, C = curves.stack(durations, coefs)
+        ok = np.ones(T.shape[0], dtype=bool)
+        if T.size == 0:
+            return ok, []
+        B = curves.bernstein(T, C)
+        straight, Q0, Q1 = curves.straight(B)
+        idx = np.flatnonzero(straight)
+        if idx.size:
+            ok[idx] = self.is_valid_motions(Q0[idx], Q1[idx])
+        curved = np.flatnonzero(~ok | ~straight)
+        found: list[Violation] = []
+        if curved.size:
+            sub_ok, bad = self._subdivide(B[curved], explain=explain)
+            ok[curved] = sub_ok
+            starts = np.concatenate([[0.0], np.cumsum(T)[:-1]])
+            for j, u, records in bad:
+                k = int(curved[j])
+                at = f" (t={starts[k] + u * T[k]:.3f} s)"
+                found += [replace(v, kind="piece", index=k, s=u, detail=v.detail + at) for v in records]
+        return ok, sorted(found, key=lambda v: (v.index, v.s))
+
+    def _subdivide(self, B: np.ndarray, *, explain: bool):
+        """Hull tests and halving, all pieces' sub-intervals B (J, d + 1, n, 2) at once,
+        level by level. Returns ok (J,) and, when ``explain``, (piece, s, records) for
+        each refused piece."""
+        J, _, n, _ = B.shape
+        P = pair_indices(n)[0].size
+        ok = np.ones(J, dtype=bool)
+        bad: list = []
+        piece = np.arange(J)
+        lo = np.zeros(J)
+        width = 1.0
+        und = {"bounds": np.ones((J, n), bool), "obstacles": np.ones((J, n), bool),
+               "separation": np.ones((J, P), bool), "localization": np.ones((J, 1), bool)}
+
+        def refuse(rows, s, q_of, why):
+            """Mark the pieces of ``rows`` refused; s (len(rows),) their instants."""
+            first = {}
+            for r, u in zip(rows, s):
+                if ok[piece[r]] and (piece[r] not in first or u < first[piece[r]][1]):
+                    first[piece[r]] = (r, u)
+            for j, (r, u) in first.items():
+                ok[j] = False
+                if explain:
+                    bad.append((int(j), float(u), why(r, q_of(r))))
+
+        def exact(r, q):
+            return self.config_violations(q) or [self._undecided(B[r], und, r, q, depth)]
+
+        for depth in range(PIECE_MAX_DEPTH + 1):
+            keep = ok[piece]
+            B, piece, lo = B[keep], piece[keep], lo[keep]
+            und = {k: v[keep] for k, v in und.items()}
+            self._hulls_decide(B, und)
+            live = np.any(np.concatenate(list(und.values()), axis=1), axis=1)
+            B, piece, lo = B[live], piece[live], lo[live]
+            und = {k: v[live] for k, v in und.items()}
+            if piece.size == 0:
+                break
+            # Midpoints (and the piece's ends) are points of the curve: a wrong one is real.
+            Lb, Rb, q = curves.split_mid(B)
+            tests = [(q, lo + width / 2)] + ([(B[:, 0], lo), (B[:, -1], lo + 1.0)] if depth == 0 else [])
+            for pts, s in tests:
+                wrong = np.flatnonzero(ok[piece] & self._wrong_at(pts, und))
+                refuse(wrong, s[wrong], lambda r, p=pts: p[r], exact)
+            crowded = np.bincount(piece, minlength=J)[piece] > PIECE_MAX_LIVE
+            if depth == PIECE_MAX_DEPTH or crowded.any():
+                rows = np.flatnonzero(ok[piece] & (crowded | (depth == PIECE_MAX_DEPTH)))
+                refuse(rows, lo[rows] + width / 2, lambda r: q[r],
+                       lambda r, p: [self._undecided(B[r], und, r, p, depth)])
+            width /= 2
+            B = np.concatenate([Lb, Rb])
+            piece = np.concatenate([piece, piece])
+            lo = np.concatenate([lo, lo + width])
+            und = {k: np.concatenate([v, v]) for k, v in und.items()}
+        return ok, bad
+
+    def _piece_sq_bounds(self, B: np.ndarray, refine) -> tuple[np.ndarray, np.ndarray]:
+        """Lower and upper bounds (K, P) of every pair's squared distance on each
+        sub-interval B (K, d + 1, n, 2): from the box around the offset's control points
+        (cheap, decides most pairs), then, where ``refine(lower, upper)`` (K, P) asks,
+        from the Bernstein coefficients of ``|offset|^2``, the tighter bounds of the two."""
+        I, J = pair_indices(B.shape[2])
+        Dp = np.moveaxis(B[:, :, I] - B[:, :, J], 1, 2)  # (K, P, d + 1, 2)
+        lower, upper = curves.box_sq_bounds(Dp)
+        rows, pairs = np.nonzero(refine(lower, upper))
+        if rows.size:
+            low, high = curves.sq_bounds(Dp[rows, pairs])
+            lower[rows, pairs] = np.maximum(lower[rows, pairs], low)
+            upper[rows, pairs] = np.minimum(upper[rows, pairs], high)
+        return lower, upper
+
+    def _wrong_at(self, q: np.ndarray, und: dict) -> np.ndarray:
+        """(K,) bool: points q (K, n, 2) of the curves that break a rule still open there (exact)."""
+        bad = np.zeros(q.shape[0], dtype=bool)
+        rows, mavs = np.nonzero(und["bounds"] | und["obstacles"])
+        if rows.size:
+            p = q[rows, mavs]
+            bad[rows[~self.mav_motions_valid(p, p)]] = True
+        rows, pairs = np.nonzero(und["separation"])
+        if rows.size:
+            I, J = pair_indices(q.shape[1])
+            a, b = q[rows, I[pairs]], q[rows, J[pairs]]
+            bad[rows[~self.pair_motions_valid(a, a, b, b)]] = True
+        rows = np.flatnonzero(und["localization"][:, 0])
+        if rows.size:
+            bad[rows[~self.localization_valid(q[rows], q[rows])]] = True
+        return bad
+
+    def _certain_edges(self, B: np.ndarray, upper: np.ndarray) -> np.ndarray:
+        """(K, P) bool: pairs in range (and in sight) at every instant of each sub-interval
+        B (K, d + 1, n, 2), given upper bounds (K, P) of their squared distances."""
+        certain = upper <= (self.max_range + SLACK) ** 2
+        if self.line_of_sight:
+            # Sight hulls only where range alone already gives a good graph.
+            hopeful = graph_ok(adjacency(certain, self.n), self.mode, self.min_neighbors)
+            rows, pairs = np.nonzero(certain & hopeful[:, None])
+            if rows.size:
+                I, J = pair_indices(self.n)
+                both = np.concatenate([B[rows, :, I[pairs]], B[rows, :, J[pairs]]], axis=1)
+                certain[rows, pairs] = self.sight_clear(curves.hulls(both))
+            certain &= hopeful[:, None]
+        return certain
+
+    def _hulls_decide(self, B: np.ndarray, und: dict) -> None:
+        """Clear, in ``und``, the rules that the hulls of sub-intervals B (K, d + 1, n, 2) certify."""
+        inside = ((B >= self.lower - SLACK) & (B <= self.upper + SLACK)).all(axis=(1, 3))
+        und["bounds"] &= ~inside
+        rows, mavs = np.nonzero(und["obstacles"])
+        if rows.size:
+            clear = self.regions_clear(curves.hulls(B[rows, :, mavs]))
+            und["obstacles"][rows[clear], mavs[clear]] = False
+        loc = und["localization"][:, 0]
+        need = np.flatnonzero(und["separation"].any(axis=1) | loc)
+        if need.size == 0:
+            return
+        near, far = (self.min_separation - SLACK) ** 2, (self.max_range + SLACK) ** 2
+        sep, loc = und["separation"][need], loc[need]
+
+        def refine(lower, upper):
+            return (sep & (lower < near)) | (loc[:, None] & (lower <= far) & (upper > far))
+
+        lower, upper = self._piece_sq_bounds(B[need], refine)
+        und["separation"][need] = sep & (lower < near)
+        if loc.any():
+            certain = self._certain_edges(B[need[loc]], upper[loc])
+            good = graph_ok(adjacency(certain, self.n), self.mode, self.min_neighbors)
+            und["localization"][need[loc][good], 0] = False
+
+    def _undecided(self, Bk: np.ndarray, und: dict, r: int, q: np.ndarray, depth: int) -> Violation:
+        """The record of a sub-interval Bk (d + 1, n, 2) whose hulls decide no verdict: its
+        first open rule."""
+        I, J = pair_indices(self.n)
+        if und["bounds"][r].any():
+            rule, mavs = "bounds", np.flatnonzero(und["bounds"][r])
+        elif und["obstacles"][r].any():
+            rule, mavs = "obstacles", np.flatnonzero(und["obstacles"][r])
+        elif und["separation"][r].any():
+            p = np.flatnonzero(und["separation"][r])
+            rule, mavs = "separation", np.unique(np.concatenate([I[p], J[p]]))
+        else:
+            rule = "localization"
+            upper = self._piece_sq_bounds(Bk[None], lambda lower, upper: np.ones(lower.shape, dtype=bool))[1]
+            mavs, _ = self._short_of_rule4(adjacency(self._certain_edges(Bk[None], upper), self.n)[0])
+        mavs = tuple(int(i) for i in mavs)
+        place = q[list(mavs)].mean(axis=0) if mavs else q.mean(axis=0)
+        return Violation(rule, mavs, "piece", 0, 0.0, _pt(place),
+                         f"could not be certified (Bernstein hulls undecided after {depth} halvings)")
+
     # ------------------------------------------------------------------ records
 
     def _violations(self, Q0: np.ndarray, Q1: np.ndarray, *, kind: str) -> list[Violation]:
@@ -611,25 +844,26 @@ class FeasibilityChecker:
         failure = self._first_graph_failure(q0, q1, lo[0], hi[0])
         s, (left, right), A = failure
         q = q0 + s * (q1 - q0)
-        degree = A.sum(axis=1)
-        if self.mode == "connected":
-            from scipy.sparse.csgraph import connected_components
-
-            count, labels = connected_components(A, directed=False)
-            main = np.bincount(labels).argmax()
-            mavs = tuple(int(i) for i in np.flatnonzero(labels != main))
-            detail = f"localization graph splits into {count} components"
-        elif self.mode == "nearest":
-            mavs = tuple(int(i) for i in np.flatnonzero(degree < self.min_neighbors))
-            detail = f"fewer than min_neighbors={self.min_neighbors} neighbours in range"
-        else:
-            mavs = tuple(int(i) for i in np.flatnonzero(degree < self.n - 1))
-            detail = "localization graph is not complete"
+        mavs, detail = self._short_of_rule4(A)
+        mavs = tuple(int(i) for i in mavs)
         if kind == "segment" and right > left:
             detail += f" for s in ({left:.4f}, {right:.4f})"
         place = q[list(mavs)].mean(axis=0) if mavs else q.mean(axis=0)
         return Violation("localization", mavs, kind, k, s, _pt(place), detail)
 
+
+    def _short_of_rule4(self, A: np.ndarray) -> tuple[np.ndarray, str]:
+        """The MAVs a graph A (n, n) leaves short of rule 4 (those off its largest
+        component, or short of neighbours), and what is wrong, in words."""
+        degree = A.sum(axis=1)
+        if self.mode == "connected":
+            from scipy.sparse.csgraph import connected_components
+
+            count, labels = connected_components(A, directed=False)
+            return np.flatnonzero(labels != np.bincount(labels).argmax()), f"localization graph splits into {count} components"
+        if self.mode == "nearest":
+            return np.flatnonzero(degree < self.min_neighbors), f"fewer than min_neighbors={self.min_neighbors} neighbours in range"
+        return np.flatnonzero(degree < self.n - 1), "localization graph is not complete"
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]

@@ -2,7 +2,8 @@
 
 Nothing here judges a rule. The waypoint path's records come from
 ``FeasibilityChecker.violations`` (a segment and its progress ``s``), the shown
-trajectory's from the piece certificates (:func:`~swarmpath.geometry.curves.piece_violations`,
+trajectory's from the piece certificates (:meth:`FeasibilityChecker.piece_violations
+<swarmpath.geometry.feasibility.FeasibilityChecker.piece_violations>`,
 a piece and ``tau / T``), a flight's from :func:`swarmpath.simulation.judge` (episodes of
 samples); this module only says when each happened and where to draw it.
 """
@@ -13,7 +14,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from swarmpath.geometry.curves import piece_violations
 from swarmpath.geometry.feasibility import FeasibilityChecker, Violation
 
 #: A segment's instant is found on the trajectory sampled this finely, s.
@@ -56,7 +56,7 @@ def plan_marks(checker: FeasibilityChecker, W: np.ndarray, times: np.ndarray | N
     marks = [_mark(v, _segment_time(v, W, times, path), "waypoints") for v in checker.violations(W)]
     durations, coefs = path.pieces()
     starts = path.breaks[:-1]
-    for v in piece_violations(durations, coefs, checker):
+    for v in checker.piece_violations(durations, coefs):
         marks.append(_mark(v, float(starts[v.index] + v.s * durations[v.index]), "trajectory"))
     return marks
 

@@ -39,7 +39,7 @@ So ``h = max_i c_i |Delta_i| / a`` over the team (``c_i`` 0.5 cut, 2 cubic, 1.20
 Corner speeds start as high as the windows allow (each may use at most half of either
 segment beside it) and are lowered by forward and backward passes until every segment
 can accelerate and decelerate between them. Windows leave the certified segments, so
-their pieces are certified at every instant by :mod:`swarmpath.geometry.curves`
+their pieces are certified at every instant by the checker's ``piece_violations``
 (Bernstein hulls, subdivided until decided; conservative). In a corner that fails or
 cannot be certified, the MAVs named by the violations (all cut MAVs if none is named) are
 switched to ``through``; when all named MAVs already fly through, the corner is tried at
@@ -54,7 +54,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from swarmpath.geometry.curves import piece_violations
 from swarmpath.timing.pieces import HOVER_S, ORDER, Piece, pieces_to_path, segment_lengths
 from swarmpath.timing.trajectory import TimedPath
 
@@ -316,7 +315,7 @@ def _poly(duration, *coefs) -> Piece:
 def _window_offenders(pieces: list[Piece], owner: list[int], checker) -> dict[int, list[int]]:
     """Corners whose window is not certified, each with the MAVs its violations name."""
     idx = [j for j, k in enumerate(owner) if k >= 0 and pieces[j].duration > 0]
-    found = piece_violations([pieces[j].duration for j in idx], [pieces[j].coef for j in idx], checker)
+    found = checker.piece_violations([pieces[j].duration for j in idx], [pieces[j].coef for j in idx])
     failing: dict[int, set[int]] = {}
     for rec in found:
         failing.setdefault(owner[idx[rec.index]], set()).update(rec.mavs)

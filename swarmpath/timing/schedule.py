@@ -7,7 +7,6 @@ import dataclasses
 import numpy as np
 
 from swarmpath.errors import SwarmpathError
-from swarmpath.geometry.curves import pieces_certified
 from swarmpath.plans import MAX_SAMPLE_DT, Plan
 from swarmpath.timing.parametrise import PROFILES, Piece, TimingResult, parametrise, pieces_to_path
 from swarmpath.timing.trajectory import TimedPath
@@ -22,7 +21,7 @@ def schedule(plan: Plan, checker, *, profile: str = "snap", dt: float = MAX_SAMP
     """Time ``plan`` with ``profile``; returns the new plan, the timing, and the durations of
     ``profile`` and the profiles in ``compare`` (every profile by default).
 
-    The pieces are certified at every instant (:mod:`swarmpath.geometry.curves`) and the
+    The pieces are certified at every instant (``checker.is_valid_pieces``) and the
     samples checked before they are written. A profile whose result does not pass falls
     back to ``stop``, which stays on the certified segments (``meta.timing.fallback``).
 
@@ -71,7 +70,7 @@ def schedule(plan: Plan, checker, *, profile: str = "snap", dt: float = MAX_SAMP
 def _certified(result: TimingResult, checker, dt: float):
     """The samples (t, P) of a timing whose pieces and samples pass, else (None, None)."""
     t, P = result.path.sample(dt)
-    if pieces_certified(*result.path.pieces(), checker).all() and checker.is_valid_samples(P):
+    if checker.is_valid_pieces(*result.path.pieces()).all() and checker.is_valid_samples(P):
         return t, P
     return None, None
 

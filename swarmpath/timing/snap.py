@@ -27,7 +27,7 @@ an average of points of that segment: certified with the segment.
 
 What it does not keep by construction is the clearance of curved corners: averaging pulls a
 turn inwards by about ``w^2 a / 8`` (the kernel's variance ``BOXES w^2 / 12`` times half the
-acceleration). So every piece is certified at every instant (:mod:`swarmpath.geometry.curves`),
+acceleration). So every piece is certified at every instant (the checker's ``piece_violations``),
 and a corner whose pieces are refused first narrows the kernel of its part (the stretch
 between two stops): ``w`` halves, up to ``MAX_NARROW`` times, pulling turns 4x less each
 time, at twice the jerk bound. A corner still refused is made a stop of ``blend`` (its
@@ -47,7 +47,6 @@ from math import comb
 
 import numpy as np
 
-from swarmpath.geometry.curves import piece_violations
 from swarmpath.timing.blend import BlendResult, blend
 from swarmpath.timing.pieces import Piece, pieces_to_path
 from swarmpath.timing.trajectory import TimedPath
@@ -98,7 +97,7 @@ def snap(W: np.ndarray, checker, *, v: float, a: float, width: float = WIDTH_S,
         parts, times = _mollified_parts(out, widths)
         pieces = [p for part in parts for p in part]
         owners = [k for k, part in zip(corners, parts) for _ in part]
-        found = piece_violations([p.duration for p in pieces], [p.coef for p in pieces], checker)
+        found = checker.piece_violations([p.duration for p in pieces], [p.coef for p in pieces])
         failing = _corners_to_stop(found, pieces, owners, times, stops)
         # Without a new corner to stop at, a refusal is the waypoint path's own: the result
         # is returned as it is and the caller's certificate refuses it (schedule falls back).

@@ -1,4 +1,4 @@
-"""Certified curves: Bernstein-hull certificates against dense sampling with the exact checker."""
+"""Certified curves: the checker's Bernstein-hull certificates of pieces against dense sampling with its exact configuration test."""
 
 from math import comb
 
@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from conftest import make_scenario
-from swarmpath.geometry import curves
+from swarmpath.geometry import curves, feasibility
 from swarmpath.geometry.feasibility import FeasibilityChecker
 from swarmpath.geometry.tolerances import SLACK
 
@@ -40,7 +40,7 @@ def one(*mavs):
 
 def judge(checker, B, T=(2.0,)):
     C = power(B, T)
-    return C, curves.piece_violations(np.asarray(T), C, checker)
+    return C, checker.piece_violations(np.asarray(T), C)
 
 
 def brute_ok(checker, C, T, m=4001):
@@ -69,7 +69,7 @@ def test_bulge_into_an_obstacle_between_clear_ends_is_found(box):
     assert rec.kind == "piece" and rec.index == 0 and 0 < rec.s < 1
     assert 4 < rec.place[0] < 6 and 4 < rec.place[1] < 6
     assert box.config_violations(evaluate(C, [2.0], [rec.s])[0, 0])  # a real instant
-    assert not curves.pieces_certified([2.0], C, box)[0]
+    assert not box.is_valid_pieces([2.0], C)[0]
 
 
 def arch(apex, y0=3.0, y2=3.5):
@@ -137,12 +137,12 @@ def test_straight_pieces_use_the_exact_segment_test(box):
     C = np.zeros((1, 6, 2, 2))
     C[0, 0], C[0, 2] = q0, (q1 - q0) / 4
     B = curves.bernstein([2.0], C)
-    straight, Q0, Q1 = curves._straight(B)
+    straight, Q0, Q1 = curves.straight(B)
     assert straight[0] and np.allclose(Q0[0], q0) and np.allclose(Q1[0], q1)
-    assert curves.piece_violations([2.0], C, box) == []
+    assert box.piece_violations([2.0], C) == []
     # ... and one that runs into the obstacle is refused, at the right instant.
     C[0, 2] = (np.array([[5.0, 5.0], [5.0, 7.0]]) - q0) / 4
-    found = curves.piece_violations([2.0], C, box)
+    found = box.piece_violations([2.0], C)
     assert [(v.rule, v.mavs) for v in found] == [("obstacles", (0,))]
     assert box.config_violations(evaluate(C, [2.0], [found[0].s])[0, 0])
 
@@ -152,13 +152,13 @@ def test_hover_and_mixed_degrees(box):
     still[0] = [[1, 1], [2, 1]]
     B = one([[3, 3.0], [5, 3.5], [7, 3.0]], [[3, 1.5], [5, 1.5], [7, 1.5]])
     curved = power(B, [1.0])[0]
-    assert curves.pieces_certified([0.1, 1.0], [still, curved], box).all()
+    assert box.is_valid_pieces([0.1, 1.0], [still, curved]).all()
 
 
 def test_refused_at_the_limit_says_so(box, monkeypatch):
     B = arch(4 - 1e-4)  # clear by 0.1 mm: needs a few halvings
     assert judge(box, B)[1] == []
-    monkeypatch.setattr(curves, "MAX_DEPTH", 2)
+    monkeypatch.setattr(feasibility, "PIECE_MAX_DEPTH", 2)
     C, found = judge(box, B)
     assert [v.rule for v in found] == ["obstacles"] and "could not be certified" in found[0].detail
     assert found[0].mavs == (0,)
@@ -189,8 +189,8 @@ def scenario_for(los, mode, radius):
 def test_whatever_is_certified_holds_at_every_sampled_instant(seed, los, mode, radius, d, spread):
     checker = scenario_for(los, mode, radius)
     T, C = random_pieces(np.random.default_rng(seed), 12, d, spread)
-    ok = curves.pieces_certified(T, C, checker)
-    found = curves.piece_violations(T, C, checker)
+    ok = checker.is_valid_pieces(T, C)
+    found = checker.piece_violations(T, C)
     assert set(np.flatnonzero(~ok)) == {v.index for v in found}  # both variants agree
     if ok.any():
         assert brute_ok(checker, C[ok], T[ok], m=1001 if los else 4001).all()
@@ -204,7 +204,7 @@ def test_the_random_pieces_exercise_both_verdicts():
     rng = np.random.default_rng(7)
     checker = scenario_for(False, "connected", 0.0)
     T, C = random_pieces(rng, 80, 3, 0.3)
-    ok = curves.pieces_certified(T, C, checker)
+    ok = checker.is_valid_pieces(T, C)
     brute = brute_ok(checker, C, T, m=1001)
     assert not (ok & ~brute).any()  # never accepts what sampling refutes
     assert 0.15 < ok.mean() < 0.85

@@ -8,7 +8,6 @@ import pytest
 
 from conftest import ROOT, make_scenario, seg
 from swarmpath.errors import SwarmpathError
-from swarmpath.geometry.curves import piece_violations, pieces_certified
 from swarmpath.geometry.feasibility import FeasibilityChecker
 from swarmpath.plans import Plan, load_plan, plan_from_mapping, plan_to_mapping, save_plan
 from swarmpath.scenario.io import load_scenario
@@ -108,7 +107,7 @@ def test_schedule_falls_back_to_stop_when_a_blend_cannot_be_certified(monkeypatc
     plan, result, durations = schedule(Plan(scenario=scn.name, waypoints=W), checker, profile="blend")
     assert plan.meta["timing"]["fallback"] == "stop"
     assert plan.meta["timing"]["duration"] == pytest.approx(durations["stop"])
-    assert pieces_certified([t for t, _ in plan.pieces], [c for _, c in plan.pieces], checker).all()
+    assert checker.is_valid_pieces([t for t, _ in plan.pieces], [c for _, c in plan.pieces]).all()
     assert report(scn, plan, checker)["feasible"]
 
 
@@ -132,7 +131,7 @@ def test_blend_plans_of_the_bundled_scenarios_certified_piece_by_piece(bundled_p
     W = run(scn, seed=1, checker=checker).final.W
     result = parametrise(W, checker, profile="blend")
     T, C = result.path.pieces()
-    assert piece_violations(T, C, checker) == []
+    assert checker.piece_violations(T, C) == []
     t, P = result.path.sample(0.01)
     assert checker.is_valid_samples(P)
 

@@ -6,7 +6,6 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from conftest import make_scenario, seg
-from swarmpath.geometry.curves import pieces_certified
 from swarmpath.geometry.feasibility import FeasibilityChecker
 from swarmpath.timing import snap as S
 from swarmpath.timing.parametrise import parametrise
@@ -76,7 +75,7 @@ def test_snap_is_continuous_to_snap_keeps_the_limits_and_is_certified():
     t = np.linspace(0, path.duration, 5001)
     assert np.linalg.norm(path.evaluate(t, 3), axis=-1).max() <= 1.5 * 1.0 / S.WIDTH_S * (1 + 1e-6)
     assert np.linalg.norm(path.evaluate(t, 4), axis=-1).max() <= 4 * 1.0 / S.WIDTH_S**2 * (1 + 1e-6)
-    assert pieces_certified(*path.pieces(), checker).all()
+    assert checker.is_valid_pieces(*path.pieces()).all()
     assert np.allclose(path.evaluate(0.0), W[0]) and np.allclose(path.evaluate(path.duration), W[-1])
     blend = parametrise(W, checker, profile="blend", max_speed=2.0, max_acceleration=1.0)
     # without stops: blend's duration plus the kernel's support once
@@ -92,7 +91,7 @@ def test_a_corner_wrapped_at_zero_clearance_becomes_a_stop():
     assert checker.is_valid_path(W)
     out = S.snap(W, checker, v=2.0, a=1.0)
     assert out.n_forced == 1 and out.certified
-    assert pieces_certified(*out.path.pieces(), checker).all()
+    assert checker.is_valid_pieces(*out.path.pieces()).all()
     # the stop is at the waypoint, at rest
     k = out.times[1]
     assert np.allclose(out.path.evaluate(k), W[1]) and np.allclose(out.path.evaluate(k, 1), 0, atol=1e-9)
@@ -108,7 +107,7 @@ def test_a_corner_wrapped_closely_narrows_its_kernel_instead_of_stopping():
     assert checker.is_valid_path(W)
     out = S.snap(W, checker, v=2.0, a=1.0)
     assert out.n_forced == 0 and out.certified
-    assert pieces_certified(*out.path.pieces(), checker).all()
+    assert checker.is_valid_pieces(*out.path.pieces()).all()
     for order in range(5):
         assert jumps(out.path, order) < 1e-5, order
     t = np.linspace(0, out.path.duration, 5001)

@@ -382,18 +382,18 @@ class FeasibilityChecker:
             ok[part] = graph_ok(A, self.mode, self.min_neighbors)
         return ok
 
-    def _near_pairs(self, P: np.ndarray, reach: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``(k, i, j)``, i < j: every pair of MAVs within ``reach`` of each other in
-        configuration k of P (m, n, 2), and perhaps some a little farther (rounding).
+    def _near_pairs(self, P: np.ndarray, reach: float, *, p: float = 2.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(k, i, j)``, i < j: every pair of MAVs within ``reach`` of each other (in the
+        p-norm) in configuration k of P (m, n, 2), and perhaps some a little farther (rounding).
 
         One k-d tree holds all m configurations, each moved beyond the reach of the others
-        along x (their positions keep to the bounds, checked before)."""
+        along x."""
         from scipy.spatial import cKDTree
 
         m, n, _ = P.shape
-        apart = (self.upper[0] - self.lower[0]) + 2.0 * reach + 1.0
+        apart = (np.ptp(P[..., 0]) if P.size else 0.0) + 2.0 * reach + 1.0
         shifted = P + (np.arange(m) * apart)[:, None, None] * np.array([1.0, 0.0])
-        a, b = cKDTree(shifted.reshape(-1, 2)).query_pairs(reach + SLACK, output_type="ndarray").T
+        a, b = cKDTree(shifted.reshape(-1, 2)).query_pairs(reach + SLACK, p=p, output_type="ndarray").T
         return a // n, a % n, b % n
 
     def _bounds_bad(self, A: np.ndarray, B: np.ndarray) -> np.ndarray:
@@ -688,19 +688,44 @@ class FeasibilityChecker:
             und = {k: np.concatenate([v, v]) for k, v in und.items()}
         return ok, bad
 
-    def _piece_sq_bounds(self, B: np.ndarray, refine) -> tuple[np.ndarray, np.ndarray]:
-        """Lower and upper bounds (K, P) of every pair's squared distance on each
-        sub-interval B (K, d + 1, n, 2): from the box around the offset's control points
-        (cheap, decides most pairs), then, where ``refine(lower, upper)`` (K, P) asks,
-        from the Bernstein coefficients of ``|offset|^2``, the tighter bounds of the two."""
+    def _piece_pairs(self, lo: np.ndarray, hi: np.ndarray, reach2: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(k, p)``: the pairs p (of :func:`pair_indices`) whose MAVs' boxes ``lo``..``hi``
+        (K, n, 2; of a sub-interval's control points) in row k come within
+        ``sqrt(reach2[k])`` of each other. Every other pair stays farther apart at every
+        instant (each MAV keeps to its box, and the box of a pair's offsets lies within
+        the difference of their boxes, so the bounds of :meth:`_piece_sq_bounds` would
+        say so too).
+
+        Teams of :data:`NEAR_PAIRS_FROM` MAVs or more find them with one k-d tree over the
+        boxes' centres (:meth:`_near_pairs`), each row scaled so that boxes within reach
+        have centres within 1 along each axis; smaller teams test every pair.
+        """
+        K, n, _ = lo.shape
+        I, J = pair_indices(n)
+        if n >= NEAR_PAIRS_FROM:
+            half = 0.5 * (hi - lo)
+            scale = 1.0 / (np.sqrt(reach2)[:, None, None] + 2.0 * half.max(axis=1, keepdims=True) + SLACK)
+            k, i, j = self._near_pairs(0.5 * (lo + hi) * scale, 1.0, p=np.inf)
+            p = i * n - i * (i + 1) // 2 + (j - i - 1)
+        else:
+            k, p = np.divmod(np.arange(K * I.size), I.size)
+        gap = np.maximum(lo[k, J[p]] - hi[k, I[p]], lo[k, I[p]] - hi[k, J[p]])
+        near = (np.maximum(gap, 0.0) ** 2).sum(axis=-1) <= reach2[k]
+        return k[near], p[near]
+
+    def _piece_sq_bounds(self, B: np.ndarray, k: np.ndarray, p: np.ndarray, refine) -> tuple[np.ndarray, np.ndarray]:
+        """Lower and upper bounds (m,) of the squared distance of pairs p on sub-intervals
+        k of B (K, d + 1, n, 2): from the box around the offset's control points (cheap,
+        decides most pairs), then, where ``refine(lower, upper)`` (m,) asks, from the
+        Bernstein coefficients of ``|offset|^2``, the tighter bounds of the two."""
         I, J = pair_indices(B.shape[2])
-        Dp = np.moveaxis(B[:, :, I] - B[:, :, J], 1, 2)  # (K, P, d + 1, 2)
-        lower, upper = curves.box_sq_bounds(Dp)
-        rows, pairs = np.nonzero(refine(lower, upper))
-        if rows.size:
-            low, high = curves.sq_bounds(Dp[rows, pairs])
-            lower[rows, pairs] = np.maximum(lower[rows, pairs], low)
-            upper[rows, pairs] = np.minimum(upper[rows, pairs], high)
+        D = B[k, :, I[p]] - B[k, :, J[p]]  # (m, d + 1, 2)
+        lower, upper = curves.box_sq_bounds(D)
+        ask = np.flatnonzero(refine(lower, upper))
+        if ask.size:
+            low, high = curves.sq_bounds(D[ask])
+            lower[ask] = np.maximum(lower[ask], low)
+            upper[ask] = np.minimum(upper[ask], high)
         return lower, upper
 
     def _wrong_at(self, q: np.ndarray, und: dict) -> np.ndarray:
@@ -720,45 +745,93 @@ class FeasibilityChecker:
             bad[rows[~self.localization_valid(q[rows], q[rows])]] = True
         return bad
 
-    def _certain_edges(self, B: np.ndarray, upper: np.ndarray) -> np.ndarray:
-        """(K, P) bool: pairs in range (and in sight) at every instant of each sub-interval
-        B (K, d + 1, n, 2), given upper bounds (K, P) of their squared distances."""
+    def _certain_edges(self, B: np.ndarray, k: np.ndarray, p: np.ndarray, upper: np.ndarray) -> np.ndarray:
+        """(m,) bool: which pairs p of sub-intervals k of B (K, d + 1, n, 2) are in range (and
+        in sight) at every instant, given upper bounds (m,) of their squared distances."""
         certain = upper <= (self.max_range + SLACK) ** 2
         if self.line_of_sight:
             # Sight hulls only where range alone already gives a good graph.
-            hopeful = graph_ok(adjacency(certain, self.n), self.mode, self.min_neighbors)
-            rows, pairs = np.nonzero(certain & hopeful[:, None])
-            if rows.size:
+            hopeful = self._rule4_of_edges(B.shape[0], k[certain], p[certain])[k]
+            test = np.flatnonzero(certain & hopeful)
+            if test.size:
                 I, J = pair_indices(self.n)
-                both = np.concatenate([B[rows, :, I[pairs]], B[rows, :, J[pairs]]], axis=1)
-                certain[rows, pairs] = self.sight_clear(curves.hulls(both))
-            certain &= hopeful[:, None]
+                both = np.concatenate([B[k[test], :, I[p[test]]], B[k[test], :, J[p[test]]]], axis=1)
+                certain[test] = self.sight_clear(curves.hulls(both))
+            certain &= hopeful
         return certain
 
+    def _rule4_of_edges(self, K: int, k: np.ndarray, p: np.ndarray) -> np.ndarray:
+        """Rule 4 on K graphs of the team given as edge lists (edge p of
+        :func:`pair_indices` in graph k, each at most once): (K,) bool."""
+        n = self.n
+        I, J = pair_indices(n)
+        a, b = k * n + I[p], k * n + J[p]
+        if self.mode == "connected":
+            from scipy.sparse import coo_matrix
+            from scipy.sparse.csgraph import connected_components
+
+            G = coo_matrix((np.ones(a.size, dtype=bool), (a, b)), shape=(K * n, K * n))
+            labels = connected_components(G, directed=False)[1].reshape(K, n)
+            return (labels == labels[:, :1]).all(axis=1)
+        degree = (np.bincount(a, minlength=K * n) + np.bincount(b, minlength=K * n)).reshape(K, n)
+        return degree.min(axis=1) >= (self.min_neighbors if self.mode == "nearest" else n - 1)
+
     def _hulls_decide(self, B: np.ndarray, und: dict) -> None:
-        """Clear, in ``und``, the rules that the hulls of sub-intervals B (K, d + 1, n, 2) certify."""
+        """Clear, in ``und``, the rules that the hulls of sub-intervals B (K, d + 1, n, 2) certify.
+
+        Cheap sufficient tests go first, each leaving the verdict as the hulls alone would
+        give it: a MAV's box of control points clear of the obstacles holds a clear hull;
+        pairs whose boxes stay apart keep rule 3 and are no edges; edges whose boxes keep
+        within range throughout often make rule 4 hold already, and more edges only help.
+        """
         inside = ((B >= self.lower - SLACK) & (B <= self.upper + SLACK)).all(axis=(1, 3))
         und["bounds"] &= ~inside
+        lo, hi = B.min(axis=1), B.max(axis=1)  # (K, n, 2): each MAV's box
         rows, mavs = np.nonzero(und["obstacles"])
         if rows.size:
-            clear = self.regions_clear(curves.hulls(B[rows, :, mavs]))
+            # Boxes widened by far less than the slack, so that none is degenerate.
+            a, b = lo[rows, mavs] - 1e-9, hi[rows, mavs] + 1e-9
+            clear = self.regions_clear(shapely.box(a[:, 0], a[:, 1], b[:, 0], b[:, 1]))
+            rest = np.flatnonzero(~clear)
+            if rest.size:
+                clear[rest] = self.regions_clear(curves.hulls(B[rows[rest], :, mavs[rest]]))
             und["obstacles"][rows[clear], mavs[clear]] = False
         loc = und["localization"][:, 0]
         need = np.flatnonzero(und["separation"].any(axis=1) | loc)
         if need.size == 0:
             return
         near, far = (self.min_separation - SLACK) ** 2, (self.max_range + SLACK) ** 2
-        sep, loc = und["separation"][need], loc[need]
+        B, lo, hi = B[need], lo[need], hi[need]
+        sep, loc = und["separation"][need], loc[need].copy()
+        k, p = self._piece_pairs(lo, hi, np.where(loc, far, near))
+        I, J = pair_indices(self.n)
+
+        def rule4(edge, upper):
+            """Which localization rows (of ``need``) keep rule 4 on the candidates ``edge``
+            (m,) bool with upper bounds (m,) of their squared distances."""
+            rows = np.flatnonzero(loc)
+            place = np.cumsum(loc) - 1  # row of need -> row among the localization rows
+            kk, pp = place[k[edge]], p[edge]
+            certain = self._certain_edges(B[rows], kk, pp, upper[edge])
+            return rows[self._rule4_of_edges(rows.size, kk[certain], pp[certain])]
+
+        if loc.any():
+            widest = (np.maximum(hi[k, I[p]] - lo[k, J[p]], hi[k, J[p]] - lo[k, I[p]]) ** 2).sum(axis=-1)
+            good = rule4(loc[k], widest)
+            und["localization"][need[good], 0] = False
+            loc[good] = False
+        open_sep = sep[k, p]
+        keep = open_sep | loc[k]
+        k, p, open_sep = k[keep], p[keep], open_sep[keep]
 
         def refine(lower, upper):
-            return (sep & (lower < near)) | (loc[:, None] & (lower <= far) & (upper > far))
+            return (open_sep & (lower < near)) | (loc[k] & (lower <= far) & (upper > far))
 
-        lower, upper = self._piece_sq_bounds(B[need], refine)
-        und["separation"][need] = sep & (lower < near)
+        lower, upper = self._piece_sq_bounds(B, k, p, refine)
+        und["separation"][need] = False
+        und["separation"][need[k], p] = open_sep & (lower < near)
         if loc.any():
-            certain = self._certain_edges(B[need[loc]], upper[loc])
-            good = graph_ok(adjacency(certain, self.n), self.mode, self.min_neighbors)
-            und["localization"][need[loc][good], 0] = False
+            und["localization"][need[rule4(loc[k], upper)], 0] = False
 
     def _undecided(self, Bk: np.ndarray, und: dict, r: int, q: np.ndarray, depth: int) -> Violation:
         """The record of a sub-interval Bk (d + 1, n, 2) whose hulls decide no verdict: its
@@ -773,8 +846,10 @@ class FeasibilityChecker:
             rule, mavs = "separation", np.unique(np.concatenate([I[p], J[p]]))
         else:
             rule = "localization"
-            upper = self._piece_sq_bounds(Bk[None], lambda lower, upper: np.ones(lower.shape, dtype=bool))[1]
-            mavs, _ = self._short_of_rule4(adjacency(self._certain_edges(Bk[None], upper), self.n)[0])
+            p = np.arange(I.size)
+            k = np.zeros(I.size, dtype=int)
+            upper = self._piece_sq_bounds(Bk[None], k, p, lambda lower, upper: np.ones(lower.shape, dtype=bool))[1]
+            mavs, _ = self._short_of_rule4(adjacency(self._certain_edges(Bk[None], k, p, upper), self.n)[0])
         mavs = tuple(int(i) for i in mavs)
         place = q[list(mavs)].mean(axis=0) if mavs else q.mean(axis=0)
         return Violation(rule, mavs, "piece", 0, 0.0, _pt(place),

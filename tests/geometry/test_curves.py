@@ -10,6 +10,7 @@ from hypothesis import strategies as st
 from conftest import make_scenario
 from swarmpath.geometry import curves, feasibility
 from swarmpath.geometry.feasibility import FeasibilityChecker
+from swarmpath.geometry.primitives import pair_indices
 from swarmpath.geometry.tolerances import SLACK
 
 START3 = [[1, 1], [2, 1], [1.5, 1.8]]
@@ -210,3 +211,58 @@ def test_the_random_pieces_exercise_both_verdicts():
     assert 0.15 < ok.mean() < 0.85
     # conservative, not timid: most pieces feasible at every sample are certified
     assert ok[brute].mean() > 0.9
+
+
+# ------------------------------------------------------------------ pairs within reach
+
+def team_pieces(rng, side, J, d, spread, drift):
+    """J curved pieces of a side x side grid team 1.1 m apart: a shared drift and wandering
+    control points; in some pieces a pair comes within 0.3 m mid-way, or the last MAV leaves."""
+    start = np.array([[1.0 + 1.1 * (k % side), 1.0 + 1.1 * (k // side)] for k in range(side * side)])
+    walk = np.cumsum(rng.normal(0, spread, (J, d + 1) + start.shape), axis=1)
+    B = start + rng.uniform(0, drift, (J, 1, 1, 2)) * np.linspace(0, 1, d + 1)[None, :, None, None] + walk - walk.mean(axis=1, keepdims=True)
+    B[::3, d // 2, 1] = B[::3, d // 2, 0] + [0.3, 0.0]
+    B[1::3, :, -1] += np.linspace(0, 3.0, d + 1)[:, None]
+    T = rng.uniform(0.3, 3.0, J)
+    return start.tolist(), T, power(B, T)
+
+
+def every_pair(self, lo, hi, reach2):
+    """The reference: every pair of every row is bounded (no prefilter)."""
+    P = pair_indices(lo.shape[1])[0].size
+    return np.divmod(np.arange(lo.shape[0] * P), P)
+
+
+@settings(max_examples=30)
+@given(st.integers(0, 2**32 - 1), st.sampled_from(["connected", "nearest", "all"]), st.booleans(),
+       st.integers(2, 4), st.sampled_from([2, 5]), st.sampled_from([0.02, 0.1, 0.4]), st.sampled_from([0.0, 3.0]),
+       st.sampled_from([1.2, 1.6]), st.booleans())
+def test_pieces_judged_on_the_pairs_within_reach_as_on_every_pair(seed, mode, los, side, d, spread, drift, reach, tree):
+    start, T, C = team_pieces(np.random.default_rng(seed), side, 8, d, spread, drift)
+    checker = FeasibilityChecker(make_scenario(
+        world={"bounds": [0, 0, 12, 12], "obstacles": [[[7, 7], [9, 7], [9, 9], [7, 9]]]}, team={"start": start},
+        constraints={"min_separation": 0.5, "max_range": 20.0 if mode == "all" else reach, "localization": mode,
+                     "min_neighbors": 2, "line_of_sight": los}))
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(feasibility, "NEAR_PAIRS_FROM", 1 if tree else 10**9)  # the k-d tree or the loop over pairs
+        ok, found = checker.is_valid_pieces(T, C), checker.piece_violations(T, C)
+        mp.setattr(FeasibilityChecker, "_piece_pairs", every_pair)
+        assert np.array_equal(ok, checker.is_valid_pieces(T, C))
+        assert found == checker.piece_violations(T, C)
+
+
+def test_a_large_team_takes_the_k_d_tree_and_is_sound():
+    """A 64-MAV team (the tree's size on): refusals name real instants; what is certified
+    holds at every sampled instant."""
+    start, T, C = team_pieces(np.random.default_rng(5), 8, 9, 4, 0.05, 3.0)
+    checker = FeasibilityChecker(make_scenario(
+        world={"bounds": [0, 0, 14, 14], "obstacles": [[[11, 11], [13, 11], [13, 13], [11, 13]]]}, team={"start": start},
+        constraints={"min_separation": 0.5, "max_range": 1.6}))
+    assert checker.n >= feasibility.NEAR_PAIRS_FROM
+    ok = checker.is_valid_pieces(T, C)
+    assert 0 < ok.sum() < ok.size
+    assert brute_ok(checker, C[ok], T[ok], m=801).all()
+    for v in checker.piece_violations(T, C):
+        if "could not be certified" not in v.detail:
+            q = evaluate(C[v.index][None], T[[v.index]], [v.s])[0, 0]
+            assert v.rule in {w.rule for w in checker.config_violations(q)}

@@ -515,9 +515,27 @@ def _damped_sparse(system, Hx, rhs, damping):
 # Numba): about twice the flops of the sparse LDL^T on a 50-MAV round, but at the speed
 # of dense matrix products instead of scattered scalar updates. ``Hb`` (2 R - 1, b, b)
 # holds ``D_c`` at ``2 c`` (its upper triangle) and ``E_c`` at ``2 c + 1``.
+#
+# ``E_c`` is sparse (a MAV couples with itself and its near neighbours at the next
+# configuration), and a column of ``L_c^{-1} E_c`` is zero above the first nonzero of the
+# same column of ``E_c``. So ``M_c`` is computed and kept in panels of ``_PANEL`` columns,
+# each from the first row any of its columns needs, and ``M^T M`` multiplies panels from
+# the later first row of the two, its upper panels only (it is symmetric): on fields-200's
+# first round (31 blocks of 400 x 400) half the multiplications of the whole blocks.
 
 #: Rows of a triangular solve reduced at once by one matrix product.
 _TRSM_ROWS = 32
+#: Columns of a block's ``M_c`` per panel.
+_PANEL = 32
+
+
+@_jit
+def block_work(R, b):
+    """Work space of :func:`_damped_blocks` for R blocks of b variables: ``L`` (R, b, b),
+    ``M`` in panels (R - 1, P, b, w) and each panel's first row (R - 1, P)."""
+    w = min(_PANEL, max(b, 1))
+    P = (b + w - 1) // w
+    return np.empty((R, b, b)), np.empty((max(R - 1, 0), P, b, w)), np.zeros((max(R - 1, 0), P), dtype=np.int64)
 
 
 @_jit
@@ -529,30 +547,50 @@ def _block_put(Hb, ca, cb, v):
 
 
 @_jit
-def _lower_solve(L, B):
-    """``L^{-1} B`` for a lower triangular L, rows in groups: each group is first reduced
-    by one matrix product with the rows already solved."""
-    X = B.copy()
-    b, w = L.shape[0], B.shape[1]
-    for i0 in range(0, b, _TRSM_ROWS):
-        i1 = min(i0 + _TRSM_ROWS, b)
+def _lower_solve(L, X, f):
+    """``X <- L[f:, f:]^{-1} X`` in place for a lower triangular L (b, b) and X (b - f, w),
+    rows in groups: each group is first reduced by one matrix product with the rows
+    already solved."""
+    m, w = X.shape
+    for i0 in range(0, m, _TRSM_ROWS):
+        i1 = min(i0 + _TRSM_ROWS, m)
         if i0 > 0:
-            X[i0:i1] -= np.ascontiguousarray(L[i0:i1, :i0]) @ X[:i0]
+            X[i0:i1] -= np.ascontiguousarray(L[f + i0:f + i1, f:f + i0]) @ X[:i0]
         for i in range(i0, i1):
             for k in range(i0, i):
-                lik = L[i, k]
+                lik = L[f + i, f + k]
                 for j in range(w):
                     X[i, j] -= lik * X[k, j]
-            inv = 1.0 / L[i, i]
+            inv = 1.0 / L[f + i, f + i]
             for j in range(w):
                 X[i, j] *= inv
-    return X
 
 
 @_jit
-def _block_factor(Hb, tau, L, M):
-    """The factors ``L_c``, ``M_c`` of ``Hb + tau I``; False if it is not positive definite."""
+def _minus_gram(S, Mp, first):
+    """``S -= M^T M`` for M in panels Mp (P, b, w), each zero above its first row."""
+    P, b, w = Mp.shape
+    for p in range(P):
+        p0, p1 = p * w, min(b, (p + 1) * w)
+        for q in range(p, P):
+            q0, q1 = q * w, min(b, (q + 1) * w)
+            g = max(first[p], first[q])
+            if g >= b:
+                continue
+            G = Mp[p, g:].T @ Mp[q, g:]
+            for i in range(p1 - p0):
+                for j in range(q1 - q0):
+                    S[p0 + i, q0 + j] -= G[i, j]
+                    if q > p:
+                        S[q0 + j, p0 + i] -= G[i, j]
+
+
+@_jit
+def _block_factor(Hb, tau, L, M, first):
+    """The factors ``L_c``, ``M_c`` (in panels, with their first rows) of ``Hb + tau I``;
+    False if it is not positive definite."""
     R, b = L.shape[0], L.shape[1]
+    w = M.shape[3] if R > 1 else 1
     S = np.empty((b, b))
     for c in range(R):
         D = Hb[2 * c]
@@ -561,29 +599,48 @@ def _block_factor(Hb, tau, L, M):
                 S[i, j] = S[j, i] = D[j, i]
             S[i, i] = D[i, i] + tau
         if c > 0:
-            S -= M[c - 1].T @ M[c - 1]
+            _minus_gram(S, M[c - 1], first[c - 1])
         try:
             L[c] = np.linalg.cholesky(S)
         except Exception:  # not positive definite
             return False
         if c < R - 1:
-            M[c] = _lower_solve(L[c], Hb[2 * c + 1])
+            E = Hb[2 * c + 1]
+            for p in range(M.shape[1]):
+                p0, p1 = p * w, min(b, (p + 1) * w)
+                f = b
+                for j in range(p0, p1):
+                    for i in range(f):
+                        if E[i, j] != 0.0:
+                            f = i
+                            break
+                first[c, p] = f
+                X = np.zeros((b - f, w))
+                for i in range(f, b):
+                    for j in range(p0, p1):
+                        X[i - f, j - p0] = E[i, j]
+                _lower_solve(L[c], X, f)
+                M[c, p, :f] = 0.0
+                M[c, p, f:] = X
     return True
 
 
 @_jit
-def _block_solve(L, M, rhs):
+def _block_solve(L, M, first, rhs):
     """Solve with the factors of :func:`_block_factor`: forward through the blocks with
     ``L_c`` and ``M_{c-1}^T``, then back with ``L_c^T`` and ``M_c``."""
     R, b = L.shape[0], L.shape[1]
+    w = M.shape[3] if R > 1 else 1
     y = rhs.reshape(R, b).copy()
     for c in range(R):
         yc = y[c]
-        if c > 0:  # minus M_{c-1}^T y_{c-1}, along M's rows
-            Mp, yp = M[c - 1], y[c - 1]
-            for i in range(b):
-                for j in range(b):
-                    yc[j] -= Mp[i, j] * yp[i]
+        if c > 0:  # minus M_{c-1}^T y_{c-1}, panel by panel from its first row
+            yp = y[c - 1]
+            for p in range(M.shape[1]):
+                p0, p1 = p * w, min(b, (p + 1) * w)
+                for i in range(first[c - 1, p], b):
+                    for j in range(p1 - p0):
+                        yc[p0 + j] -= M[c - 1, p, i, j] * yp[i]
         Lc = L[c]
         for i in range(b):
             s = yc[i]
@@ -592,8 +649,15 @@ def _block_solve(L, M, rhs):
             yc[i] = s / Lc[i, i]
     for c in range(R - 1, -1, -1):
         yc = y[c]
-        if c < R - 1:
-            yc -= M[c] @ y[c + 1]
+        if c < R - 1:  # minus M_c y_{c+1}
+            yn = y[c + 1]
+            for p in range(M.shape[1]):
+                p0, p1 = p * w, min(b, (p + 1) * w)
+                for i in range(first[c, p], b):
+                    s = 0.0
+                    for j in range(p1 - p0):
+                        s += M[c, p, i, j] * yn[p0 + j]
+                    yc[i] -= s
         Lc = L[c]
         for i in range(b - 1, -1, -1):  # L_c^T: row i of L_c updates the entries above
             yc[i] /= Lc[i, i]
@@ -603,9 +667,9 @@ def _block_solve(L, M, rhs):
 
 
 @_jit
-def _damped_blocks(Hb, rhs, damping, L, M):
-    """:func:`_damped_solve` for the block-tridiagonal matrix ``Hb``; ``L`` (R, b, b)
-    and ``M`` (R - 1, b, b) are the factors' work space."""
+def _damped_blocks(Hb, rhs, damping, L, M, first):
+    """:func:`_damped_solve` for the block-tridiagonal matrix ``Hb``; ``L``, ``M`` and
+    ``first`` are the factors' work space (:func:`block_work`)."""
     R, b = (Hb.shape[0] + 1) // 2, Hb.shape[1]
     diag_max = 1e-12
     for c in range(R):
@@ -613,8 +677,8 @@ def _damped_blocks(Hb, rhs, damping, L, M):
             diag_max = max(diag_max, Hb[2 * c, j, j])
     tau = max(damping, 1e-12 * diag_max)
     for _ in range(8):
-        if _block_factor(Hb, tau, L, M):
-            return _block_solve(L, M, rhs)
+        if _block_factor(Hb, tau, L, M, first):
+            return _block_solve(L, M, first, rhs)
         tau *= 100.0
     return rhs / diag_max
 
@@ -781,7 +845,7 @@ def solve(P, x0, lo, hi, n, r, eps, scale, cons, guard, cols, hess_cols, u, syst
     H = np.zeros((0, 1)) if sparse or blocked else np.zeros((nv, u + 1))
     Hx = np.zeros(system[1].shape[0] if sparse else 0)
     Hb = np.zeros((2 * (nv // b) - 1, b, b)) if blocked and nv else np.zeros((0, 1, 1))
-    Lb, Mb = np.empty(((Hb.shape[0] + 1) // 2, b, b)), np.empty((Hb.shape[0] // 2, b, b))  # its factors
+    Lb, Mb, Fb = block_work((Hb.shape[0] + 1) // 2, b)  # its factors
     grad = np.zeros(nv)
     x = x0.copy()
     mu = mu0
@@ -801,7 +865,7 @@ def solve(P, x0, lo, hi, n, r, eps, scale, cons, guard, cols, hess_cols, u, syst
             kappa = _assemble(H, Hx, Hb, system, grad, u, x, lo, hi, mu, z, zl, zu, g, coef8, curv8, cols, grad_f, blocks, hess_cols)
             have_H = True
         if blocked:
-            dx = _damped_blocks(Hb, -grad, lam * kappa, Lb, Mb)
+            dx = _damped_blocks(Hb, -grad, lam * kappa, Lb, Mb, Fb)
         elif sparse:
             dx = _damped_sparse(system, Hx, -grad, lam * kappa)
         else:

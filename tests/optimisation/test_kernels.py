@@ -82,10 +82,12 @@ def test_sparse_ldl_matches_dense_solve(nv, density, seed):
 
 
 @settings(max_examples=60, deadline=None)
-@given(R=st.integers(1, 6), b=st.integers(1, 12), seed=st.integers(0, 2**31 - 1), damping=st.sampled_from([0.0, 1e-6, 1.0]))
-def test_block_tridiagonal_solve_matches_dense_solve(R, b, seed, damping):
+@given(R=st.integers(1, 6), b=st.integers(1, 12), seed=st.integers(0, 2**31 - 1), damping=st.sampled_from([0.0, 1e-6, 1.0]),
+       panel=st.sampled_from([None, 1, 2, 5]))
+def test_block_tridiagonal_solve_matches_dense_solve(R, b, seed, damping, panel):
     """Random positive semi-definite block-tridiagonal matrices, entered as the assembly
-    enters them (upper entries, ``_block_put``), against NumPy."""
+    enters them (upper entries, ``_block_put``), against NumPy; the couplings' factors in
+    panels of ``panel`` columns (default: ``block_work``'s)."""
     rng = np.random.default_rng(seed)
     nv = R * b
     H = np.zeros((nv, nv))
@@ -100,7 +102,11 @@ def test_block_tridiagonal_solve_matches_dense_solve(R, b, seed, damping):
             if H[i, j] != 0.0:
                 kernels._block_put(Hb, i, j, H[i, j])
     rhs = rng.normal(size=nv)
-    x = kernels._damped_blocks(Hb, rhs, damping, np.empty((R, b, b)), np.empty((R - 1, b, b)))
+    work = kernels.block_work(R, b)
+    if panel is not None:
+        w = min(panel, b)
+        work = (work[0], np.empty((R - 1, -(-b // w), b, w)), np.zeros((R - 1, -(-b // w)), dtype=np.int64))
+    x = kernels._damped_blocks(Hb, rhs, damping, *work)
     tau = max(damping, 1e-12 * max(H.diagonal().max(), 1e-12))
     A = H + tau * np.eye(nv)
     if np.linalg.cond(A) < 1e10:

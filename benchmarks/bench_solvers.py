@@ -3,20 +3,25 @@
 Run from the project root::
 
     .venv/bin/python benchmarks/bench_solvers.py [--cases corridor,forest-10,fields-50] [--seed 1]
+        [--no-rounds]
 
-For each case the planner's path is shortcut (as ``swarmpath run`` does) and the first
-round's model is built (:class:`~swarmpath.optimisation.model.LengthModel`). Two tables:
+For each case the planner's path (the planner ``swarmpath run`` chooses for the team) is
+shortcut (as ``swarmpath run`` does) and the first round's model is built
+(:class:`~swarmpath.optimisation.model.LengthModel`). Cases are bundled scenarios or
+``benchmarks/scenarios`` files (``fields-200``, ``fields-500``). Two tables:
 
 1. One Newton system of that round (the primal-dual Hessian at the start, damped as the
    solve damps it), factorised and solved by: the banded Cholesky (compiled, Numba), the
    sparse LDL^T in a minimum-degree order (compiled, Numba; what the minimiser uses for
    wide bands of teams up to 31 MAVs), the block-tridiagonal Cholesky (compiled, LAPACK blocks; for
    32 MAVs or more), QDLDL (``qdldl``, AMD order), CHOLMOD (``scikit-sparse``, supernodal, its
-   best order) and SuperLU (``scipy.sparse.linalg.splu``). Time per factorisation and
-   solve (the best of 5 after one warm-up; the symbolic analysis, done once per round,
-   is not counted), and the largest difference to the banded solution. A package that
-   is not installed shows as "-".
-2. The whole round: the barrier solve (banded and sparse) against Clarabel on the
+   best order: AMD, METIS or nested dissection) and SuperLU (``scipy.sparse.linalg.splu``).
+   CPU time per factorisation and solve (the best of 5 after one warm-up, one BLAS thread
+   for all, as the minimiser runs; the symbolic analysis, done once per round, is not
+   counted), and the largest difference to the banded solution. A package that is not
+   installed shows as "-"; the banded and sparse solvers are skipped beyond 20,000
+   variables (a 200-MAV system's band takes minutes).
+2. The whole round (``--no-rounds`` leaves it out): the barrier solve (banded and sparse) against Clarabel on the
    round's convex model (segment lengths and range edges as second-order cones,
    separation and obstacle rows linearised at the certified path, the trust box), each
    candidate backed off until the exact checker passes it (``refine.back_off``): time
@@ -42,9 +47,10 @@ from swarmpath.optimisation.fast import warm_up
 from swarmpath.optimisation.features import convex_pieces
 from swarmpath.optimisation.model import LengthModel, localization_edges
 from swarmpath.optimisation.refine import back_off
-from swarmpath.pipeline import plan_stage
+from swarmpath.pipeline import choose_planner, plan_stage
 from swarmpath.scenario.io import load_scenario
 from swarmpath.smoothing import shortcut
+from threadpoolctl import threadpool_limits
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -57,7 +63,7 @@ def scenario_file(name: str) -> Path:
 def first_round(name: str, seed: int):
     scenario = load_scenario(scenario_file(name))
     checker = FeasibilityChecker(scenario)
-    raw = plan_stage(scenario, checker, seed=seed).W
+    raw = plan_stage(scenario, checker, seed=seed, planner=choose_planner("auto", None, scenario.n)[0]).W
     W = shortcut(raw, checker, rng=np.random.default_rng(seed + 1)).W
     model = LengthModel(W, checker, convex_pieces(checker), localization_edges(W, checker), trust=4.0, margin=1e-4)
     return scenario, checker, W, model
@@ -85,37 +91,48 @@ def newton_matrix(model: LengthModel, mu: float = 1e-3):
 
 
 def best_of(f, repeat: int = 5) -> tuple[float, np.ndarray]:
+    """The least CPU time of ``repeat`` calls after one warm-up (on a shared machine, the
+    figure others' load inflates least), and the last result."""
     out = f()
     best = np.inf
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         out = f()
-        best = min(best, time.perf_counter() - t0)
+        best = min(best, time.process_time() - t0)
     return best, out
 
 
 def linear_solvers(model: LengthModel) -> dict:
+    with threadpool_limits(limits=1, user_api="blas"):
+        return _linear_solvers(model)
+
+
+def _linear_solvers(model: LengthModel) -> dict:
     H, U, rhs, tau = newton_matrix(model)
     full = (U + scipy.sparse.triu(U, 1).T).tocsc()
     row = {"nv": model.nv, "band": model.band, "nnz": full.nnz}
-    t, ref = best_of(lambda: kernels._damped_solve(H, model.band, rhs, tau))
-    row["banded"] = (t, 0.0)
-    system = newton_system(model)
-    Hx = np.zeros(system[1].size)
-    perm = system[2]
-    # The same matrix in the sparse system's slots (its pattern holds the band's nonzeros).
+    small = model.nv <= 20_000
     C = U.tocoo()
-    Hx[kernels.sparse_slots(system[0], system[1], perm, np.stack([C.row, C.col], 1).astype(np.int64))[:, 0, 1]] = C.data
-    t, x = best_of(lambda: kernels._damped_sparse(system, Hx, rhs, 0.0))
-    row["sparse LDL"] = (t, float(np.abs(x - ref).max()))
-    row["nnz L"] = int(system[5][-1])
     # The same matrix in the block-tridiagonal storage (2 n variables per configuration).
     Hb = np.zeros((2 * (model.nv // (2 * model.n)) - 1, 2 * model.n, 2 * model.n))
     for a, b, v in zip(C.row, C.col, C.data):
         kernels._block_put(Hb, min(a, b), max(a, b), v)
     R, b = (Hb.shape[0] + 1) // 2, Hb.shape[1]
-    t, x = best_of(lambda: kernels._damped_blocks(Hb, rhs, 0.0, np.empty((R, b, b)), np.empty((R - 1, b, b))))
-    row["blocks"] = (t, float(np.abs(x - ref).max()))
+    work = kernels.block_work(R, b)
+    t, blocks = best_of(lambda: kernels._damped_blocks(Hb, rhs, 0.0, *work))
+    ref = kernels._damped_solve(H, model.band, rhs, tau) if small else blocks
+    row["blocks"] = (t, float(np.abs(blocks - ref).max()))
+    row["banded"], row["sparse LDL"], row["nnz L"] = None, None, None
+    if small:
+        row["banded"] = (best_of(lambda: kernels._damped_solve(H, model.band, rhs, tau))[0], 0.0)
+        system = newton_system(model)
+        Hx = np.zeros(system[1].size)
+        perm = system[2]
+        # The same matrix in the sparse system's slots (its pattern holds the band's nonzeros).
+        Hx[kernels.sparse_slots(system[0], system[1], perm, np.stack([C.row, C.col], 1).astype(np.int64))[:, 0, 1]] = C.data
+        t, x = best_of(lambda: kernels._damped_sparse(system, Hx, rhs, 0.0))
+        row["sparse LDL"] = (t, float(np.abs(x - ref).max()))
+        row["nnz L"] = int(system[5][-1])
     try:
         import qdldl
 
@@ -222,22 +239,27 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--cases", default="corridor,forest-10,fields-50", help="scenarios (bundled or benchmarks/scenarios)")
     parser.add_argument("--seed", type=int, default=1)
+    parser.add_argument("--no-rounds", action="store_true", help="only the Newton systems, not the whole rounds")
     args = parser.parse_args()
     warm_up()
     lin, rounds = [], []
     for name in args.cases.split(","):
         scenario, checker, W, model = first_round(name, args.seed)
         lin.append({"case": f"{name} (n={scenario.n}, r={W.shape[0]})", **linear_solvers(model)})
-        rounds.append(round_row(f"{name} (n={scenario.n}, r={W.shape[0]})", checker, W, model))
+        if not args.no_rounds:
+            rounds.append(round_row(f"{name} (n={scenario.n}, r={W.shape[0]})", checker, W, model))
     names = ["banded", "sparse LDL", "blocks", "QDLDL", "CHOLMOD", "SuperLU"]
-    print("| case | variables | half-band | nnz | nnz L | " + " | ".join(f"{s} ms" for s in names) + " | banded / sparse LDL |")
+    print("| case | variables | half-band | nnz | nnz L | " + " | ".join(f"{s} ms" for s in names) + " | fastest other / blocks |")
     print("|---|" + "---:|" * (5 + len(names)))
     for row in lin:
         cells = [f"{row[s][0] * 1e3:.2f}" if row[s] else "-" for s in names]
-        print(f"| {row['case']} | {row['nv']} | {row['band']} | {row['nnz']} | {row['nnz L']} | " + " | ".join(cells)
-              + f" | {row['banded'][0] / row['sparse LDL'][0]:.1f}x |")
-    print("\nLargest difference to the banded solution: " + "; ".join(
-        f"{row['case']}: " + ", ".join(f"{s} {row[s][1]:.1e}" for s in names[1:] if row[s]) for row in lin))
+        fastest = min((row[s][0], s) for s in names if row[s] and s != "blocks")
+        print(f"| {row['case']} | {row['nv']} | {row['band']} | {row['nnz']} | {row['nnz L'] or '-'} | " + " | ".join(cells)
+              + f" | {fastest[0] / row['blocks'][0]:.1f}x ({fastest[1]}) |")
+    print("\nLargest difference to the banded solution (beyond 20,000 variables: to the blocks'): " + "; ".join(
+        f"{row['case']}: " + ", ".join(f"{s} {row[s][1]:.1e}" for s in names if row[s] and s != "banded") for row in lin))
+    if not rounds:
+        return
     print("\n| case | length before m | " + " | ".join(f"{s} s | {s} length m" for s in ("barrier, banded", "barrier, sparse", "Clarabel")) + " |")
     print("|---|---:|" + "---:|---:|" * 3)
     for row in rounds:

@@ -36,7 +36,12 @@ from swarmpath.optimisation.result import OptimisationResult, Status
 
 #: Barrier weight of the first round (the objective is scaled to about 1) ...
 _MU_FIRST = 1e-3
-#: ... and of later rounds, which start next to their active constraints.
+#: ... and of later rounds, which start next to their active constraints. Teams of
+#: BLOCKS_FROM_TEAM MAVs or more start with it too: the objective is the length scaled to
+#: 1, so a contact's dual estimate is about 1 / L per metre and the barrier keeps the
+#: iterates about mu L from their limits. The first round's weight keeps a 3-MAV path of
+#: 90 m 9 cm away, fields-200's shortcut path (16.4 km) 16 m: that round took 29 Newton
+#: steps for 0.5 % of the length, with the later weight 31 steps for 5.8 %.
 _MU_LATER = 1e-6
 #: A contact is worth a new configuration when relaxing it by 1 m would save this
 #: much length, m (its dual estimate).
@@ -50,6 +55,13 @@ _MIN_FORCE = 1e-3
 #: maps the room is coarse (a 5 x 3 m test map's margined 2-MAV plan came out 5 % longer and
 #: failed its flights), and small teams' configurations are cheap.
 _BEND_ROOM = 0.5
+#: Large teams end the minimisation after a round that gains less than this share of the
+#: length (:func:`minimise_fast`'s ``stop_gain``): their rounds are cut short by the guard
+#: (pairs the model leaves out come close), so the rule for small teams (a round whose
+#: optimum the checker passes as it is) never ends them, and each later round gains less
+#: (fields-200's shortcut path: after round 7 gained 0.07 %, rounds 8 to 12 gained 0.05 to
+#: 0.02 % each, 132 of its 251 Newton steps for 24 m of 15113 m).
+_STOP_GAIN = 1e-3
 
 
 def minimise_fast(
@@ -68,6 +80,7 @@ def minimise_fast(
     time_limit_s: float | None = None,
     room: float | None = None,
     prune_rounds: bool | None = None,
+    stop_gain: float | None = None,
 ) -> OptimisationResult:
     """Minimise the team's length, start and end fixed, every rule kept exactly.
 
@@ -100,6 +113,11 @@ def minimise_fast(
         shortcut path, 12 rounds: 357 -> 126 CPU s, 125 -> 90 configurations, 1.0230 ->
         1.0197 times the lower bound; fields-50 15.6 -> 8.4 s, 4586.6 -> 4582.9 m; on
         small teams it costs length: the corridor's 10 configurations 6 cm).
+    stop_gain : float, optional
+        an early stop: end after a round that shortened the path by less than this share
+        of its length, even one the guard cut short (the next might gain more); default
+        ``_STOP_GAIN`` for teams of :data:`~.barrier.BLOCKS_FROM_TEAM` MAVs or more, else
+        none (0).
     max_configs : int, optional
         most configurations the path may grow to; default ``2 r + 8``.
     contact : float
@@ -130,11 +148,15 @@ def minimise_fast(
     if not checker.is_valid_path(W):
         raise ValueError("W is infeasible: the minimiser needs a certified path to start from")
     before = metrics.length(W)
+    newton = 0  # Newton systems solved, all rounds
     max_configs = max_configs or 2 * W.shape[0] + 8
     if prune_rounds is None:
         prune_rounds = checker.n >= BLOCKS_FROM_TEAM
     if room is None:
         room = _BEND_ROOM if checker.n >= BLOCKS_FROM_TEAM else 0.0
+    if stop_gain is None:
+        stop_gain = _STOP_GAIN if checker.n >= BLOCKS_FROM_TEAM else 0.0
+    mu_first = _MU_LATER if checker.n >= BLOCKS_FROM_TEAM else _MU_FIRST
 
     def result(best, status, message, rounds):
         return OptimisationResult(
@@ -147,6 +169,7 @@ def minimise_fast(
             time_s=time.perf_counter() - t0,
             length_before=before,
             length_after=metrics.length(best),
+            n_newton=newton,
         )
 
     if W.shape[0] <= 2:
@@ -166,8 +189,9 @@ def minimise_fast(
             status, message = Status.CONVERGED, f"no localization graph to keep after {rounds - 1} rounds"
             break
         solved = solve_barrier(
-            model, mu0=_MU_FIRST if rounds == 1 else _MU_LATER, max_newton=max_newton, step_cap=step_cap
+            model, mu0=mu_first if rounds == 1 else _MU_LATER, max_newton=max_newton, step_cap=step_cap
         )
+        newton += solved.n_newton
         candidate = model.path(solved.x)
         kept = back_off(cert, candidate, checker)
         if kept is not candidate:
@@ -193,6 +217,11 @@ def minimise_fast(
         # checker keeps refusing what the model offers here, and more vertices do not help.
         if idle >= 2:
             status, message = Status.CONVERGED, f"no gain in rounds {rounds - 1} and {rounds}"
+            break
+        # The early stop, where the checker passed the round's candidate as it was (one it
+        # refused is not the end: the trust radius has halved).
+        if kept is candidate and gain < stop_gain * metrics.length(cert):
+            status, message = Status.CONVERGED, f"round {rounds} gained less than {stop_gain:g} of the length"
             break
         if prune_rounds and insert and gain > 0:
             # Configurations the round has made redundant cost the next rounds' systems;

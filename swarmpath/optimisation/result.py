@@ -33,6 +33,7 @@ class OptimisationResult:
     n_motion_checks, joint segments the checker judged during the call
     time_s, wall-clock time, s
     length_before, length_after, ``metrics.length`` of the input and of ``W``, m
+    n_newton, Newton systems solved ('fast'; 0 for other methods)
     """
 
     W: np.ndarray
@@ -44,3 +45,4 @@ class OptimisationResult:
     time_s: float
     length_before: float
     length_after: float
+    n_newton: int = 0

@@ -251,3 +251,26 @@ def test_a_segment_through_an_obstacle_corner():
     res = optimise_length(W, c)
     assert_sound(c.scenario, W, res)
     assert res.length_after < metrics.length(W)
+
+
+@settings(max_examples=10)
+@given(seed=st.integers(0, 2**32 - 1), name=st.sampled_from(sorted(ROUTES)), stop=st.sampled_from([1e-3, 1e-2, 0.1, 0.5]))
+def test_an_early_stop_returns_a_certified_path_no_later(seed, name, stop):
+    scenario, checker = bundled(name)
+    rng = np.random.default_rng(seed)
+    raw = detour_path(checker, ROUTES[name], rng=rng, step=3.0, jitter=0.6)
+    W = shortcut(raw, checker, rng=rng, min_points=5, max_iters=40).W
+    early = optimise_length(W, FeasibilityChecker(scenario), stop_gain=stop)
+    assert_sound(scenario, W, early)
+    full = optimise_length(W, FeasibilityChecker(scenario), stop_gain=0.0)
+    assert early.n_iter <= full.n_iter
+    if "gained less than" in early.message:
+        assert early.status is Status.CONVERGED
+
+
+def test_an_early_stop_ends_after_the_round_that_gains_too_little(shortcut_paths):
+    scenario, W = shortcut_paths["corridor"]
+    res = optimise_length(W, FeasibilityChecker(scenario), stop_gain=0.9)  # no round gains 90 %
+    assert_sound(scenario, W, res)
+    assert res.n_iter == 1 and "round 1 gained less than 0.9" in res.message
+    assert res.n_newton > 0

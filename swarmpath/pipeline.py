@@ -191,7 +191,7 @@ def smooth_stages(W: np.ndarray, checker: FeasibilityChecker, *, seed: int, conf
         progress(shortcut_stage)
     best = optimise_length(short.W, checker, method=config.optimizer)
     _certify(checker, best.W, "minimise")
-    spent, moves = best.time_s, 0
+    spent, moves, newton = best.time_s, 0, best.n_newton
     for _ in range(0 if config.fixed_end else FREE_END_ROUNDS):
         t0 = time.perf_counter()
         free = relax_end(best.W, checker)
@@ -202,13 +202,14 @@ def smooth_stages(W: np.ndarray, checker: FeasibilityChecker, *, seed: int, conf
             best = optimise_length(free, checker, method=config.optimizer, **options)
             _certify(checker, best.W, "minimise")
             moves += 1
+            newton += best.n_newton
         spent += time.perf_counter() - t0
         if not moved:
             break
     best = replace(best, time_s=spent)  # the free end's tries count, moved or not
     minimised = Stage("minimised", best.W, metrics.length(best.W), best.time_s,
                       {"optimizer": config.optimizer, "status": best.status.name, "iterations": best.n_iter,
-                       "checks": best.n_motion_checks, "end_moves": moves})
+                       "checks": best.n_motion_checks, "end_moves": moves, "newton": newton})
     if progress:
         progress(minimised)
     if trim is None:

@@ -1,22 +1,28 @@
-"""How each stage grows with the team: 3 to 200 MAVs on fields-like maps, one command.
+"""How each stage grows with the team: 3 to 500 MAVs on fields-like maps, one command.
 
 Run from the project root::
 
     .venv/bin/python benchmarks/bench_scaling.py [--sizes 3,10,20,50,100,200] [--seed 1]
-        [--planner rrt|deploy] [--figure FILE] [--json FILE]
+        [--planner rrt|deploy] [--figure FILE] [--json FILE] [--against DIR]
 
 Every size flies the fields-50 map (80 x 80 m, twelve obstacles, the goal in the far
 corner): a start grid 1.2 m apart from (1.5, 1.5) and a square goal area of about
 3.24 m^2 per MAV centred at (70, 70) (the 18 x 18 m of fields-100); 50, 100 and 200
 MAVs use the scenario files (``swarmpath/scenarios/fields-50.yaml``,
-``benchmarks/scenarios/fields-100.yaml``, ``fields-200.yaml``; the 200-MAV goal is
-25 x 22 m, clear of an obstacle). Each size runs in its own process, as
+``benchmarks/scenarios/fields-100.yaml``, ``fields-200.yaml``, ``fields-500.yaml``; the
+200-MAV goal is 25 x 22 m, the 500-MAV goal 42 x 19.5 m, clear of the obstacles; 500 is
+not among the default sizes). Each size runs in its own process, as
 ``swarmpath run SCENARIO --seed S --profile blend --planner P --routes 1`` does: plan, shortcut, minimise
 (every stage certified by the checker), then the blend timing. Printed as a Markdown
 table: per-stage time (s), the whole run (wall-clock and CPU), peak memory (the process's maximum resident
 set), configurations, length / lower bound, coverage; then the growth exponent of
 each stage, the slope of log time against log n fitted over n >= 10 (least squares).
 The log-log figure is saved where ``--figure`` says.
+
+``--against DIR`` runs every size a second time, just after the first, with the package
+found in DIR (a checkout of another commit: the child process gets ``PYTHONPATH=DIR``),
+and prints that table and the ratios (this code / DIR's) beside: old and new code
+measured side by side, under the same load, on the same inputs.
 
 Times are wall-clock on a shared machine; each size's stages run one after the other
 in one process, so their ratios are side by side.
@@ -27,6 +33,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import resource
 import subprocess
 import sys
@@ -38,7 +45,8 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 FILES = {50: ROOT / "swarmpath" / "scenarios" / "fields-50.yaml",
          100: ROOT / "benchmarks" / "scenarios" / "fields-100.yaml",
-         200: ROOT / "benchmarks" / "scenarios" / "fields-200.yaml"}
+         200: ROOT / "benchmarks" / "scenarios" / "fields-200.yaml",
+         500: ROOT / "benchmarks" / "scenarios" / "fields-500.yaml"}
 STAGES = ("plan", "shortcut", "minimise", "timing")
 #: Sizes the exponents are fitted over (the smallest teams measure fixed costs).
 FIT_FROM = 10
@@ -89,11 +97,32 @@ def measure(n: int, seed: int, planner: str = "rrt") -> dict:
         # CPU seconds of the whole process: on a shared machine, the figure others' load does not inflate.
         "cpu_s": resource.getrusage(resource.RUSAGE_SELF).ru_utime + resource.getrusage(resource.RUSAGE_SELF).ru_stime,
         "configurations": [s.configurations for s in result.stages],
+        # Newton systems of the minimiser, all its calls (None where the code does not count them).
+        "newton": by_name["minimised"].info.get("newton"),
         "ratio": float(metrics.length(final) / result.lower_bound),
         "coverage": float(metrics.coverage(scenario, final[-1])),
         "timing_fallback": plan.meta.get("timing", {}).get("fallback"),
         "mission_s": float(timing.duration),
     }
+
+
+def one_size(n: int, args, path: str | None = None) -> dict:
+    """One size in a child process, with the package in ``path`` if given (else this one)."""
+    env = dict(os.environ, PYTHONPATH=str(Path(path).resolve())) if path else None
+    done = subprocess.run([sys.executable, __file__, "--one", str(n), "--seed", str(args.seed), "--planner", args.planner],
+                          capture_output=True, text=True, cwd=ROOT, env=env)
+    if done.returncode:
+        raise SystemExit(f"{n} MAVs{f' ({path})' if path else ''} failed:\n{done.stderr}")
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def ratios(rows: list[dict], other: list[dict]) -> str:
+    keys = (*STAGES, "total", "cpu_s", "peak_gb")
+    out = ["| MAVs | " + " | ".join(keys) + " | length / LB |", "|---:|" + "---:|" * (len(keys) + 1)]
+    for r, o in zip(rows, other):
+        cells = [f"{r[k] / o[k]:.2f}" if o[k] > 0 else "-" for k in keys]
+        out.append(f"| {r['n']} | " + " | ".join(cells) + f" | {r['ratio']:.4f} / {o['ratio']:.4f} |")
+    return "\n".join(out)
 
 
 def exponents(rows: list[dict]) -> dict[str, float]:
@@ -107,12 +136,13 @@ def exponents(rows: list[dict]) -> dict[str, float]:
 
 def table(rows: list[dict], slopes: dict[str, float]) -> str:
     head = ("| MAVs | plan s | shortcut s | minimise s | timing s | total s | CPU s | peak GB | configurations "
-            "(raw, shortcut, final) | length / LB | coverage |")
-    out = [head, "|" + "---:|" * 7 + "---:|---|---:|---:|"]
+            "(raw, shortcut, final) | Newton steps | length / LB | coverage |")
+    out = [head, "|" + "---:|" * 7 + "---:|---|---:|---:|---:|"]
     for r in rows:
+        newton = "-" if r.get("newton") is None else str(r["newton"])
         out.append(f"| {r['n']} | {r['plan']:.2f} | {r['shortcut']:.2f} | {r['minimise']:.2f} | {r['timing']:.2f} "
                    f"| {r['total']:.1f} | {r['cpu_s']:.1f} | {r['peak_gb']:.2f} | {', '.join(map(str, r['configurations']))} "
-                   f"| {r['ratio']:.3f} | {r['coverage']:.3f} |")
+                   f"| {newton} | {r['ratio']:.4f} | {r['coverage']:.3f} |")
     if slopes:
         out.append("")
         out.append(f"Growth exponent (time ~ n^k, fitted over n >= {FIT_FROM}): "
@@ -130,7 +160,7 @@ def figure(rows: list[dict], slopes: dict[str, float], path: Path, planner: str 
         t = np.array([max(r[key], 1e-3) for r in rows])
         label = f"{key} (n^{slopes[key]:.2f})" if key in slopes else key
         ax.loglog(n, t, marker=marker, lw=2.2 if key == "total" else 1.3, label=label)
-    for target, text in ((60, "60 s (100 MAVs target)"), (300, "300 s (200 MAVs target)")):
+    for target, text in ((60, "60 s (200 MAVs target)"), (600, "600 s (500 MAVs target)")):
         ax.axhline(target, color="0.6", ls=":", lw=1)
         ax.text(n[0], target * 1.08, text, fontsize=7, color="0.4")
     ax.set_xlabel("MAVs n")
@@ -152,24 +182,30 @@ def main() -> None:
                                          "scaling-deploy.png with --planner deploy)")
     parser.add_argument("--planner", choices=("rrt", "deploy"), default="rrt", help="as swarmpath run --planner")
     parser.add_argument("--json", help="also write the rows as JSON here")
+    parser.add_argument("--against", help="a directory holding another version of the package: each size runs with "
+                                          "it too, just after, and the ratios are printed")
     parser.add_argument("--one", type=int, help=argparse.SUPPRESS)  # a child process: one size, JSON out
     args = parser.parse_args()
     if args.one is not None:
         print(json.dumps(measure(args.one, args.seed, args.planner)))
         return
-    rows = []
+    rows, other = [], []
     for n in (int(v) for v in args.sizes.split(",")):
-        done = subprocess.run([sys.executable, __file__, "--one", str(n), "--seed", str(args.seed), "--planner", args.planner],
-                              capture_output=True, text=True, cwd=ROOT)
-        if done.returncode:
-            raise SystemExit(f"{n} MAVs failed:\n{done.stderr}")
-        rows.append(json.loads(done.stdout.strip().splitlines()[-1]))
+        rows.append(one_size(n, args))
         print(f"{n} MAVs: {rows[-1]['total']:.1f} s", file=sys.stderr, flush=True)
+        if args.against:
+            other.append(one_size(n, args, path=args.against))
+            print(f"{n} MAVs, {args.against}: {other[-1]['total']:.1f} s", file=sys.stderr, flush=True)
     slopes = exponents(rows)
     print(f"planner {args.planner} (used: {', '.join(sorted({r['planner'] for r in rows}))}), seed {args.seed}\n")
     print(table(rows, slopes))
+    if args.against:
+        print(f"\nThe same sizes with the package in {args.against}, each run just after the one above:\n")
+        print(table(other, exponents(other)))
+        print("\nRatios, this code / the other (time; length / LB):\n")
+        print(ratios(rows, other))
     if args.json:
-        Path(args.json).write_text(json.dumps(rows, indent=1))
+        Path(args.json).write_text(json.dumps({"rows": rows, "against": other} if args.against else rows, indent=1))
     path = Path(args.figure or ROOT / "docs" / "figures" / ("scaling.png" if args.planner == "rrt" else f"scaling-{args.planner}.png"))
     print(f"figure: {figure(rows, slopes, path, args.planner)}")
 

@@ -20,6 +20,12 @@ Rules and how each is decided, at every instant of a synchronized segment:
    of a quadratic in s) or where one of its ends crosses an obstacle's boundary, so
    those instants join the events. A blocked sight is an open condition in s, so the
    events themselves have at least the edges of the intervals beside them.
+
+Polynomial pieces of a timed plan (:meth:`FeasibilityChecker.is_valid_pieces`,
+:meth:`~FeasibilityChecker.piece_violations`) are judged by the same rules at every
+instant, conservatively: a straight piece by the exact segment test, a curved one from
+the hulls of its Bernstein control points (:mod:`~swarmpath.geometry.curves`), halved
+until decided or refused.
 """
 
 from __future__ import annotations
@@ -29,6 +35,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 import shapely
 
+from swarmpath.geometry import curves
 from swarmpath.geometry.primitives import (
     adjacency,
     graph_ok,
@@ -48,6 +55,10 @@ CHUNK_PAIRS = 2_000_000
 #: pairs a k-d tree finds within reach only (:meth:`FeasibilityChecker._valid_configs_near`):
 #: a 200-MAV plan's 11,500 samples have 19,900 pairs each, a few hundred within range.
 NEAR_PAIRS_FROM = 64
+#: Halvings of a polynomial piece before an undecided rule refuses it (:meth:`FeasibilityChecker.is_valid_pieces`).
+PIECE_MAX_DEPTH = 20
+#: Sub-intervals of one piece open at once before it is refused.
+PIECE_MAX_LIVE = 512
 
 
 @dataclass(frozen=True)
@@ -288,6 +299,33 @@ class FeasibilityChecker:
             return np.ones(geoms.size, dtype=bool)
         return ~shapely.intersects(geoms, self._sight_block)
 
+    # ------------------------------------------------------------------ timed pieces
+
+    def is_valid_pieces(self, durations, coefs) -> np.ndarray:
+        """Rules 1 to 4 at every instant of J polynomial pieces: (J,) bool, conservative.
+
+        Parameters
+        ----------
+        durations : (J,) piece durations T, s, all > 0
+        coefs : (J, d + 1, n, 2) or a list of (d_j + 1, n, 2), ascending powers of the
+            local time tau in [0, T], m (a plan's ``pieces``, ``TimedPath.pieces()``)
+
+        A piece may be refused though feasible, never accepted though not (FORMATS.md):
+        see :meth:`_pieces`.
+        """
+        return self._pieces(durations, coefs, explain=False)[0]
+
+    def piece_violations(self, durations, coefs) -> list[Violation]:
+        """Every piece :meth:`is_valid_pieces` refuses, as records (kind 'piece', s = tau / T);
+        empty when every piece is certified.
+
+        A piece with a real violation gets the records of :meth:`config_violations` at its
+        first instant found (the detail gives the time, pieces taken as consecutive from
+        t = 0); a piece refused at the subdivision limit gets one record saying it could
+        not be certified.
+        """
+        return self._pieces(durations, coefs, explain=True)[1]
+
     # ------------------------------------------------------------------ detailed
 
     def violations(self, W: np.ndarray) -> list[Violation]:
@@ -371,18 +409,18 @@ class FeasibilityChecker:
             ok[part] = graph_ok(A, self.mode, self.min_neighbors)
         return ok
 
-    def _near_pairs(self, P: np.ndarray, reach: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``(k, i, j)``, i < j: every pair of MAVs within ``reach`` of each other in
-        configuration k of P (m, n, 2), and perhaps some a little farther (rounding).
+    def _near_pairs(self, P: np.ndarray, reach: float, *, p: float = 2.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(k, i, j)``, i < j: every pair of MAVs within ``reach`` of each other (in the
+        p-norm) in configuration k of P (m, n, 2), and perhaps some a little farther (rounding).
 
         One k-d tree holds all m configurations, each moved beyond the reach of the others
-        along x (their positions keep to the bounds, checked before)."""
+        along x."""
         from scipy.spatial import cKDTree
 
         m, n, _ = P.shape
-        apart = (self.upper[0] - self.lower[0]) + 2.0 * reach + 1.0
+        apart = (np.ptp(P[..., 0]) if P.size else 0.0) + 2.0 * reach + 1.0
         shifted = P + (np.arange(m) * apart)[:, None, None] * np.array([1.0, 0.0])
-        a, b = cKDTree(shifted.reshape(-1, 2)).query_pairs(reach + SLACK, output_type="ndarray").T
+        a, b = cKDTree(shifted.reshape(-1, 2)).query_pairs(reach + SLACK, p=p, output_type="ndarray").T
         return a // n, a % n, b % n
 
     def _bounds_bad(self, A: np.ndarray, B: np.ndarray) -> np.ndarray:
@@ -574,6 +612,276 @@ class FeasibilityChecker:
         b = Q0[k, J[cols]] + s * (Q1[k, J[cols]] - Q0[k, J[cols]])
         return shapely.intersects(shapely.linestrings(np.stack([a, b], axis=1)), self._sight_block)
 
+    # ------------------------------------------------------------------ pieces, by hulls
+
+    def _pieces(self, durations, coefs, *, explain: bool) -> tuple[np.ndarray, list[Violation]]:
+        """Verdicts (J,) and, with ``explain``, the records of J polynomial pieces.
+
+        Most pieces fly a straight synchronized segment: recognised from their Bernstein
+        control points (:func:`curves.straight`), they go to the exact segment test for
+        the segment their progress spans. Curved pieces (``blend``'s corner windows), and
+        straight ones that test refuses (to find and name the instant, or to accept a
+        piece whose progress overshoots the segment harmlessly), are judged from hulls of
+        their control points on sub-intervals, each rule by :meth:`_hulls_decide`:
+
+        1. bounds: every control point inside the shrunk box (slack);
+        2. obstacles: each MAV's hull passes :meth:`regions_clear`;
+        3. separation: the least Bernstein coefficient of a pair's ``|offset|^2`` bounds
+           it from below;
+        4. localization: an edge is certain where the largest coefficient is within range
+           (and, with line of sight, the hull of both MAVs' control points passes
+           :meth:`sight_clear`); the rule holds where the certain edges satisfy it.
+
+        Undecided sub-intervals are halved; every new midpoint (and the piece's ends) is
+        checked exactly, so a real violation is found and named. A piece still undecided
+        after :data:`PIECE_MAX_DEPTH` halvings, or with more than :data:`PIECE_MAX_LIVE`
+        sub-intervals open at once, is refused (up to floating-point rounding of the
+        coefficients, far below the 1e-6 m slack).
+        """
+        T, C = curves.stack(durations, coefs)
+        ok = np.ones(T.shape[0], dtype=bool)
+        if T.size == 0:
+            return ok, []
+        B = curves.bernstein(T, C)
+        straight, Q0, Q1 = curves.straight(B)
+        idx = np.flatnonzero(straight)
+        if idx.size:
+            ok[idx] = self.is_valid_motions(Q0[idx], Q1[idx])
+        curved = np.flatnonzero(~ok | ~straight)
+        found: list[Violation] = []
+        if curved.size:
+            sub_ok, bad = self._subdivide(B[curved], explain=explain)
+            ok[curved] = sub_ok
+            starts = np.concatenate([[0.0], np.cumsum(T)[:-1]])
+            for j, u, records in bad:
+                k = int(curved[j])
+                at = f" (t={starts[k] + u * T[k]:.3f} s)"
+                found += [replace(v, kind="piece", index=k, s=u, detail=v.detail + at) for v in records]
+        return ok, sorted(found, key=lambda v: (v.index, v.s))
+
+    def _subdivide(self, B: np.ndarray, *, explain: bool):
+        """Hull tests and halving, all pieces' sub-intervals B (J, d + 1, n, 2) at once,
+        level by level. Returns ok (J,) and, when ``explain``, (piece, s, records) for
+        each refused piece."""
+        J, _, n, _ = B.shape
+        P = pair_indices(n)[0].size
+        ok = np.ones(J, dtype=bool)
+        bad: list = []
+        piece = np.arange(J)
+        lo = np.zeros(J)
+        width = 1.0
+        und = {"bounds": np.ones((J, n), bool), "obstacles": np.ones((J, n), bool),
+               "separation": np.ones((J, P), bool), "localization": np.ones((J, 1), bool)}
+
+        def refuse(rows, s, q_of, why):
+            """Mark the pieces of ``rows`` refused; s (len(rows),) their instants."""
+            first = {}
+            for r, u in zip(rows, s):
+                if ok[piece[r]] and (piece[r] not in first or u < first[piece[r]][1]):
+                    first[piece[r]] = (r, u)
+            for j, (r, u) in first.items():
+                ok[j] = False
+                if explain:
+                    bad.append((int(j), float(u), why(r, q_of(r))))
+
+        def exact(r, q):
+            return self.config_violations(q) or [self._undecided(B[r], und, r, q, depth)]
+
+        for depth in range(PIECE_MAX_DEPTH + 1):
+            keep = ok[piece]
+            B, piece, lo = B[keep], piece[keep], lo[keep]
+            und = {k: v[keep] for k, v in und.items()}
+            self._hulls_decide(B, und)
+            live = np.any(np.concatenate(list(und.values()), axis=1), axis=1)
+            B, piece, lo = B[live], piece[live], lo[live]
+            und = {k: v[live] for k, v in und.items()}
+            if piece.size == 0:
+                break
+            # Midpoints (and the piece's ends) are points of the curve: a wrong one is real.
+            Lb, Rb, q = curves.split_mid(B)
+            tests = [(q, lo + width / 2)] + ([(B[:, 0], lo), (B[:, -1], lo + 1.0)] if depth == 0 else [])
+            for pts, s in tests:
+                wrong = np.flatnonzero(ok[piece] & self._wrong_at(pts, und))
+                refuse(wrong, s[wrong], lambda r, p=pts: p[r], exact)
+            crowded = np.bincount(piece, minlength=J)[piece] > PIECE_MAX_LIVE
+            if depth == PIECE_MAX_DEPTH or crowded.any():
+                rows = np.flatnonzero(ok[piece] & (crowded | (depth == PIECE_MAX_DEPTH)))
+                refuse(rows, lo[rows] + width / 2, lambda r: q[r],
+                       lambda r, p: [self._undecided(B[r], und, r, p, depth)])
+            width /= 2
+            B = np.concatenate([Lb, Rb])
+            piece = np.concatenate([piece, piece])
+            lo = np.concatenate([lo, lo + width])
+            und = {k: np.concatenate([v, v]) for k, v in und.items()}
+        return ok, bad
+
+    def _piece_pairs(self, lo: np.ndarray, hi: np.ndarray, reach2: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(k, p)``: the pairs p (of :func:`pair_indices`) whose MAVs' boxes ``lo``..``hi``
+        (K, n, 2; of a sub-interval's control points) in row k come within
+        ``sqrt(reach2[k])`` of each other. Every other pair stays farther apart at every
+        instant (each MAV keeps to its box, and the box of a pair's offsets lies within
+        the difference of their boxes, so the bounds of :meth:`_piece_sq_bounds` would
+        say so too).
+
+        Teams of :data:`NEAR_PAIRS_FROM` MAVs or more find them with one k-d tree over the
+        boxes' centres (:meth:`_near_pairs`), each row scaled so that boxes within reach
+        have centres within 1 along each axis; smaller teams test every pair.
+        """
+        K, n, _ = lo.shape
+        I, J = pair_indices(n)
+        if n >= NEAR_PAIRS_FROM:
+            half = 0.5 * (hi - lo)
+            scale = 1.0 / (np.sqrt(reach2)[:, None, None] + 2.0 * half.max(axis=1, keepdims=True) + SLACK)
+            k, i, j = self._near_pairs(0.5 * (lo + hi) * scale, 1.0, p=np.inf)
+            p = i * n - i * (i + 1) // 2 + (j - i - 1)
+        else:
+            k, p = np.divmod(np.arange(K * I.size), I.size)
+        gap = np.maximum(lo[k, J[p]] - hi[k, I[p]], lo[k, I[p]] - hi[k, J[p]])
+        near = (np.maximum(gap, 0.0) ** 2).sum(axis=-1) <= reach2[k]
+        return k[near], p[near]
+
+    def _piece_sq_bounds(self, B: np.ndarray, k: np.ndarray, p: np.ndarray, refine) -> tuple[np.ndarray, np.ndarray]:
+        """Lower and upper bounds (m,) of the squared distance of pairs p on sub-intervals
+        k of B (K, d + 1, n, 2): from the box around the offset's control points (cheap,
+        decides most pairs), then, where ``refine(lower, upper)`` (m,) asks, from the
+        Bernstein coefficients of ``|offset|^2``, the tighter bounds of the two."""
+        I, J = pair_indices(B.shape[2])
+        D = B[k, :, I[p]] - B[k, :, J[p]]  # (m, d + 1, 2)
+        lower, upper = curves.box_sq_bounds(D)
+        ask = np.flatnonzero(refine(lower, upper))
+        if ask.size:
+            low, high = curves.sq_bounds(D[ask])
+            lower[ask] = np.maximum(lower[ask], low)
+            upper[ask] = np.minimum(upper[ask], high)
+        return lower, upper
+
+    def _wrong_at(self, q: np.ndarray, und: dict) -> np.ndarray:
+        """(K,) bool: points q (K, n, 2) of the curves that break a rule still open there (exact)."""
+        bad = np.zeros(q.shape[0], dtype=bool)
+        rows, mavs = np.nonzero(und["bounds"] | und["obstacles"])
+        if rows.size:
+            p = q[rows, mavs]
+            bad[rows[~self.mav_motions_valid(p, p)]] = True
+        rows, pairs = np.nonzero(und["separation"])
+        if rows.size:
+            I, J = pair_indices(q.shape[1])
+            a, b = q[rows, I[pairs]], q[rows, J[pairs]]
+            bad[rows[~self.pair_motions_valid(a, a, b, b)]] = True
+        rows = np.flatnonzero(und["localization"][:, 0])
+        if rows.size:
+            bad[rows[~self.localization_valid(q[rows], q[rows])]] = True
+        return bad
+
+    def _certain_edges(self, B: np.ndarray, k: np.ndarray, p: np.ndarray, upper: np.ndarray) -> np.ndarray:
+        """(m,) bool: which pairs p of sub-intervals k of B (K, d + 1, n, 2) are in range (and
+        in sight) at every instant, given upper bounds (m,) of their squared distances."""
+        certain = upper <= (self.max_range + SLACK) ** 2
+        if self.line_of_sight:
+            # Sight hulls only where range alone already gives a good graph.
+            hopeful = self._rule4_of_edges(B.shape[0], k[certain], p[certain])[k]
+            test = np.flatnonzero(certain & hopeful)
+            if test.size:
+                I, J = pair_indices(self.n)
+                both = np.concatenate([B[k[test], :, I[p[test]]], B[k[test], :, J[p[test]]]], axis=1)
+                certain[test] = self.sight_clear(curves.hulls(both))
+            certain &= hopeful
+        return certain
+
+    def _rule4_of_edges(self, K: int, k: np.ndarray, p: np.ndarray) -> np.ndarray:
+        """Rule 4 on K graphs of the team given as edge lists (edge p of
+        :func:`pair_indices` in graph k, each at most once): (K,) bool."""
+        n = self.n
+        I, J = pair_indices(n)
+        a, b = k * n + I[p], k * n + J[p]
+        if self.mode == "connected":
+            from scipy.sparse import coo_matrix
+            from scipy.sparse.csgraph import connected_components
+
+            G = coo_matrix((np.ones(a.size, dtype=bool), (a, b)), shape=(K * n, K * n))
+            labels = connected_components(G, directed=False)[1].reshape(K, n)
+            return (labels == labels[:, :1]).all(axis=1)
+        degree = (np.bincount(a, minlength=K * n) + np.bincount(b, minlength=K * n)).reshape(K, n)
+        return degree.min(axis=1) >= (self.min_neighbors if self.mode == "nearest" else n - 1)
+
+    def _hulls_decide(self, B: np.ndarray, und: dict) -> None:
+        """Clear, in ``und``, the rules that the hulls of sub-intervals B (K, d + 1, n, 2) certify.
+
+        Cheap sufficient tests go first, each leaving the verdict as the hulls alone would
+        give it: a MAV's box of control points clear of the obstacles holds a clear hull;
+        pairs whose boxes stay apart keep rule 3 and are no edges; edges whose boxes keep
+        within range throughout often make rule 4 hold already, and more edges only help.
+        """
+        inside = ((B >= self.lower - SLACK) & (B <= self.upper + SLACK)).all(axis=(1, 3))
+        und["bounds"] &= ~inside
+        lo, hi = B.min(axis=1), B.max(axis=1)  # (K, n, 2): each MAV's box
+        rows, mavs = np.nonzero(und["obstacles"])
+        if rows.size:
+            # Boxes widened by far less than the slack, so that none is degenerate.
+            a, b = lo[rows, mavs] - 1e-9, hi[rows, mavs] + 1e-9
+            clear = self.regions_clear(shapely.box(a[:, 0], a[:, 1], b[:, 0], b[:, 1]))
+            rest = np.flatnonzero(~clear)
+            if rest.size:
+                clear[rest] = self.regions_clear(curves.hulls(B[rows[rest], :, mavs[rest]]))
+            und["obstacles"][rows[clear], mavs[clear]] = False
+        loc = und["localization"][:, 0]
+        need = np.flatnonzero(und["separation"].any(axis=1) | loc)
+        if need.size == 0:
+            return
+        near, far = (self.min_separation - SLACK) ** 2, (self.max_range + SLACK) ** 2
+        B, lo, hi = B[need], lo[need], hi[need]
+        sep, loc = und["separation"][need], loc[need].copy()
+        k, p = self._piece_pairs(lo, hi, np.where(loc, far, near))
+        I, J = pair_indices(self.n)
+
+        def rule4(edge, upper):
+            """Which localization rows (of ``need``) keep rule 4 on the candidates ``edge``
+            (m,) bool with upper bounds (m,) of their squared distances."""
+            rows = np.flatnonzero(loc)
+            place = np.cumsum(loc) - 1  # row of need -> row among the localization rows
+            kk, pp = place[k[edge]], p[edge]
+            certain = self._certain_edges(B[rows], kk, pp, upper[edge])
+            return rows[self._rule4_of_edges(rows.size, kk[certain], pp[certain])]
+
+        if loc.any():
+            widest = (np.maximum(hi[k, I[p]] - lo[k, J[p]], hi[k, J[p]] - lo[k, I[p]]) ** 2).sum(axis=-1)
+            good = rule4(loc[k], widest)
+            und["localization"][need[good], 0] = False
+            loc[good] = False
+        open_sep = sep[k, p]
+        keep = open_sep | loc[k]
+        k, p, open_sep = k[keep], p[keep], open_sep[keep]
+
+        def refine(lower, upper):
+            return (open_sep & (lower < near)) | (loc[k] & (lower <= far) & (upper > far))
+
+        lower, upper = self._piece_sq_bounds(B, k, p, refine)
+        und["separation"][need] = False
+        und["separation"][need[k], p] = open_sep & (lower < near)
+        if loc.any():
+            und["localization"][need[rule4(loc[k], upper)], 0] = False
+
+    def _undecided(self, Bk: np.ndarray, und: dict, r: int, q: np.ndarray, depth: int) -> Violation:
+        """The record of a sub-interval Bk (d + 1, n, 2) whose hulls decide no verdict: its
+        first open rule."""
+        I, J = pair_indices(self.n)
+        if und["bounds"][r].any():
+            rule, mavs = "bounds", np.flatnonzero(und["bounds"][r])
+        elif und["obstacles"][r].any():
+            rule, mavs = "obstacles", np.flatnonzero(und["obstacles"][r])
+        elif und["separation"][r].any():
+            p = np.flatnonzero(und["separation"][r])
+            rule, mavs = "separation", np.unique(np.concatenate([I[p], J[p]]))
+        else:
+            rule = "localization"
+            p = np.arange(I.size)
+            k = np.zeros(I.size, dtype=int)
+            upper = self._piece_sq_bounds(Bk[None], k, p, lambda lower, upper: np.ones(lower.shape, dtype=bool))[1]
+            mavs, _ = self._short_of_rule4(adjacency(self._certain_edges(Bk[None], k, p, upper), self.n)[0])
+        mavs = tuple(int(i) for i in mavs)
+        place = q[list(mavs)].mean(axis=0) if mavs else q.mean(axis=0)
+        return Violation(rule, mavs, "piece", 0, 0.0, _pt(place),
+                         f"could not be certified (Bernstein hulls undecided after {depth} halvings)")
+
     # ------------------------------------------------------------------ records
 
     def _violations(self, Q0: np.ndarray, Q1: np.ndarray, *, kind: str) -> list[Violation]:
@@ -638,25 +946,26 @@ class FeasibilityChecker:
         failure = self._first_graph_failure(q0, q1, lo[0], hi[0])
         s, (left, right), A = failure
         q = q0 + s * (q1 - q0)
-        degree = A.sum(axis=1)
-        if self.mode == "connected":
-            from scipy.sparse.csgraph import connected_components
-
-            count, labels = connected_components(A, directed=False)
-            main = np.bincount(labels).argmax()
-            mavs = tuple(int(i) for i in np.flatnonzero(labels != main))
-            detail = f"localization graph splits into {count} components"
-        elif self.mode == "nearest":
-            mavs = tuple(int(i) for i in np.flatnonzero(degree < self.min_neighbors))
-            detail = f"fewer than min_neighbors={self.min_neighbors} neighbours in range"
-        else:
-            mavs = tuple(int(i) for i in np.flatnonzero(degree < self.n - 1))
-            detail = "localization graph is not complete"
+        mavs, detail = self._short_of_rule4(A)
+        mavs = tuple(int(i) for i in mavs)
         if kind == "segment" and right > left:
             detail += f" for s in ({left:.4f}, {right:.4f})"
         place = q[list(mavs)].mean(axis=0) if mavs else q.mean(axis=0)
         return Violation("localization", mavs, kind, k, s, _pt(place), detail)
 
+
+    def _short_of_rule4(self, A: np.ndarray) -> tuple[np.ndarray, str]:
+        """The MAVs a graph A (n, n) leaves short of rule 4 (those off its largest
+        component, or short of neighbours), and what is wrong, in words."""
+        degree = A.sum(axis=1)
+        if self.mode == "connected":
+            from scipy.sparse.csgraph import connected_components
+
+            count, labels = connected_components(A, directed=False)
+            return np.flatnonzero(labels != np.bincount(labels).argmax()), f"localization graph splits into {count} components"
+        if self.mode == "nearest":
+            return np.flatnonzero(degree < self.min_neighbors), f"fewer than min_neighbors={self.min_neighbors} neighbours in range"
+        return np.flatnonzero(degree < self.n - 1), "localization graph is not complete"
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]

@@ -1,4 +1,4 @@
-"""Certified curves: Bernstein-hull certificates against dense sampling with the exact checker."""
+"""Certified curves: the checker's Bernstein-hull certificates of pieces against dense sampling with its exact configuration test."""
 
 from math import comb
 
@@ -8,8 +8,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from conftest import make_scenario
-from swarmpath.geometry import curves
+from swarmpath.geometry import curves, feasibility
 from swarmpath.geometry.feasibility import FeasibilityChecker
+from swarmpath.geometry.primitives import pair_indices
 from swarmpath.geometry.tolerances import SLACK
 
 START3 = [[1, 1], [2, 1], [1.5, 1.8]]
@@ -40,7 +41,7 @@ def one(*mavs):
 
 def judge(checker, B, T=(2.0,)):
     C = power(B, T)
-    return C, curves.piece_violations(np.asarray(T), C, checker)
+    return C, checker.piece_violations(np.asarray(T), C)
 
 
 def brute_ok(checker, C, T, m=4001):
@@ -69,7 +70,7 @@ def test_bulge_into_an_obstacle_between_clear_ends_is_found(box):
     assert rec.kind == "piece" and rec.index == 0 and 0 < rec.s < 1
     assert 4 < rec.place[0] < 6 and 4 < rec.place[1] < 6
     assert box.config_violations(evaluate(C, [2.0], [rec.s])[0, 0])  # a real instant
-    assert not curves.pieces_certified([2.0], C, box)[0]
+    assert not box.is_valid_pieces([2.0], C)[0]
 
 
 def arch(apex, y0=3.0, y2=3.5):
@@ -137,12 +138,12 @@ def test_straight_pieces_use_the_exact_segment_test(box):
     C = np.zeros((1, 6, 2, 2))
     C[0, 0], C[0, 2] = q0, (q1 - q0) / 4
     B = curves.bernstein([2.0], C)
-    straight, Q0, Q1 = curves._straight(B)
+    straight, Q0, Q1 = curves.straight(B)
     assert straight[0] and np.allclose(Q0[0], q0) and np.allclose(Q1[0], q1)
-    assert curves.piece_violations([2.0], C, box) == []
+    assert box.piece_violations([2.0], C) == []
     # ... and one that runs into the obstacle is refused, at the right instant.
     C[0, 2] = (np.array([[5.0, 5.0], [5.0, 7.0]]) - q0) / 4
-    found = curves.piece_violations([2.0], C, box)
+    found = box.piece_violations([2.0], C)
     assert [(v.rule, v.mavs) for v in found] == [("obstacles", (0,))]
     assert box.config_violations(evaluate(C, [2.0], [found[0].s])[0, 0])
 
@@ -152,13 +153,13 @@ def test_hover_and_mixed_degrees(box):
     still[0] = [[1, 1], [2, 1]]
     B = one([[3, 3.0], [5, 3.5], [7, 3.0]], [[3, 1.5], [5, 1.5], [7, 1.5]])
     curved = power(B, [1.0])[0]
-    assert curves.pieces_certified([0.1, 1.0], [still, curved], box).all()
+    assert box.is_valid_pieces([0.1, 1.0], [still, curved]).all()
 
 
 def test_refused_at_the_limit_says_so(box, monkeypatch):
     B = arch(4 - 1e-4)  # clear by 0.1 mm: needs a few halvings
     assert judge(box, B)[1] == []
-    monkeypatch.setattr(curves, "MAX_DEPTH", 2)
+    monkeypatch.setattr(feasibility, "PIECE_MAX_DEPTH", 2)
     C, found = judge(box, B)
     assert [v.rule for v in found] == ["obstacles"] and "could not be certified" in found[0].detail
     assert found[0].mavs == (0,)
@@ -189,8 +190,8 @@ def scenario_for(los, mode, radius):
 def test_whatever_is_certified_holds_at_every_sampled_instant(seed, los, mode, radius, d, spread):
     checker = scenario_for(los, mode, radius)
     T, C = random_pieces(np.random.default_rng(seed), 12, d, spread)
-    ok = curves.pieces_certified(T, C, checker)
-    found = curves.piece_violations(T, C, checker)
+    ok = checker.is_valid_pieces(T, C)
+    found = checker.piece_violations(T, C)
     assert set(np.flatnonzero(~ok)) == {v.index for v in found}  # both variants agree
     if ok.any():
         assert brute_ok(checker, C[ok], T[ok], m=1001 if los else 4001).all()
@@ -204,9 +205,64 @@ def test_the_random_pieces_exercise_both_verdicts():
     rng = np.random.default_rng(7)
     checker = scenario_for(False, "connected", 0.0)
     T, C = random_pieces(rng, 80, 3, 0.3)
-    ok = curves.pieces_certified(T, C, checker)
+    ok = checker.is_valid_pieces(T, C)
     brute = brute_ok(checker, C, T, m=1001)
     assert not (ok & ~brute).any()  # never accepts what sampling refutes
     assert 0.15 < ok.mean() < 0.85
     # conservative, not timid: most pieces feasible at every sample are certified
     assert ok[brute].mean() > 0.9
+
+
+# ------------------------------------------------------------------ pairs within reach
+
+def team_pieces(rng, side, J, d, spread, drift):
+    """J curved pieces of a side x side grid team 1.1 m apart: a shared drift and wandering
+    control points; in some pieces a pair comes within 0.3 m mid-way, or the last MAV leaves."""
+    start = np.array([[1.0 + 1.1 * (k % side), 1.0 + 1.1 * (k // side)] for k in range(side * side)])
+    walk = np.cumsum(rng.normal(0, spread, (J, d + 1) + start.shape), axis=1)
+    B = start + rng.uniform(0, drift, (J, 1, 1, 2)) * np.linspace(0, 1, d + 1)[None, :, None, None] + walk - walk.mean(axis=1, keepdims=True)
+    B[::3, d // 2, 1] = B[::3, d // 2, 0] + [0.3, 0.0]
+    B[1::3, :, -1] += np.linspace(0, 3.0, d + 1)[:, None]
+    T = rng.uniform(0.3, 3.0, J)
+    return start.tolist(), T, power(B, T)
+
+
+def every_pair(self, lo, hi, reach2):
+    """The reference: every pair of every row is bounded (no prefilter)."""
+    P = pair_indices(lo.shape[1])[0].size
+    return np.divmod(np.arange(lo.shape[0] * P), P)
+
+
+@settings(max_examples=30)
+@given(st.integers(0, 2**32 - 1), st.sampled_from(["connected", "nearest", "all"]), st.booleans(),
+       st.integers(2, 4), st.sampled_from([2, 5]), st.sampled_from([0.02, 0.1, 0.4]), st.sampled_from([0.0, 3.0]),
+       st.sampled_from([1.2, 1.6]), st.booleans())
+def test_pieces_judged_on_the_pairs_within_reach_as_on_every_pair(seed, mode, los, side, d, spread, drift, reach, tree):
+    start, T, C = team_pieces(np.random.default_rng(seed), side, 8, d, spread, drift)
+    checker = FeasibilityChecker(make_scenario(
+        world={"bounds": [0, 0, 12, 12], "obstacles": [[[7, 7], [9, 7], [9, 9], [7, 9]]]}, team={"start": start},
+        constraints={"min_separation": 0.5, "max_range": 20.0 if mode == "all" else reach, "localization": mode,
+                     "min_neighbors": 2, "line_of_sight": los}))
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(feasibility, "NEAR_PAIRS_FROM", 1 if tree else 10**9)  # the k-d tree or the loop over pairs
+        ok, found = checker.is_valid_pieces(T, C), checker.piece_violations(T, C)
+        mp.setattr(FeasibilityChecker, "_piece_pairs", every_pair)
+        assert np.array_equal(ok, checker.is_valid_pieces(T, C))
+        assert found == checker.piece_violations(T, C)
+
+
+def test_a_large_team_takes_the_k_d_tree_and_is_sound():
+    """A 64-MAV team (the tree's size on): refusals name real instants; what is certified
+    holds at every sampled instant."""
+    start, T, C = team_pieces(np.random.default_rng(5), 8, 9, 4, 0.05, 3.0)
+    checker = FeasibilityChecker(make_scenario(
+        world={"bounds": [0, 0, 14, 14], "obstacles": [[[11, 11], [13, 11], [13, 13], [11, 13]]]}, team={"start": start},
+        constraints={"min_separation": 0.5, "max_range": 1.6}))
+    assert checker.n >= feasibility.NEAR_PAIRS_FROM
+    ok = checker.is_valid_pieces(T, C)
+    assert 0 < ok.sum() < ok.size
+    assert brute_ok(checker, C[ok], T[ok], m=801).all()
+    for v in checker.piece_violations(T, C):
+        if "could not be certified" not in v.detail:
+            q = evaluate(C[v.index][None], T[[v.index]], [v.s])[0, 0]
+            assert v.rule in {w.rule for w in checker.config_violations(q)}

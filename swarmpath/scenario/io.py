@@ -35,7 +35,7 @@ SCENARIO_FORMAT = "swarmpath.scenario/1"
 _SECTIONS = {
     "": {"format", "name", "world", "team", "constraints", "camera", "motion", "safety", "planner"},
     "world": {"bounds", "obstacles", "goal_areas"},
-    "team": {"start", "mav_radius"},
+    "team": {"start", "mav_radius", "start_velocity", "start_acceleration"},
     "constraints": {"min_separation", "max_range", "localization", "min_neighbors", "line_of_sight"},
     "camera": {"footprint"},
     "motion": {"max_speed", "max_acceleration", "altitude"},
@@ -134,6 +134,9 @@ def scenario_from_mapping(data: Mapping[str, Any], *, label: str = "<scenario>",
     margins = {key: f.number(saf, f"safety.{key}", 0.0) for key in SAFETY_KEYS}
     given = frozenset(key for key in SAFETY_KEYS if f"safety.{key}" in saf)
     _check_safety(f, margins, mav_radius, min_sep, max_range, (xmin, ymin, xmax, ymax))
+    velocity, acceleration = (_start_state(f, team, key, len(start), limit, unit)
+                              for key, limit, unit in (("start_velocity", motion.max_speed, "m/s"),
+                                                       ("start_acceleration", motion.max_acceleration, "m/s^2")))
     planner = data.get("planner") or {}
     if not isinstance(planner, Mapping):
         raise f.fail("planner", f"must be a mapping (got {type(planner).__name__})")
@@ -141,7 +144,8 @@ def scenario_from_mapping(data: Mapping[str, Any], *, label: str = "<scenario>",
     scenario = Scenario(
         name=name,
         world=World(bounds=(xmin, ymin, xmax, ymax), obstacles=obstacles, goal_areas=goal_areas),
-        team=Team(start=frozen_array(start), mav_radius=mav_radius),
+        team=Team(start=frozen_array(start), mav_radius=mav_radius, start_velocity=velocity,
+                  start_acceleration=acceleration),
         constraints=Constraints(
             min_separation=min_sep,
             max_range=max_range,
@@ -156,6 +160,23 @@ def scenario_from_mapping(data: Mapping[str, Any], *, label: str = "<scenario>",
         source=label,
     )
     return scenario
+
+
+def _start_state(f: Fields, team: Mapping, key: str, n: int, limit: float, unit: str) -> np.ndarray | None:
+    """``team.start_velocity`` or ``team.start_acceleration`` (FORMATS.md, Moving start): one
+    [x, y] per MAV, each within its motion limit; None when absent or all zero (rest)."""
+    if team.get(key) is None:
+        return None
+    full = f"team.{key}"
+    value = f.points(team[key], full)
+    if len(value) != n:
+        raise f.fail(full, f"must hold one [x, y] per MAV of team.start ({n}) (got {len(value)})")
+    size = np.linalg.norm(value, axis=1)
+    worst = int(np.argmax(size))
+    name = "motion.max_speed" if key == "start_velocity" else "motion.max_acceleration"
+    if size[worst] > limit * (1 + 1e-9):
+        raise f.fail(f"{full}[{worst}]", f"is {size[worst]:g} {unit}, beyond {name} {limit:g} {unit}")
+    return frozen_array(value) if np.any(value != 0) else None
 
 
 def _check_safety(f: Fields, margins: dict[str, float], mav_radius: float, min_sep: float, max_range: float,

@@ -42,14 +42,34 @@ class World:
 
 @dataclass(frozen=True)
 class Team:
-    """start, (n, 2) array, m; mav_radius, m (obstacles and bounds are inflated by it)."""
+    """start, (n, 2) array, m; mav_radius, m (obstacles and bounds are inflated by it);
+    start_velocity m/s and start_acceleration m/s^2, (n, 2) arrays of a moving start
+    (FORMATS.md, Moving start), or None for rest."""
 
     start: np.ndarray
     mav_radius: float = 0.0
+    start_velocity: np.ndarray | None = None
+    start_acceleration: np.ndarray | None = None
 
     @property
     def n(self) -> int:
         return int(self.start.shape[0])
+
+    @property
+    def is_moving(self) -> bool:
+        """Whether the team starts with a velocity or an acceleration (not at rest)."""
+        return any(a is not None and np.any(a != 0) for a in (self.start_velocity, self.start_acceleration))
+
+    def state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Position (m), velocity (m/s) and acceleration (m/s^2) at the start, each (n, 2)."""
+        zero = np.zeros_like(self.start)
+        return (self.start, zero if self.start_velocity is None else self.start_velocity,
+                zero if self.start_acceleration is None else self.start_acceleration)
+
+    def at_rest(self, start: np.ndarray | None = None) -> "Team":
+        """The same team at rest, at ``start`` (default its own start)."""
+        return replace(self, start=self.start if start is None else frozen_array(start),
+                       start_velocity=None, start_acceleration=None)
 
 
 @dataclass(frozen=True)

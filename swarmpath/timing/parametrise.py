@@ -25,6 +25,7 @@ import numpy as np
 
 from swarmpath.errors import SwarmpathError
 from swarmpath.timing.blend import blend
+from swarmpath.timing.continuation import continuation
 from swarmpath.timing.snap import snap
 from swarmpath.timing.profiles import PROFILES, Profile  # noqa: F401 (re-exported)
 from swarmpath.timing.pieces import HOVER_S, ORDER, Piece, pieces_to_path, progress_piece, segment_lengths  # noqa: F401 (re-exported)
@@ -148,6 +149,14 @@ def parametrise(
     kind = Profile(profile)
     if kind in (Profile.BLEND, Profile.SNAP) and checker is None:
         raise ValueError(f"{profile} needs the feasibility checker to certify its corners")
+    if checker is not None and checker.scenario.team.is_moving:
+        return _moving_start(W, checker, kind, v, a, started)
+    return _from_rest(W, checker, kind, v, a, started)
+
+
+def _from_rest(W: np.ndarray, checker, kind: Profile, v: float, a: float, started: float) -> TimingResult:
+    """:func:`parametrise` of a path whose team starts at rest."""
+    profile = kind.value
     if kind is Profile.SNAP:
         out = snap(W, checker, v=v, a=a)
         return TimingResult(out.path, out.times, out.path.duration, profile, time.perf_counter() - started,
@@ -163,3 +172,24 @@ def parametrise(
     pieces, times = _rest_to_rest(W, v, a, kind)
     path = pieces_to_path(pieces)
     return TimingResult(path, times, path.duration, profile, time.perf_counter() - started)
+
+
+def _moving_start(W: np.ndarray, checker, kind: Profile, v: float, a: float, started: float) -> TimingResult:
+    """A moving start (FORMATS.md): the certified brake to rest (:mod:`.continuation`), then
+    the path from the stop ``W[1]`` timed from rest with the profile."""
+    scenario = checker.scenario
+    start = continuation(scenario, checker, max_speed=v, max_acceleration=a)
+    gap = np.abs(W[0] - scenario.team.start).max()
+    if gap > 1e-6 or np.abs(W[1] - start.stop).max() > 1e-6:
+        raise SwarmpathError(f"a plan of a moving start goes from team.start to where its brake comes to rest "
+                             f"({np.round(start.stop, 3).tolist()}), then on")
+    if W.shape[0] == 2:
+        path = pieces_to_path([start.piece])
+        return TimingResult(path, np.array([0.0, start.duration]), path.duration, kind.value,
+                            time.perf_counter() - started)
+    rest = _from_rest(W[1:], checker, kind, v, a, started)
+    durations, coefs = rest.path.pieces()
+    path = pieces_to_path([start.piece] + [Piece(float(T), C) for T, C in zip(durations, coefs)])
+    times = np.concatenate([[0.0], start.duration + np.asarray(rest.times)])
+    return TimingResult(path, times, path.duration, kind.value, time.perf_counter() - started,
+                        n_blends_shrunk=rest.n_blends_shrunk, n_stops=rest.n_stops, n_through=rest.n_through)

@@ -1,0 +1,162 @@
+"""A moving start (FORMATS.md, Moving start): the first piece brings the team from its state to rest.
+
+Every MAV brakes along the quartic of least jerk from its position ``p0``, velocity ``v0``
+and acceleration ``a0`` to rest, its end left free (the free end's transversality condition
+makes the minimum-jerk quintic's fifth coefficient vanish):
+
+    p(t) = p0 + v0 t + a0 t^2 / 2 + c3 t^3 + c4 t^4,   t in [0, T],
+    c4 = (v0 + a0 T / 2) / (2 T^3),   c3 = -v0 / T^2 - 2 a0 / (3 T),
+
+so ``p'(T) = p''(T) = 0`` and it stops at ``p0 + v0 T / 2 + a0 T^2 / 12``. With ``a0 = 0`` all
+MAVs move along their velocities' lines with one shared progress ``t - t^3 / T^2 + t^4 / (2 T^3)``:
+a synchronized straight segment, whose peak deceleration is ``1.5 |v0| / T``.
+
+The team brakes over one duration T, the least of a geometric grid at which every MAV's
+velocity and acceleration keep ``max_speed`` and ``max_acceleration``: decided from the
+Bernstein control points of ``p'`` and ``p''`` on a few halvings of [0, T] (the curve lies in
+their convex hull, so a disk holding them holds it). The piece is then certified at every
+instant with rules 1 to 4 (:mod:`swarmpath.timing.certificates`); a state from which it is
+refused cannot come to rest keeping the rules, an input error that says so. The plan goes
+on from the stop, at rest: the waypoints of a moving start are ``team.start``, the stop,
+then the path planned from the stop.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from math import comb
+
+import numpy as np
+
+from swarmpath.errors import SwarmpathError
+from swarmpath.timing.certificates import piece_violations
+from swarmpath.timing.pieces import Piece
+
+#: Braking durations tried grow by this factor from the least the peak deceleration allows.
+GROWTH = 1.05
+#: Longest braking tried, as a multiple of that least duration (plus a second).
+LONGEST = 4.0
+#: Halvings of [0, T] whose control points bound the speed and acceleration.
+HALVINGS = 3
+#: A state this close to rest (m/s, m/s^2) needs no brake.
+AT_REST = 1e-9
+
+
+@dataclass(frozen=True)
+class Continuation:
+    """The first piece of a moving start and where it ends: piece (ascending coefficients
+    (5, n, 2), duration s), stop (n, 2) m, the team at rest there."""
+
+    piece: Piece
+    stop: np.ndarray
+
+    @property
+    def duration(self) -> float:
+        return self.piece.duration
+
+
+def brake_coefficients(position: np.ndarray, velocity: np.ndarray, acceleration: np.ndarray, T: float) -> np.ndarray:
+    """Ascending coefficients (5, n, 2) of the quartic brake over T s (module docstring).
+
+    >>> C = brake_coefficients(np.zeros((1, 2)), np.array([[1.0, 0.0]]), np.zeros((1, 2)), 2.0)
+    >>> float(sum(C[:, 0, 0] * 2.0 ** np.arange(5)))  # stops v0 T / 2 further on
+    1.0
+    """
+    p0, v0, a0 = (np.asarray(x, dtype=float) for x in (position, velocity, acceleration))
+    C = np.zeros((5,) + p0.shape)
+    C[0], C[1], C[2] = p0, v0, a0 / 2
+    C[3] = -v0 / T**2 - 2 * a0 / (3 * T)
+    C[4] = (v0 + a0 * T / 2) / (2 * T**3)
+    return C
+
+
+def peak_derivative(coef: np.ndarray, T: float, order: int, halvings: int = HALVINGS) -> float:
+    """An upper bound of the largest norm of the ``order``-th derivative of the piece (ascending
+    coefficients (d + 1, n, 2) in local time over [0, T]), from Bernstein control points on
+    ``2 ** halvings`` equal parts of [0, T]."""
+    d = coef.shape[0] - 1
+    D = np.asarray(coef, dtype=float)
+    for _ in range(order):
+        D = D[1:] * np.arange(1, D.shape[0]).reshape((-1,) + (1,) * (D.ndim - 1))
+    if D.shape[0] == 0 or d < order:
+        return 0.0
+    parts = 2 ** halvings
+    width = T / parts
+    k = D.shape[0] - 1
+    worst = 0.0
+    for j in range(parts):
+        shifted = _shift(D, j * width) * (width ** np.arange(k + 1)).reshape((-1,) + (1,) * (D.ndim - 1))
+        B = np.einsum("im,m...->i...", _to_bernstein(k), shifted)
+        worst = max(worst, float(np.linalg.norm(B, axis=-1).max()))
+    return worst
+
+
+def brake(position, velocity, acceleration, *, max_speed: float, max_acceleration: float) -> Piece:
+    """The team's brake to rest of least duration within the limits (module docstring).
+
+    Raises
+    ------
+    SwarmpathError
+        when no duration tried keeps both limits (a speed at the limit with an acceleration
+        pushing past it).
+    """
+    v0 = np.asarray(velocity, dtype=float)
+    a0 = np.asarray(acceleration, dtype=float)
+    fastest = float(np.linalg.norm(v0, axis=-1).max(initial=0.0))
+    least = max(1.5 * fastest / max_acceleration, 0.05)
+    T = least
+    while T <= LONGEST * least + 1.0:
+        C = brake_coefficients(position, v0, a0, T)
+        if (peak_derivative(C, T, 1) <= max_speed * (1 + 1e-9)
+                and peak_derivative(C, T, 2) <= max_acceleration * (1 + 1e-9)):
+            return Piece(float(T), C)
+        T *= GROWTH
+    raise SwarmpathError(f"the team cannot come to rest within motion.max_speed {max_speed:g} m/s and "
+                         f"motion.max_acceleration {max_acceleration:g} m/s^2 from its start state")
+
+
+def continuation(scenario, checker, *, max_speed: float | None = None,
+                 max_acceleration: float | None = None) -> Continuation | None:
+    """The certified brake of a moving start, or None for a team at rest.
+
+    ``checker`` judges the piece (the rules, or the rules tightened by the margins);
+    the limits default to the scenario's ``motion``.
+
+    Raises
+    ------
+    SwarmpathError
+        naming the scenario file and ``team.start_velocity`` (or ``team.start_acceleration``)
+        when the team cannot come to rest from its state within the limits and the rules.
+    """
+    team = scenario.team
+    if not team.is_moving:
+        return None
+    p0, v0, a0 = team.state()
+    key = "team.start_velocity" if team.start_velocity is not None else "team.start_acceleration"
+    motion = scenario.motion
+    try:
+        piece = brake(p0, v0, a0, max_speed=max_speed or motion.max_speed,
+                      max_acceleration=max_acceleration or motion.max_acceleration)
+    except SwarmpathError as exc:
+        raise SwarmpathError(f"{scenario.source}: {key}: {exc}") from None
+    found = piece_violations([piece.duration], [piece.coef], checker)
+    if found:
+        raise SwarmpathError(f"{scenario.source}: {key}: the team cannot come to rest from its start state "
+                             f"keeping the rules: {found[0].describe(with_index=False)}")
+    stop = np.tensordot(piece.duration ** np.arange(piece.coef.shape[0]), piece.coef, axes=1)
+    return Continuation(piece, stop)
+
+
+def _shift(C: np.ndarray, delta: float) -> np.ndarray:
+    """Ascending coefficients of ``q(tau) = p(delta + tau)``."""
+    k = C.shape[0] - 1
+    out = np.zeros_like(C)
+    for m in range(k + 1):
+        for j in range(m + 1):
+            out[j] += comb(m, j) * delta ** (m - j) * C[m]
+    return out
+
+
+def _to_bernstein(k: int) -> np.ndarray:
+    """b_i = sum_{m <= i} C(i, m) / C(k, m) a_m for power coefficients a on [0, 1]."""
+    return np.array([[comb(i, m) / comb(k, m) if m <= i else 0.0 for m in range(k + 1)] for i in range(k + 1)])

@@ -6,9 +6,11 @@ from __future__ import annotations
 import math
 from dataclasses import asdict
 
+import numpy as np
+
 from swarmpath import metrics
 from swarmpath.geometry.curves import piece_violations
-from swarmpath.geometry.feasibility import FeasibilityChecker
+from swarmpath.geometry.feasibility import FeasibilityChecker, Violation
 from swarmpath.geometry.visibility import ShortestPaths
 from swarmpath.plans import Plan
 from swarmpath.scenario.model import Scenario
@@ -37,6 +39,7 @@ def report(scenario: Scenario, plan: Plan, checker: FeasibilityChecker | None = 
         found += judge.sample_violations(plan.samples_positions)
     if plan.pieces is not None:  # the timed trajectory, certified at every instant
         found += piece_violations([T for T, _ in plan.pieces], [C for _, C in plan.pieces], judge)
+        found += start_state_violations(scenario, plan)
     end = W[-1]
     paths = ShortestPaths(scenario)
     bound = metrics.lower_bound(scenario, W, paths=paths)
@@ -59,3 +62,23 @@ def report(scenario: Scenario, plan: Plan, checker: FeasibilityChecker | None = 
         "samples": 0 if plan.samples_t is None else int(plan.samples_t.shape[0]),
         "duration": None if plan.times is None else float(plan.times[-1]),
     }
+
+
+def start_state_violations(scenario: Scenario, plan: Plan) -> list[Violation]:
+    """FORMATS.md, Moving start: the first piece's position, velocity and acceleration at
+    t = 0 equal the team's start state within 1e-6 (a team at rest may start with a jump
+    of acceleration, as the ``stop`` and ``blend`` profiles do)."""
+    if not plan.pieces or not scenario.team.is_moving:
+        return []
+    C = np.asarray(plan.pieces[0][1], dtype=float)
+    out = []
+    for order, (key, want) in enumerate(zip(("team.start", "team.start_velocity", "team.start_acceleration"),
+                                            scenario.team.state())):
+        have = C[order] * math.factorial(order) if order < C.shape[0] else np.zeros_like(want)
+        gap = np.linalg.norm(have - want, axis=-1)
+        i = int(np.argmax(gap))
+        if gap[i] > 1e-6:
+            x, y = (float(v) for v in C[0, i])
+            out.append(Violation("start state", (i,), "piece", 0, 0.0, (x, y),
+                                 f"begins at {np.round(have[i], 6).tolist()}, not {key} {np.round(want[i], 6).tolist()}"))
+    return out

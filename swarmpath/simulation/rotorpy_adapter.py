@@ -217,45 +217,82 @@ def make_controller(controller: str, nominal: dict):
 
 def fly_per_mav(mission: Mission, *, mavs: np.ndarray | None = None) -> Flown:
     """Fly the MAV-flights ``mavs`` (default all B) one after another; see the module docstring."""
-    Multirotor, SE3Control, _, _ = require_rotorpy()
-    nominal = vehicle_params(mission.vehicle)
-    plain = SE3Control(nominal) if mission.controller == "plain" else None  # stateless: serves every MAV
-    substeps = SUBSTEPS[mission.vehicle]
-    t, n, dt = mission.t, mission.n, mission.dt
-    h = dt / substeps
     mavs = np.arange(mission.B) if mavs is None else np.asarray(mavs)
-    m = t.shape[0]
-    X = np.empty((m, mavs.size, 3))
-    V = np.empty((m, mavs.size, 3))
-    lost = np.full(mavs.size, np.inf)
-    yaw = {"yaw": 0.0, "yaw_dot": 0.0, "yaw_ddot": 0.0}
-    for col, b in enumerate(mavs):
-        i = int(b) % n
-        params = copy.deepcopy(nominal)
-        params["mass"] = nominal["mass"] * float(mission.mass_factor[b])
-        state = _initial_state(params, mission.start[b])
-        vehicle = Multirotor(params, state, control_abstraction="cmd_motor_speeds", aero=True,
-                             integrator_kwargs={"method": RK4Step})
-        flats = [mission.flat[key][:, i] for key in FLAT_KEYS]
-        wind = mission.wind[:, b]
-        X[0, col], V[0, col] = state["x"], state["v"]
-        controller = plain or make_controller(mission.controller, nominal)
-        for k in range(m - 1):
-            flat = dict(zip(FLAT_KEYS, (a[k] for a in flats)), **yaw)
-            try:
-                control = controller.update(t[k], state, flat)
-                state["wind"] = wind[k]
-                for _ in range(substeps):
-                    state = vehicle.step(state, control, h)
-                ok = _in_control(state["x"], state["v"], flats[0][k + 1])
-            except (ValueError, FloatingPointError, np.linalg.LinAlgError):
-                ok = False
-            if not ok:
-                lost[col] = t[k + 1]
-                X[k + 1:, col], V[k + 1:, col] = X[k, col], 0.0
-                break
-            X[k + 1, col], V[k + 1, col] = state["x"], state["v"]
-    return Flown(X, V, lost)
+    stepper = PerMAVStepper(mission.vehicle, mission.controller, mission.start[mavs], mission.mass_factor[mavs],
+                            dt=mission.dt)
+    X, V = stepper.advance(mission.t, mission.flat, mission.wind[:, mavs], columns=mavs % mission.n)
+    start = mission.start[mavs]
+    return Flown(np.concatenate([start[None], X]), np.concatenate([np.zeros_like(start)[None], V]), stepper.lost_at)
+
+
+class PerMAVStepper:
+    """B MAV-flights of RotorPy's ``Multirotor``, each stepped by its own Python loop, that can
+    be flown on chunk by chunk (a mission re-plans between chunks): every MAV's vehicle and
+    controller state is kept between calls of :meth:`advance`.
+
+    vehicle, controller: as :class:`Mission`; start (B, 3) m; mass_factor (B,); dt, the step, s
+    (the chunks' times are its multiples). ``lost_at``
+    (B,) s: when each left the safe envelope (inf while in control); a lost MAV is no
+    longer stepped, its state held.
+    """
+
+    def __init__(self, vehicle: str, controller: str, start: np.ndarray, mass_factor: np.ndarray, *, dt: float):
+        Multirotor, SE3Control, _, _ = require_rotorpy()
+        self.dt = float(dt)
+        self.nominal = vehicle_params(vehicle)
+        self.substeps = SUBSTEPS[vehicle]
+        plain = SE3Control(self.nominal) if controller == "plain" else None  # stateless: serves every MAV
+        self.vehicles, self.states, self.controllers = [], [], []
+        for b in range(len(start)):
+            params = copy.deepcopy(self.nominal)
+            params["mass"] = self.nominal["mass"] * float(mass_factor[b])
+            state = _initial_state(params, start[b])
+            self.vehicles.append(Multirotor(params, state, control_abstraction="cmd_motor_speeds", aero=True,
+                                            integrator_kwargs={"method": RK4Step}))
+            self.states.append(state)
+            self.controllers.append(plain or make_controller(controller, self.nominal))
+        self.lost_at = np.full(len(start), np.inf)
+
+    @property
+    def B(self) -> int:
+        return len(self.states)
+
+    def advance(self, t: np.ndarray, flat: dict, wind: np.ndarray,
+                columns: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Fly from t[0] to t[-1] (k + 1 times, dt apart): flat outputs (k + 1, B, 3) at t (or
+        (k + 1, n, 3), MAV-flight b following column ``columns[b]``), winds (k, B, 3) over each
+        step; returns positions and velocities (k, B, 3) at t[1:]."""
+        columns = np.arange(self.B) if columns is None else np.asarray(columns)
+        k = t.shape[0] - 1
+        h = self.dt / self.substeps
+        X = np.empty((k, self.B, 3))
+        V = np.empty((k, self.B, 3))
+        yaw = {"yaw": 0.0, "yaw_dot": 0.0, "yaw_ddot": 0.0}
+        for b in range(self.B):
+            state, vehicle, controller = self.states[b], self.vehicles[b], self.controllers[b]
+            flats = [flat[key][:, columns[b]] for key in FLAT_KEYS]
+            x, v = state["x"], state["v"]
+            for j in range(k):
+                if np.isfinite(self.lost_at[b]):
+                    X[j:, b], V[j:, b] = x, 0.0
+                    break
+                ref = dict(zip(FLAT_KEYS, (a[j] for a in flats)), **yaw)
+                try:
+                    control = controller.update(t[j], state, ref)
+                    state["wind"] = wind[j, b]
+                    for _ in range(self.substeps):
+                        state = vehicle.step(state, control, h)
+                    ok = _in_control(state["x"], state["v"], flats[0][j + 1])
+                except (ValueError, FloatingPointError, np.linalg.LinAlgError):
+                    ok = False
+                if not ok:
+                    self.lost_at[b] = t[j + 1]
+                    X[j:, b], V[j:, b] = x, 0.0
+                    break
+                x, v = state["x"], state["v"]
+                X[j, b], V[j, b] = x, v
+            self.states[b] = state if np.isinf(self.lost_at[b]) else {**state, "x": x, "v": np.zeros(3)}
+        return X, V
 
 
 def _in_control(x, v, planned) -> bool:
@@ -300,74 +337,124 @@ def fly_batched(mission: Mission, *, threads: int | None = None) -> Flown:
 
     threads: torch intra-op threads for this call (restored after); default BATCH_THREADS.
     """
-    require_rotorpy()
-    choose_engine("batched", mission.B)  # a clear error when the extras are missing
-    import torch
-    from rotorpy.controllers.quadrotor_control import BatchedSE3Control
-    from rotorpy.vehicles.multirotor import BatchedMultirotor, BatchedMultirotorParams
-
-    previous = torch.get_num_threads()
-    torch.set_num_threads(threads or BATCH_THREADS)
-    try:
-        with torch.inference_mode():  # no autograd bookkeeping per operation (same numbers)
-            return _fly_batched(mission, torch, BatchedMultirotor, BatchedMultirotorParams, BatchedSE3Control)
-    finally:
-        torch.set_num_threads(previous)
+    stepper = BatchedStepper(mission.vehicle, mission.controller, mission.start, mission.mass_factor, dt=mission.dt,
+                             threads=threads)
+    X, V = stepper.advance(mission.t, mission.flat, mission.wind,
+                           columns=np.tile(np.arange(mission.n), mission.B // mission.n))
+    return Flown(np.concatenate([mission.start[None], X]),
+                 np.concatenate([np.zeros_like(mission.start)[None], V]), stepper.lost_at)
 
 
-def _fly_batched(mission, torch, BatchedMultirotor, BatchedMultirotorParams, BatchedSE3Control) -> Flown:
-    device = torch.device("cpu")
-    nominal = vehicle_params(mission.vehicle)
-    B, n, t = mission.B, mission.n, mission.t
-    true = []
-    for b in range(B):
-        p = copy.deepcopy(nominal)
-        p["mass"] = nominal["mass"] * float(mission.mass_factor[b])
-        true.append(p)
-    true_params = BatchedMultirotorParams(true, B, device)
-    nominal_params = BatchedMultirotorParams([nominal] * B, B, device)  # what the controller believes
-    states = [_initial_state(p, x0) for p, x0 in zip(true, mission.start)]
-    state = {k: torch.from_numpy(np.stack([s[k] for s in states])).double() for k in states[0]}
-    vehicle = BatchedMultirotor(true_params, B, state, device, control_abstraction="cmd_motor_speeds",
-                                aero=True, integrator="rk4")
-    if mission.controller == "plain":
-        controller = BatchedSE3Control(nominal_params, B, device)
-    else:
-        from swarmpath.simulation.control import Integral, batched_controller
+class BatchedStepper:
+    """B MAV-flights in one RotorPy ``BatchedMultirotor`` and ``BatchedSE3Control`` (torch on the
+    CPU), resumable as :class:`PerMAVStepper` (same arguments and ``advance``); ``threads``:
+    torch intra-op threads while stepping (restored after), default BATCH_THREADS."""
 
-        controller = batched_controller(nominal_params, B, device,
-                                        integral=Integral() if mission.controller == "integral" else None)
-    mav_of = np.tile(np.arange(n), B // n)
-    # RotorPy indexes every parameter with ``idxs`` many times per step; given none it makes
-    # a Python list of all B, which torch converts to a tensor at each use. One index tensor
-    # selects the same rows (same numbers) at half the cost per step for 100 flights.
-    every = torch.arange(B)
-    wind = torch.from_numpy(np.ascontiguousarray(mission.wind))  # (m, B, 3)
-    zeros = torch.zeros(B, dtype=torch.double)
-    substeps = SUBSTEPS[mission.vehicle]
-    h = mission.dt / substeps
-    m = t.shape[0]
-    X = np.empty((m, B, 3))
-    V = np.empty((m, B, 3))
-    X[0], V[0] = state["x"].numpy(), state["v"].numpy()
-    flats = [mission.flat[key] for key in FLAT_KEYS]
-    for k in range(m - 1):
-        flat = {key: torch.from_numpy(a[k][mav_of]) for key, a in zip(FLAT_KEYS, flats)}
-        flat.update(yaw=zeros, yaw_dot=zeros, yaw_ddot=zeros)
-        control = controller.update(t[k], state, flat, every)
-        state["wind"] = wind[k]
-        for _ in range(substeps):
-            state = vehicle.step(state, control, h, every)
-        X[k + 1], V[k + 1] = state["x"].numpy(), state["v"].numpy()
-    return _hold_lost(X, V, t, flats[0][:, mav_of])
+    def __init__(self, vehicle: str, controller: str, start: np.ndarray, mass_factor: np.ndarray, *, dt: float,
+                 threads: int | None = None):
+        require_rotorpy()
+        self.dt = float(dt)
+        choose_engine("batched", len(start))  # a clear error when the extras are missing
+        import torch
+        from rotorpy.controllers.quadrotor_control import BatchedSE3Control
+        from rotorpy.vehicles.multirotor import BatchedMultirotor, BatchedMultirotorParams
+
+        self.torch, self.threads = torch, threads or BATCH_THREADS
+        B = len(start)
+        device = torch.device("cpu")
+        nominal = vehicle_params(vehicle)
+        true = []
+        for b in range(B):
+            p = copy.deepcopy(nominal)
+            p["mass"] = nominal["mass"] * float(mass_factor[b])
+            true.append(p)
+        with self._threads(), torch.inference_mode():
+            true_params = BatchedMultirotorParams(true, B, device)
+            nominal_params = BatchedMultirotorParams([nominal] * B, B, device)  # what the controller believes
+            states = [_initial_state(p, x0) for p, x0 in zip(true, start)]
+            self.state = {k: torch.from_numpy(np.stack([s[k] for s in states])).double() for k in states[0]}
+            self.vehicle = BatchedMultirotor(true_params, B, self.state, device, control_abstraction="cmd_motor_speeds",
+                                             aero=True, integrator="rk4")
+            if controller == "plain":
+                self.controller = BatchedSE3Control(nominal_params, B, device)
+            else:
+                from swarmpath.simulation.control import Integral, batched_controller
+
+                self.controller = batched_controller(nominal_params, B, device,
+                                                     integral=Integral() if controller == "integral" else None)
+            # RotorPy indexes every parameter with ``idxs`` many times per step; given none it makes
+            # a Python list of all B, which torch converts to a tensor at each use. One index tensor
+            # selects the same rows (same numbers) at half the cost per step for 100 flights.
+            self.every = torch.arange(B)
+            self.zeros = torch.zeros(B, dtype=torch.double)
+        self.substeps = SUBSTEPS[vehicle]
+        self.lost_at = np.full(B, np.inf)
+        self._held = np.asarray(start, dtype=float).copy()
+
+    @property
+    def B(self) -> int:
+        return int(self.lost_at.shape[0])
+
+    def _threads(self):
+        import contextlib
+
+        torch = self.torch
+
+        @contextlib.contextmanager
+        def scope():
+            previous = torch.get_num_threads()
+            torch.set_num_threads(self.threads)
+            try:
+                yield
+            finally:
+                torch.set_num_threads(previous)
+
+        return scope()
+
+    def advance(self, t: np.ndarray, flat: dict, wind: np.ndarray,
+                columns: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """As :meth:`PerMAVStepper.advance`."""
+        torch = self.torch
+        columns = np.arange(self.B) if columns is None else np.asarray(columns)
+        k = t.shape[0] - 1
+        h = self.dt / self.substeps
+        X = np.empty((k, self.B, 3))
+        V = np.empty((k, self.B, 3))
+        with self._threads(), torch.inference_mode():  # no autograd bookkeeping per operation (same numbers)
+            wind = torch.from_numpy(np.ascontiguousarray(wind))  # (k, B, 3)
+            flats = [flat[key] for key in FLAT_KEYS]
+            state = self.state
+            for j in range(k):
+                ref = {key: torch.from_numpy(a[j][columns]) for key, a in zip(FLAT_KEYS, flats)}
+                ref.update(yaw=self.zeros, yaw_dot=self.zeros, yaw_ddot=self.zeros)
+                control = self.controller.update(t[j], state, ref, self.every)
+                state["wind"] = wind[j]
+                for _ in range(self.substeps):
+                    state = self.vehicle.step(state, control, h, self.every)
+                X[j], V[j] = state["x"].numpy(), state["v"].numpy()
+            self.state = state
+        return self._hold_lost(X, V, t, flat["x"][:, columns])
+
+    def _hold_lost(self, X: np.ndarray, V: np.ndarray, t: np.ndarray, planned: np.ndarray):
+        """Find the first sample out of control per MAV-flight and hold the state before it."""
+        flown = _hold_lost(np.concatenate([self._held[None], X]), np.concatenate([np.zeros_like(X[:1]), V]), t,
+                           planned, self.lost_at)
+        self.lost_at = flown.lost_at
+        self._held = flown.positions[-1].copy()
+        return flown.positions[1:], flown.velocities[1:]
 
 
-def _hold_lost(X: np.ndarray, V: np.ndarray, t: np.ndarray, planned: np.ndarray) -> Flown:
-    """Find the first sample out of control per MAV-flight and hold the state before it."""
+def _hold_lost(X: np.ndarray, V: np.ndarray, t: np.ndarray, planned: np.ndarray,
+               lost: np.ndarray | None = None) -> Flown:
+    """Find the first sample out of control per MAV-flight and hold the state before it
+    (``lost`` (B,): times already lost, held from the first sample on)."""
     with np.errstate(invalid="ignore"):
         bad = ~np.isfinite(X).all(-1) | ~np.isfinite(V).all(-1) | (np.abs(V).max(-1) > MAX_SPEED) \
             | (np.abs(X - planned).max(-1) > MAX_POSITION_ERROR)
-    lost = np.full(X.shape[1], np.inf)
+    lost = np.full(X.shape[1], np.inf) if lost is None else lost.copy()
+    for b in np.flatnonzero(np.isfinite(lost)):
+        X[1:, b], V[:, b] = X[0, b], 0.0
+    bad[:, np.isfinite(lost)] = False
     for b in np.flatnonzero(bad.any(axis=0)):
         k = int(np.argmax(bad[:, b]))
         lost[b] = t[k]

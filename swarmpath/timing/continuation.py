@@ -9,7 +9,10 @@ makes the minimum-jerk quintic's fifth coefficient vanish):
 
 so ``p'(T) = p''(T) = 0`` and it stops at ``p0 + v0 T / 2 + a0 T^2 / 12``. With ``a0 = 0`` all
 MAVs move along their velocities' lines with one shared progress ``t - t^3 / T^2 + t^4 / (2 T^3)``:
-a synchronized straight segment, whose peak deceleration is ``1.5 |v0| / T``.
+a synchronized straight segment, whose peak deceleration is ``1.5 |v0| / T``. A brake may
+also be steered to a given stop ``q`` (the quintic to rest there): a mission pulls the stops
+towards the team's middle where the free brake would leave the graph (a MAV lost from its
+middle, the rest flying apart).
 
 The team brakes over one duration T, the least of a geometric grid at which every MAV's
 velocity and acceleration keep ``max_speed`` and ``max_acceleration``: decided from the
@@ -30,7 +33,7 @@ import numpy as np
 
 from swarmpath.errors import SwarmpathError
 from swarmpath.timing.certificates import piece_violations
-from swarmpath.timing.pieces import Piece
+from swarmpath.timing.pieces import Piece, shifted
 
 #: Braking durations tried grow by this factor from the least the peak deceleration allows.
 GROWTH = 1.05
@@ -55,18 +58,27 @@ class Continuation:
         return self.piece.duration
 
 
-def brake_coefficients(position: np.ndarray, velocity: np.ndarray, acceleration: np.ndarray, T: float) -> np.ndarray:
-    """Ascending coefficients (5, n, 2) of the quartic brake over T s (module docstring).
+def natural_stop(position, velocity, acceleration, T: float) -> np.ndarray:
+    """Where the free quartic brake over T s comes to rest, (n, 2) m."""
+    return np.asarray(position, dtype=float) + np.asarray(velocity) * T / 2 + np.asarray(acceleration) * T**2 / 12
+
+
+def brake_coefficients(position: np.ndarray, velocity: np.ndarray, acceleration: np.ndarray, T: float,
+                       stop: np.ndarray | None = None) -> np.ndarray:
+    """Ascending coefficients (6, n, 2) of the brake over T s to rest at ``stop`` (default the
+    free brake's own stop, where the quintic is the quartic of the module docstring).
 
     >>> C = brake_coefficients(np.zeros((1, 2)), np.array([[1.0, 0.0]]), np.zeros((1, 2)), 2.0)
-    >>> float(sum(C[:, 0, 0] * 2.0 ** np.arange(5)))  # stops v0 T / 2 further on
+    >>> float(sum(C[:, 0, 0] * 2.0 ** np.arange(6)))  # stops v0 T / 2 further on
     1.0
     """
     p0, v0, a0 = (np.asarray(x, dtype=float) for x in (position, velocity, acceleration))
-    C = np.zeros((5,) + p0.shape)
+    d = (natural_stop(p0, v0, a0, T) if stop is None else np.asarray(stop, dtype=float)) - p0
+    C = np.zeros((6,) + p0.shape)
     C[0], C[1], C[2] = p0, v0, a0 / 2
-    C[3] = -v0 / T**2 - 2 * a0 / (3 * T)
-    C[4] = (v0 + a0 * T / 2) / (2 * T**3)
+    C[3] = (20 * d - 12 * v0 * T - 3 * a0 * T**2) / (2 * T**3)
+    C[4] = (-30 * d + 16 * v0 * T + 3 * a0 * T**2) / (2 * T**4)
+    C[5] = (12 * d - 6 * v0 * T - a0 * T**2) / (2 * T**5)
     return C
 
 
@@ -85,14 +97,17 @@ def peak_derivative(coef: np.ndarray, T: float, order: int, halvings: int = HALV
     k = D.shape[0] - 1
     worst = 0.0
     for j in range(parts):
-        shifted = _shift(D, j * width) * (width ** np.arange(k + 1)).reshape((-1,) + (1,) * (D.ndim - 1))
-        B = np.einsum("im,m...->i...", _to_bernstein(k), shifted)
+        part = shifted(D, j * width) * (width ** np.arange(k + 1)).reshape((-1,) + (1,) * (D.ndim - 1))
+        B = np.einsum("im,m...->i...", _to_bernstein(k), part)
         worst = max(worst, float(np.linalg.norm(B, axis=-1).max()))
     return worst
 
 
-def brake(position, velocity, acceleration, *, max_speed: float, max_acceleration: float) -> Piece:
-    """The team's brake to rest of least duration within the limits (module docstring).
+def brake(position, velocity, acceleration, *, max_speed: float, max_acceleration: float,
+          toward: np.ndarray | None = None, pull: float = 0.0) -> Piece:
+    """The team's brake to rest of least duration within the limits (module docstring);
+    with ``toward`` (2,) m, each stop is moved the share ``pull`` of the way from the free
+    brake's stop towards that point.
 
     Raises
     ------
@@ -104,9 +119,16 @@ def brake(position, velocity, acceleration, *, max_speed: float, max_acceleratio
     a0 = np.asarray(acceleration, dtype=float)
     fastest = float(np.linalg.norm(v0, axis=-1).max(initial=0.0))
     least = max(1.5 * fastest / max_acceleration, 0.05)
+    if toward is not None and pull > 0:  # moving the stops asks for more time
+        free = natural_stop(position, v0, a0, least)
+        least = max(least, float(np.sqrt(5.8 * pull * np.linalg.norm(toward - free, axis=-1).max() / max_acceleration)))
     T = least
     while T <= LONGEST * least + 1.0:
-        C = brake_coefficients(position, v0, a0, T)
+        stop = None
+        if toward is not None and pull > 0:
+            free = natural_stop(position, v0, a0, T)
+            stop = free + pull * (np.asarray(toward, dtype=float) - free)
+        C = brake_coefficients(position, v0, a0, T, stop)
         if (peak_derivative(C, T, 1) <= max_speed * (1 + 1e-9)
                 and peak_derivative(C, T, 2) <= max_acceleration * (1 + 1e-9)):
             return Piece(float(T), C)
@@ -145,16 +167,6 @@ def continuation(scenario, checker, *, max_speed: float | None = None,
                              f"keeping the rules: {found[0].describe(with_index=False)}")
     stop = np.tensordot(piece.duration ** np.arange(piece.coef.shape[0]), piece.coef, axes=1)
     return Continuation(piece, stop)
-
-
-def _shift(C: np.ndarray, delta: float) -> np.ndarray:
-    """Ascending coefficients of ``q(tau) = p(delta + tau)``."""
-    k = C.shape[0] - 1
-    out = np.zeros_like(C)
-    for m in range(k + 1):
-        for j in range(m + 1):
-            out[j] += comb(m, j) * delta ** (m - j) * C[m]
-    return out
 
 
 def _to_bernstein(k: int) -> np.ndarray:

@@ -8,6 +8,7 @@ build on these, so none of them imports another in a circle.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from math import comb
 
 import numpy as np
 from scipy.interpolate import PPoly
@@ -63,3 +64,29 @@ def progress_piece(start: np.ndarray, delta: np.ndarray, duration: float, s_coef
 def segment_lengths(W: np.ndarray) -> np.ndarray:
     """Longest MAV displacement of every segment, (r - 1,) m."""
     return np.linalg.norm(np.diff(W, axis=0), axis=-1).max(axis=-1)
+
+
+def shifted(coef: np.ndarray, delta: float) -> np.ndarray:
+    """Ascending coefficients (d + 1, ...) of ``q(tau) = p(delta + tau)`` (a Taylor shift), exact
+    up to rounding: a piece cut at ``delta`` of its local time."""
+    coef = np.asarray(coef, dtype=float)
+    out = np.zeros_like(coef)
+    for m in range(coef.shape[0]):
+        for j in range(m + 1):
+            out[j] += comb(m, j) * delta ** (m - j) * coef[m]
+    return out
+
+
+def window(path: TimedPath, a: float, b: float) -> tuple[np.ndarray, np.ndarray]:
+    """The pieces of ``path`` between its times a and b (clipped to [0, duration]): durations
+    (J,) s and ascending coefficients (J, d + 1, n, 2), the first and last cut at a and b."""
+    x = path.poly.x
+    C = np.moveaxis(path.poly.c[::-1], 0, 1)  # (J, d + 1, n, 2) ascending
+    a, b = max(a, 0.0), min(b, path.duration)
+    keep = np.flatnonzero((x[1:] > a) & (x[:-1] < b))
+    lo = np.maximum(x[keep], a)
+    hi = np.minimum(x[keep + 1], b)
+    coefs = np.stack([shifted(C[j], l - x[j]) if l > x[j] else C[j] for j, l in zip(keep, lo)]) if keep.size \
+        else np.zeros((0,) + C.shape[1:])
+    good = hi > lo
+    return (hi - lo)[good], coefs[good]

@@ -1,0 +1,520 @@
+"""The mission loop: fly the plan, watch for events and drift, re-plan, splice, go on.
+
+:class:`MissionRun` is one mission as a state machine that a flight engine drives chunk by
+chunk (:func:`fly_missions` flies many at once, one batched RotorPy engine for all their
+MAVs): between chunks it takes the events that have happened (the team learns of an event at
+its time, never before), watches every flying MAV's distance from its reference, and
+re-plans (:mod:`swarmpath.mission.replan`).
+
+A re-plan is committed at ``t_c = t + latency estimate + allowance``: the new plan starts
+from the reference's own state at ``t_c`` (a moving start), so the reference keeps its
+position, velocity and acceleration across the switch, and the team flies the old plan until
+then (it is safe until then: the old plan keeps everything known before the trigger, and an
+obstacle counts only from ``t + warning``). A re-plan whose first stage (the keep test and the
+brake) takes longer than its commit instant allows is committed again later, from the state
+then. The plan from the brake's stop is computed while the team brakes; where it takes
+longer, the team hovers at the stop until it is ready (the latency, measured in this warm
+process, is mission time: the simulation waits while the re-plan runs). With
+``latency=L`` every re-plan takes L s of mission time instead, for reproducible runs.
+
+A MAV that drifts from its reference by more than ``drift`` times the least margin makes the
+team brake and hold until every MAV is back within ``settle`` times it for a second; the team
+then goes on from where it stopped.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field, replace
+from typing import Sequence
+
+import numpy as np
+
+from swarmpath.errors import SwarmpathError
+from swarmpath.mission.events import Event
+from swarmpath.mission.reference import Reference, Segment
+from swarmpath.mission.replan import Policy, Replanner, ideal_value
+from swarmpath.mission.world import Timeline
+from swarmpath.scenario.io import Plan
+from swarmpath.scenario.model import Safety, Scenario
+from swarmpath.timing.pieces import Piece, pieces_to_path
+
+#: Safety margins (obstacle, separation, range, m) a mission plans with at each disturbance
+#: level unless told otherwise: what the flights of that level need, measured (README, Missions).
+MARGINS = {"calm": 0.03, "light": 0.10, "moderate": 0.14, "strong": 0.3}
+
+
+@dataclass(frozen=True)
+class MissionOptions:
+    """How a mission flies and re-plans.
+
+    level: the disturbance level drawn for the flight (``calm``, ``light``, ``moderate``,
+    ``strong``); margins: planning margins (default :data:`MARGINS` of the level, all three
+    rules); allowance, profile, planner: the plans' (:class:`~swarmpath.mission.replan.Policy`);
+    vehicle, controller, engine: the simulator's; dt s, the control step; chunk s, the time
+    between decisions; commit_allowance s, added to the latency estimate at a commit;
+    latency s, a fixed mission time per re-plan instead of the measured one (None);
+    drift and settle, shares of the least margin (see the module docstring); t_extra s,
+    the hover flown after the last plan's end; max_time s, when to give up (default three
+    times the first plan's duration plus a minute).
+    """
+
+    level: str = "light"
+    margins: Safety | None = None
+    allowance: float = 0.02
+    profile: str = "snap"
+    planner: str = "auto"
+    vehicle: str = "crazyflie"
+    controller: str = "integral"
+    engine: str = "auto"
+    dt: float = 0.01
+    chunk: float = 0.1
+    commit_allowance: float = 0.1
+    latency: float | None = None
+    drift: float = 0.75
+    settle: float = 0.3
+    t_extra: float = 2.0
+    max_time: float | None = None
+
+    def __post_init__(self):
+        from swarmpath.simulation.disturbance import LEVELS
+
+        if self.level not in LEVELS:
+            raise SwarmpathError(f"level must be one of {', '.join(LEVELS)} (got {self.level!r})")
+        if not 0 < self.chunk <= 1:
+            raise SwarmpathError(f"chunk must be in (0, 1] s (got {self.chunk:g})")
+        if self.latency is not None and self.latency < 0:
+            raise SwarmpathError(f"latency must be >= 0 s (got {self.latency:g})")
+
+    @property
+    def safety(self) -> Safety:
+        if self.margins is not None:
+            return self.margins
+        m = MARGINS[self.level]
+        return Safety(m, m, m)
+
+    @property
+    def policy(self) -> Policy:
+        return Policy(margins=self.safety, allowance=self.allowance, profile=self.profile, planner=self.planner)
+
+
+@dataclass(frozen=True)
+class Replan:
+    """One re-plan: its trigger and what it did.
+
+    trigger: the event's kind, ``drift`` or ``settled``; t s, when the team learnt of it;
+    event: its index in the events (None for drift); outcome: ``kept`` (the plan kept),
+    ``replanned``, ``held`` (the team brakes and holds: drift, or no plan found),
+    ``failed`` (not even a brake was certified: the old plan flies on); strategy: keep,
+    reuse, detour, full, hold or reconnect; commit s, when the new plan takes over; start s,
+    when its path starts after the brake (and the hover); reaction s, the wall time of the
+    keep test and the brake; latency s, of the whole re-plan (reaction and the path's plan);
+    missed, commits missed and made again; plan, the index of the plan it produced (None);
+    detail, one line; steps, the path's plan's seconds per step (path, shortcut, end, timing).
+    """
+
+    trigger: str
+    t: float
+    event: int | None
+    outcome: str
+    strategy: str
+    commit: float | None
+    start: float | None
+    reaction: float
+    latency: float
+    missed: int
+    plan: int | None
+    detail: str
+    steps: dict | None = None
+
+    def to_dict(self) -> dict:
+        return dict(self.__dict__)
+
+
+class MissionRun:
+    """One mission as a state machine (module docstring): the engine flies it with
+    :meth:`flat` and :meth:`wind`, reports with :meth:`observe`, and lets it :meth:`decide`."""
+
+    def __init__(self, scenario: Scenario, events: Sequence[Event] = (), *, options: MissionOptions = MissionOptions(),
+                 seed: int = 0, initial: Plan | None = None):
+        from swarmpath.simulation.disturbance import Disturbance
+
+        self.scenario, self.options, self.seed = scenario, options, seed
+        self.events = tuple(sorted(events, key=lambda e: e.t))
+        self.timeline = Timeline(scenario, self.events)
+        self.replanner = Replanner(self.timeline, options.policy, seed=seed)
+        self.initial = initial if initial is not None else initial_plan(scenario, options, seed=seed)
+        n = scenario.n
+        self.mavs = tuple(range(n))
+        self.reference = Reference(n, scenario.motion.altitude)
+        times = np.asarray(self.initial.times)
+        self.reference.splice(Segment(0.0, self.mavs, _path(self.initial), plan=0,
+                                      route=np.asarray(self.initial.waypoints), arrivals=times))
+        self.plans: list[Plan] = [_with_mission_meta(self.initial, t0=0.0, mavs=self.mavs, trigger=None)]
+        self.replans: list[Replan] = []
+        self.pending = list(range(len(self.events)))
+        self.splits: list[dict] = []
+        rng = np.random.default_rng(seed)
+        self.disturbance = Disturbance.draw_level(np.random.default_rng([seed, 1]), options.level)
+        x0 = self.reference.flat(np.zeros(1))["x"][0]
+        self.start = x0.copy()
+        self.start[:, :2] += self.disturbance.start_offsets(n, rng)
+        self.mass_factor = self.disturbance.mass_factors(n, rng)
+        self.gust_phase = self.disturbance.gust_phases(n, rng)
+        self.max_time = options.max_time or 3 * self.reference.end + 60.0
+        self.holding: dict | None = None
+        self.estimate = 0.05  # s, the first stage's latency expected at the next commit
+        self._t: list[np.ndarray] = [np.zeros(1)]
+        self._X: list[np.ndarray] = [self.start[None]]
+        self._V: list[np.ndarray] = [np.zeros((1, n, 3))]
+        self._R: list[np.ndarray] = [x0[None]]
+        self.t = 0.0
+        self.finished_at: float | None = None
+        self.out_of_control = np.full(n, np.inf)  # when a MAV left RotorPy's safe envelope
+        self.wall = {"plan": 0.0, "replan": 0.0}
+
+    # ------------------------------------------------------------------ what the engine asks
+
+    @property
+    def n(self) -> int:
+        return self.scenario.n
+
+    @property
+    def done(self) -> bool:
+        return self.finished_at is not None
+
+    def next_event_time(self) -> float:
+        """When the next event not yet handled happens, s (inf: none)."""
+        return self.events[self.pending[0]].t if self.pending else math.inf
+
+    def flat(self, t: np.ndarray) -> dict:
+        return self.reference.flat(t)
+
+    def wind(self, t: np.ndarray) -> np.ndarray:
+        """The wind (m, n, 3) m/s over each step starting at times t: the level's and the events'."""
+        from swarmpath.simulation.rotorpy_adapter import wind_series
+
+        out = wind_series(self.disturbance, t, self.gust_phase)
+        out[..., :2] += self.timeline.extra_wind(t)[:, None, :]
+        return out
+
+    def observe(self, t: np.ndarray, X: np.ndarray, V: np.ndarray, planned: np.ndarray) -> None:
+        """The flown positions X and velocities V (m, n, 3) at times t, and the reference there."""
+        self._t.append(t)
+        self._X.append(X)
+        self._V.append(V)
+        self._R.append(planned)
+        self.t = float(t[-1])
+
+    # ------------------------------------------------------------------ decisions
+
+    def flying(self, t: float) -> tuple[int, ...]:
+        return self.timeline.flying(t)
+
+    def decide(self, t: float) -> None:
+        """Take what has happened by t: events, drift, a hold that has settled; then whether
+        the mission is over."""
+        while self.pending and self.events[self.pending[0]].t <= t + 1e-9:
+            k = self.pending.pop(0)
+            self._event(k, t)
+        deviation = self._deviation()
+        limit = self.options.drift * self._least_margin()
+        if self.holding is None and deviation > limit:
+            self._hold(t, f"a MAV is {deviation:.3f} m from its reference (limit {limit:.3f} m)")
+        elif self.holding is not None:
+            self._settle(t, deviation)
+        end = self.reference.end
+        if self.holding is None and not self.pending and t >= end + self.options.t_extra:
+            self.finished_at = t
+        elif t >= self.max_time:
+            self.finished_at = t
+
+    def _event(self, k: int, t: float) -> None:
+        e = self.events[k]
+        if e.kind == "lose":
+            where = self._X[-1][-1, e.mav]
+            self.reference.land(e.mav, t, where)
+            mavs = self.flying(t)
+            p, _, _ = self.reference.state(t, mavs)
+            from swarmpath.geometry.feasibility import FeasibilityChecker
+
+            checker = FeasibilityChecker(self.timeline.scenario_at(t, known=False, mavs=mavs))
+            if not checker.localization_valid(p[None], p[None])[0]:
+                self.splits.append({"event": k, "t": t, "mav": e.mav, "instant": True})
+                self._replan("split", t, k)
+                return
+        self._replan(e.kind, t, k)
+
+    def _least_margin(self) -> float:
+        m = self.options.safety
+        return max(min(m.obstacle_margin, m.separation_margin, m.range_margin), 0.01)
+
+    def _deviation(self) -> float:
+        mavs = list(self.flying(self.t))
+        if not mavs:
+            return 0.0
+        d = self._X[-1][-1, mavs, :2] - self._R[-1][-1, mavs, :2]
+        return float(np.linalg.norm(d, axis=-1).max())
+
+    def _clock(self, started: float) -> float:
+        """Mission time a stage took: measured, or the fixed ``latency``."""
+        return time.perf_counter() - started if self.options.latency is None else self.options.latency
+
+    def _quantised(self, t: float) -> float:
+        dt = self.options.dt
+        return math.ceil(t / dt - 1e-9) * dt
+
+    def _replan(self, trigger: str, t: float, event: int | None) -> None:
+        started = time.perf_counter()
+        mavs = self.flying(t)
+        allowance = self.options.commit_allowance
+        t_c = self._quantised(t + self.estimate + allowance)
+        why = "the team is split" if trigger == "split" else self.replanner.keep(self.reference, t_c, mavs, t)
+        if why is None:
+            reaction = self._clock(started)
+            self._record(trigger, t, event, "kept", "keep", t_c, None, reaction, reaction, 0, None,
+                         "the rest of the plan still keeps the rules and the goal")
+            return
+        missed = 0
+        while True:
+            try:
+                piece, q = self.replanner.brake(self.reference, t_c, mavs, t, relaxed=trigger == "split")
+            except SwarmpathError as exc:
+                if trigger == "lose":  # the rest cannot brake keeping rule 4: a split in all but the instant
+                    self.splits.append({"event": event, "t": t, "mav": self.events[event].mav, "instant": False})
+                    trigger, why = "split", f"the rest cannot stay joined ({exc})"
+                    continue
+                self._record(trigger, t, event, "failed", "brake", None, None, self._clock(started), 0.0, missed, None,
+                             str(exc))
+                return
+            reaction = self._clock(started)
+            if t + reaction <= t_c or missed >= 3:
+                break
+            missed += 1
+            t_c = self._quantised(t + reaction + allowance)
+        self.estimate = max(0.5 * self.estimate, reaction)
+        t_q = t_c + (piece.duration if piece is not None else 0.0)
+        route = self.reference.segment_at(t_c).rest_of_route(t_q, mavs)
+        kind = "split" if trigger == "split" else ("drift" if trigger == "settled" else trigger)
+        try:
+            if trigger == "split":
+                repair = self.replanner.reconnect(q, t_q, mavs, t)
+            else:
+                repair = self.replanner.from_rest(q, t_q, mavs, kind, t, route)
+        except SwarmpathError as exc:
+            index = self._splice(t_c, mavs, q, piece, None, trigger, "hold")
+            self._record(trigger, t, event, "held", "hold", t_c, None, reaction, self._clock(started), missed, index,
+                         f"{why or trigger}; no path from the stop: {exc}")
+            return
+        latency = self._clock(started)
+        t_start = max(t_q, self._quantised(t + latency + allowance))
+        index = self._splice(t_c, mavs, q, piece, repair, trigger, repair.strategy, t_start=t_start)
+        self.holding = None
+        self._record(trigger, t, event, "replanned", repair.strategy, t_c, t_start, reaction, latency, missed, index,
+                     why or trigger, repair.steps)
+
+    def _hold(self, t: float, why: str) -> None:
+        started = time.perf_counter()
+        mavs = self.flying(t)
+        t_c = self._quantised(t + self.estimate + self.options.commit_allowance)
+        try:
+            piece, q = self.replanner.brake(self.reference, t_c, mavs, t)
+        except SwarmpathError as exc:
+            self._record("drift", t, None, "failed", "brake", None, None, self._clock(started), 0.0, 0, None, str(exc))
+            return
+        reaction = self._clock(started)
+        route = self.reference.segment_at(t_c).rest_of_route(t_c, mavs)
+        index = self._splice(t_c, mavs, q, piece, None, "drift", "hold")
+        self.holding = {"since": t_c + (piece.duration if piece else 0.0), "q": q, "route": route, "calm": None}
+        self._record("drift", t, None, "held", "hold", t_c, None, reaction, reaction, 0, index, why)
+
+    def _settle(self, t: float, deviation: float) -> None:
+        h = self.holding
+        if t < h["since"] or deviation > self.options.settle * self._least_margin():
+            h["calm"] = None
+            return
+        h["calm"] = h["calm"] if h["calm"] is not None else t
+        if t - h["calm"] < 1.0:
+            return
+        started = time.perf_counter()
+        mavs = self.flying(t)
+        try:
+            repair = self.replanner.from_rest(h["q"], t, mavs, "drift", t, h["route"])
+        except SwarmpathError as exc:
+            h["calm"] = None
+            self._record("settled", t, None, "held", "hold", None, None, 0.0, self._clock(started), 0, None,
+                         f"no path from the hold: {exc}")
+            return
+        latency = self._clock(started)
+        t_start = self._quantised(t + latency + self.options.commit_allowance)
+        index = self._splice(t_start, mavs, h["q"], None, repair, "settled", repair.strategy, t_start=t_start)
+        self.holding = None
+        self._record("settled", t, None, "replanned", repair.strategy, t_start, t_start, 0.0, latency, 0, index,
+                     "every MAV back near its reference", repair.steps)
+
+    def _splice(self, t_c: float, mavs, q, piece: Piece | None, repair, trigger: str, strategy: str, *,
+                t_start: float | None = None) -> int:
+        """Fly from t_c: the brake, a hover at q until t_start, then the repair's path (or hold)."""
+        pieces = [piece] if piece is not None else []
+        t_q = t_c + (piece.duration if piece is not None else 0.0)
+        wait = 0.0 if t_start is None else max(0.0, t_start - t_q)
+        if repair is None or wait > 1e-9:
+            pieces.append(Piece(max(wait, self.options.dt) if repair is not None else self.options.dt,
+                                np.asarray(q, dtype=float)[None]))
+        waypoints = [self.reference.state(t_c, mavs)[0]] if piece is not None else []
+        waypoints.append(np.asarray(q, dtype=float))
+        times = [0.0] if piece is not None else []
+        times.append(t_q - t_c)
+        if repair is not None:
+            rest = repair.plan
+            offset = sum(p.duration for p in pieces)
+            pieces += [Piece(float(T), np.asarray(C)) for T, C in rest.pieces]
+            waypoints += list(np.asarray(rest.waypoints)[1:])
+            times += list(offset + np.asarray(rest.times)[1:])
+        path = pieces_to_path(pieces)
+        W = np.stack(waypoints)
+        times = np.asarray(times)
+        p, v, a = self.reference.state(t_c, mavs)
+        sub = self.timeline.scenario_at(t_c, known=True, start=p, velocity=v, acceleration=a, mavs=mavs)
+        durations, coefs = path.pieces()
+        plan = Plan(scenario=sub.name, waypoints=W, times=times if np.all(np.diff(times) > 0) else None,
+                    pieces=tuple(zip(durations.tolist(), coefs)),
+                    meta={"timing": {"profile": self.options.profile, "duration": path.duration}})
+        index = len(self.plans)
+        self.plans.append(_with_mission_meta(plan, t0=t_c, mavs=mavs, trigger=trigger, strategy=strategy,
+                                             obstacles=sub.world.obstacles, goal_areas=sub.world.goal_areas))
+        self.reference.splice(Segment(t_c, tuple(mavs), path, plan=index, route=W, arrivals=t_c + times))
+        return index
+
+    def _record(self, trigger, t, event, outcome, strategy, commit, start, reaction, latency, missed, plan, detail,
+                steps=None):
+        self.replans.append(Replan(trigger, float(t), event, outcome, strategy, commit, start, float(reaction),
+                                   float(latency), missed, plan, detail, steps))
+        self.wall["replan"] += latency
+
+    # ------------------------------------------------------------------ the outcome
+
+    def flight(self):
+        """The flight so far as a :class:`~swarmpath.simulation.Flight` (all n MAVs)."""
+        from swarmpath.simulation.flight import Flight
+
+        t = np.concatenate(self._t)
+        lost = np.full(self.n, np.inf)
+        for e in self.events:
+            if e.kind == "lose" and e.t <= self.t:
+                lost[e.mav] = e.t
+        meta = {"vehicle": self.options.vehicle, "controller": self.options.controller, "dt": self.options.dt,
+                "altitude": self.scenario.motion.altitude, "disturbance": self.disturbance.to_dict(),
+                "level": self.options.level, "seed": self.seed, "mass_factor": self.mass_factor.tolist(),
+                "gust_phase": self.gust_phase.tolist(), "left_at": [None if not np.isfinite(x) else float(x) for x in lost]}
+        return Flight(t=t, positions=np.concatenate(self._X), planned=np.concatenate(self._R),
+                      velocities=np.concatenate(self._V), lost_at=self.out_of_control.copy(), meta=meta)
+
+    def result(self, *, flight_wall_s: float = 0.0):
+        from swarmpath.mission.verdict import MissionResult, judge_mission
+
+        flight = self.flight()
+        verdict = judge_mission(self, flight)
+        return MissionResult(scenario=self.scenario, events=self.events, options=self.options, seed=self.seed,
+                             plans=tuple(self.plans), replans=tuple(self.replans), flight=flight, verdict=verdict,
+                             undisturbed_duration=float(self.initial.times[-1]),
+                             wall={**self.wall, "flight": flight_wall_s})
+
+
+def initial_plan(scenario: Scenario, options: MissionOptions, *, seed: int = 0) -> Plan:
+    """The plan before take-off: ``run`` with the mission's margins, timed with its profile
+    keeping the margins less the allowance; certified."""
+    from swarmpath.pipeline import planning_checker, run
+    from swarmpath.timing.schedule import schedule
+
+    from swarmpath.geometry.feasibility import FeasibilityChecker
+
+    policy = options.policy
+    planned = replace(scenario, safety=policy.margins)
+    result = run(planned, seed=seed, checker=planning_checker(planned), planner=policy.planner, routes=None)
+    timing = FeasibilityChecker(replace(scenario, safety=policy.timing_margins()).with_margins())
+    plan, _, _ = schedule(Plan(scenario=scenario.name, waypoints=result.final.W,
+                               meta={"safety": policy.margins.__dict__, "seed": seed}),
+                          timing, profile=policy.profile, compare=())
+    return plan
+
+
+def fly_missions(runs: Sequence[MissionRun], *, engine: str | None = None, threads: int | None = None,
+                 progress=None) -> list:
+    """Fly missions together, chunk by chunk, in one engine for all their MAVs; their results.
+
+    engine: ``auto`` (batched from 8 MAV-flights where torch is installed), ``per-mav``,
+    ``batched``, or ``reference`` (no simulation: every MAV flies its reference exactly)
+    (default: the first run's option); progress: a callable of (done, total).
+    """
+    from swarmpath.simulation import rotorpy_adapter as adapter
+
+    runs = list(runs)
+    first = runs[0].options
+    dt = first.dt
+    B = sum(r.n for r in runs)
+    start = np.concatenate([r.start for r in runs])
+    masses = np.concatenate([r.mass_factor for r in runs])
+    chosen = engine or first.engine
+    if chosen == "reference":
+        stepper = PerfectTracking(B)
+    elif adapter.choose_engine(chosen, B) == "batched":
+        stepper = adapter.BatchedStepper(first.vehicle, first.controller, start, masses, dt=dt, threads=threads)
+    else:
+        stepper = adapter.PerMAVStepper(first.vehicle, first.controller, start, masses, dt=dt)
+    cols = np.cumsum([0] + [r.n for r in runs])
+    step = max(1, int(round(first.chunk / dt)))
+    k = 0
+    wall = np.zeros(len(runs))
+    while not all(r.done for r in runs):
+        ahead = [r.next_event_time() for r in runs if not r.done]
+        k_next = k + step
+        soonest = min(ahead)
+        if math.isfinite(soonest):
+            k_next = max(k + 1, min(k_next, int(math.ceil(soonest / dt - 1e-9))))
+        t = np.arange(k, k_next + 1) * dt
+        started = time.perf_counter()
+        flats = [r.flat(t) if not r.done else _hold(r, t) for r in runs]
+        flat = {key: np.concatenate([f[key] for f in flats], axis=1) for key in adapter.FLAT_KEYS}
+        wind = None if chosen == "reference" else np.concatenate([r.wind(t[:-1]) for r in runs], axis=1)
+        X, V = stepper.advance(t, flat, wind)
+        wall += (time.perf_counter() - started) / len(runs)
+        for j, r in enumerate(runs):
+            if r.done:
+                continue
+            c = slice(cols[j], cols[j + 1])
+            r.observe(t[1:], X[:, c], V[:, c], flat["x"][1:, c])
+            r.out_of_control = stepper.lost_at[c].copy()
+            r.decide(float(t[-1]))
+        if progress is not None:
+            progress(sum(r.done for r in runs), len(runs))
+        k = k_next
+    return [r.result(flight_wall_s=float(w)) for r, w in zip(runs, wall)]
+
+
+class PerfectTracking:
+    """An engine that flies the reference exactly (``engine="reference"``): a dry run, for the
+    re-plans alone (the event generator's forecasts, tests, latency benchmarks)."""
+
+    def __init__(self, B: int):
+        self.lost_at = np.full(B, np.inf)
+
+    def advance(self, t, flat, wind):
+        return flat["x"][1:].copy(), flat["x_dot"][1:].copy()
+
+
+def _hold(run: MissionRun, t: np.ndarray) -> dict:
+    """A finished mission's MAVs hold their last reference (still simulated, no longer recorded)."""
+    last = run.flat(np.array([run.t]))
+    return {k: np.repeat(v, t.size, axis=0) for k, v in last.items()}
+
+
+def _path(plan: Plan):
+    return pieces_to_path([Piece(float(T), np.asarray(C, dtype=float)) for T, C in plan.pieces])
+
+
+def _with_mission_meta(plan: Plan, **mission) -> Plan:
+    meta = dict(plan.meta)
+    meta["mission"] = {k: (list(v) if isinstance(v, tuple) and k == "mavs" else v) for k, v in mission.items()}
+    return replace(plan, meta=meta)

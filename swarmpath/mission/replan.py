@@ -1,0 +1,400 @@
+"""Re-planning in flight, fast because it reuses: keep, then repair, then plan afresh.
+
+What the team knows at a trigger's time (the events so far) makes a world
+(:class:`~swarmpath.mission.world.Timeline` cut at that time). From the reference's state
+at the commit instant ``t_c``:
+
+1. **keep**: the rest of the current reference, for the MAVs still flying, is certified
+   against that world (an obstacle counts from its ``t + warning`` on, FORMATS.md: the
+   pieces are cut where the world changes and each part is judged by the checker of its
+   world) and its end still has the ideal coverage value of the flying team in the goal
+   areas in force. Nothing changes but the team's columns (a lost MAV's leaves).
+2. Otherwise the team **brakes** at ``t_c`` along the certified least-jerk quartic of a
+   moving start (:mod:`swarmpath.timing.continuation`) and plans from where it comes to
+   rest, ``q``, while it brakes:
+
+   - **reuse**: ``q`` then the waypoints of the current plan still ahead, if the checker
+     passes that path (a loss that keeps the graph, a drift, an obstacle off the route);
+   - **detour**: where only a stretch of that path is refused (an obstacle across it),
+     the team flies round it along shortest routes, coordinated as the deployment
+     planner's (:func:`swarmpath.planning.deploy.coordinate`), from the last
+     configuration before the stretch to the first after it;
+   - **full**: the planner from ``q`` (:func:`swarmpath.pipeline.plan_stage`, ``auto``:
+     the RRT for small teams, deploy for large), as before take-off;
+
+   each path shortcut (:func:`swarmpath.smoothing.shortcut`) and timed with ``snap``
+   (:func:`swarmpath.timing.schedule.schedule`), certified at every instant with the
+   timing's rules before it is used. The new plan is the brake, a hover at ``q`` while the
+   plan is not ready, then the path: a plan of the sub-team's moving start.
+
+Planning keeps the mission's safety margins; the timing keeps them less an allowance (so
+``snap`` may round the corners the margins leave, as ``robust`` does); the flight is judged
+by the rules as written.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from swarmpath import metrics
+from swarmpath.errors import SwarmpathError
+from swarmpath.geometry.feasibility import FeasibilityChecker
+from swarmpath.mission.events import Event
+from swarmpath.mission.reference import Reference
+from swarmpath.mission.world import Timeline
+from swarmpath.scenario.io import Plan
+from swarmpath.scenario.model import Safety, Scenario
+from swarmpath.timing.certificates import piece_violations, pieces_certified
+from swarmpath.timing.continuation import brake
+from swarmpath.timing.pieces import Piece, shifted
+
+#: Strategies from rest, in the order tried, per trigger.
+STRATEGIES = {
+    "lose": ("reuse", "detour", "full"),
+    "obstacle": ("reuse", "detour", "full"),
+    "goal": ("full",),
+    "wind": ("reuse", "full"),
+    "drift": ("reuse", "detour", "full"),
+    "split": ("full",),
+}
+#: Shares of the way from the free brake's stops towards the team's middle that a brake is steered.
+PULLS = (0.0, 0.25, 0.5, 0.75)
+#: Shortcut attempts on a re-planned path, per strategy: a planner's raw path needs a few hundred
+#: (most of the gain, a fraction of the cost); a path along the old plan or along shortest
+#: routes a few, for the corner where it leaves the brake's stop.
+SHORTCUT_ITERATIONS = {"reuse": 20, "detour": 20, "full": 200}
+
+
+@dataclass(frozen=True)
+class Policy:
+    """How a mission plans: ``margins`` the planning stages keep (m), ``allowance`` m of each
+    the timing may use, ``profile`` the timing profile, ``planner`` as ``run --planner``,
+    ``minimise`` whether a re-plan from scratch also minimises its length (slower)."""
+
+    margins: Safety = Safety()
+    allowance: float = 0.02
+    profile: str = "snap"
+    planner: str = "auto"
+    minimise: bool = False
+
+    def timing_margins(self) -> Safety:
+        m = self.margins
+        return Safety(*(max(0.0, v - self.allowance) for v in (m.obstacle_margin, m.separation_margin, m.range_margin)))
+
+
+@dataclass(frozen=True)
+class Repair:
+    """A path from rest at ``q``: W (r, k, 2) m, its timed plan, how it was made and what it
+    cost (time_s, and ``steps``: seconds per step, path, shortcut, end, timing)."""
+
+    W: np.ndarray
+    plan: Plan
+    strategy: str
+    tried: tuple[str, ...]
+    time_s: float
+    steps: dict | None = None
+
+
+class Replanner:
+    """The checkers and strategies of one mission; see the module docstring.
+
+    timeline: the whole mission (the replanner reads only what is known by each trigger's
+    time); policy: the margins and profile; seed: the planners' seed.
+    """
+
+    def __init__(self, timeline: Timeline, policy: Policy, *, seed: int = 0):
+        self.timeline, self.policy, self.seed = timeline, policy, seed
+        self._checkers: dict = {}
+        self._routes: dict = {}
+        self._count = 0
+
+    # ------------------------------------------------------------------ worlds and checkers
+
+    def known(self, t_now: float) -> Timeline:
+        """The timeline of the events known at ``t_now`` (the team knows no future)."""
+        return Timeline(self.timeline.scenario, tuple(e for e in self.timeline.events if e.t <= t_now))
+
+    def checker(self, scenario: Scenario, margins: Safety) -> FeasibilityChecker:
+        """The checker of ``scenario``'s rules tightened by ``margins`` (cached by world and team)."""
+        # The rules depend on the obstacles, the team's size and the margins only (every
+        # scenario asked for here is at rest: a moving one would change the timing).
+        assert not scenario.team.is_moving
+        key = (tuple(p.tobytes() for p in scenario.world.obstacles), scenario.n, scenario.constraints, margins)
+        if key not in self._checkers:
+            self._checkers[key] = FeasibilityChecker(replace(scenario, safety=margins).with_margins())
+        return self._checkers[key]
+
+    def timing_checker(self, scenario: Scenario) -> FeasibilityChecker:
+        return self.checker(scenario, self.policy.timing_margins())
+
+    def planning_checker(self, scenario: Scenario) -> FeasibilityChecker:
+        return self.checker(scenario, self.policy.margins)
+
+    # ------------------------------------------------------------------ certificates in time
+
+    def violations(self, durations, coefs, t0: float, mavs, known: Timeline, *, first_only: bool = True,
+                   relaxed: bool = False) -> list:
+        """The timing checker's records of pieces flown from mission time t0 by ``mavs``, each
+        part judged in the world then in force (obstacles known to ``known``, solid from their
+        ``t + warning``); empty when certified. ``relaxed``: rules 1 to 3 only (a split team)."""
+        T = np.asarray(durations, dtype=float)
+        C = np.asarray(coefs, dtype=float)
+        if T.size == 0:
+            return []
+        starts = t0 + np.concatenate([[0.0], np.cumsum(T)])
+        cuts = known.changes(starts[0], starts[-1])
+        parts = _cut(T, C, starts, cuts)
+        found = []
+        for a, (PT, PC) in parts:
+            scenario = known.scenario_at(a, known=False, mavs=tuple(mavs))
+            checker = self.timing_checker(relax(scenario) if relaxed else scenario)
+            if first_only and pieces_certified(PT, PC, checker).all():
+                continue
+            found += piece_violations(PT, PC, checker)
+            if found and first_only:
+                break
+        return found
+
+    def end_ok(self, end: np.ndarray, mavs, known: Timeline, t: float) -> str | None:
+        """Why the team cannot hold ``end`` (k, 2) for ever in the world known at t, or None:
+        a rule broken there with every known obstacle solid, or a coverage value below the
+        flying team's ideal in the goal areas in force."""
+        scenario = known.scenario_at(t, known=True, mavs=tuple(mavs))
+        found = self.timing_checker(scenario).config_violations(end)
+        if found:
+            return f"its end breaks a rule: {found[0].describe(with_index=False)}"
+        ideal = ideal_value(scenario)
+        value = metrics.coverage_value(scenario, end)
+        if value < ideal * (1 - 1e-6):
+            return f"its end's coverage value is {value:.3f} of the ideal {ideal:.3f} m^2"
+        return None
+
+    # ------------------------------------------------------------------ the strategies
+
+    def keep(self, reference: Reference, t_c: float, mavs, t_now: float) -> str | None:
+        """Why the rest of the reference from t_c cannot be kept for ``mavs``, or None (keep it)."""
+        known = self.known(t_now)
+        T, C = reference.pieces(t_c, reference.end, mavs)
+        found = self.violations(T, C, t_c, mavs, known)
+        if found:
+            return f"the rest of the plan breaks a rule: {found[0].describe(with_index=False)}"
+        return self.end_ok(reference.end_configuration(mavs), mavs, known, t_now)
+
+    def brake(self, reference: Reference, t_c: float, mavs, t_now: float, *,
+              relaxed: bool = False) -> tuple[Piece | None, np.ndarray]:
+        """The certified brake from the reference's state at t_c, and where it stops.
+
+        The free brake first; where it is refused, brakes steered the shares :data:`PULLS`
+        of the way towards the team's middle. ``relaxed`` (a split team): rules 1 to 3 only,
+        and the strongest pull first, to join the team again as fast as it can.
+
+        Raises SwarmpathError when every brake is refused (the free brake's first violation)."""
+        p, v, a = reference.state(t_c, mavs)
+        if np.abs(v).max(initial=0.0) < 1e-9 and np.abs(a).max(initial=0.0) < 1e-9:
+            return None, p
+        motion = self.timeline.scenario.motion
+        known = self.known(t_now)
+        middle = p.mean(axis=0)
+        first = None
+        for pull in (PULLS[::-1] if relaxed else PULLS):
+            try:
+                piece = brake(p, v, a, max_speed=motion.max_speed, max_acceleration=motion.max_acceleration,
+                              toward=middle, pull=pull)
+            except SwarmpathError as exc:
+                first = first or str(exc)
+                continue
+            found = self.violations([piece.duration], [piece.coef], t_c, mavs, known, relaxed=relaxed)
+            if not found:
+                stop = np.tensordot(piece.duration ** np.arange(piece.coef.shape[0]), piece.coef, axes=1)
+                return piece, stop
+            first = first or found[0].describe(with_index=False)
+        raise SwarmpathError(f"the team cannot brake at t={t_c:.2f} s keeping the rules: {first}")
+
+    def from_rest(self, q: np.ndarray, t: float, mavs, trigger: str, t_now: float,
+                  route: np.ndarray | None) -> Repair:
+        """A timed path from rest at q (k, 2) for ``mavs``, flown from mission time t on, by the
+        first of the trigger's strategies that succeeds (see the module docstring).
+
+        Raises SwarmpathError when none does (the last strategy's reason)."""
+        started = time.perf_counter()
+        known = self.known(t_now)
+        scenario = known.scenario_at(max(t, t_now), known=True, start=q, mavs=tuple(mavs))
+        checker = self.planning_checker(scenario)
+        rng = np.random.default_rng([self.seed, self._count])
+        self._count += 1
+        tried, error = [], None
+        steps = {"path": 0.0, "shortcut": 0.0, "end": 0.0, "timing": 0.0}
+        clock = time.perf_counter()
+
+        def lap(step):
+            nonlocal clock
+            now = time.perf_counter()
+            steps[step] += now - clock
+            clock = now
+
+        for name in STRATEGIES[trigger]:
+            tried.append(name)
+            try:
+                W = getattr(self, f"_{name}")(q, scenario, checker, route, rng)
+            except SwarmpathError as exc:
+                error = exc
+                continue
+            finally:
+                lap("path")
+            if W is None:
+                continue
+            W = _shortened(W, checker, rng, SHORTCUT_ITERATIONS[name])
+            lap("shortcut")
+            reason = self.end_ok(W[-1], mavs, known, t_now)
+            lap("end")
+            if reason is not None:
+                error = SwarmpathError(f"{name}: {reason}")
+                continue
+            try:
+                plan = self.timed(W, scenario)
+            except SwarmpathError as exc:
+                error = exc
+                continue
+            finally:
+                lap("timing")
+            return Repair(W, plan, name, tuple(tried), time.perf_counter() - started, steps)
+        raise error or SwarmpathError(f"no strategy of {', '.join(tried)} found a path")
+
+    def reconnect(self, q: np.ndarray, t: float, mavs, t_now: float) -> Repair:
+        """A split team (rule 4 broken at q) joined again as fast as it can, then on to the goal.
+
+        The MAVs fly shortest routes, coordinated (:func:`~swarmpath.planning.deploy.coordinate`,
+        rules 1 to 3), to a compact connected formation round the MAV nearest the team's middle
+        (:func:`~swarmpath.planning.deploy.formation_at`), as far as the first configuration
+        where rule 4 holds with the margins; from there a plan from scratch. The joining part is
+        timed and certified with rules 1 to 3 only: rule 4 is what the split broke."""
+        from scipy.optimize import linear_sum_assignment
+
+        from swarmpath.planning.deploy import FORMATION_SPACING, coordinate, formation_at, route_space
+
+        started = time.perf_counter()
+        known = self.known(t_now)
+        scenario = known.scenario_at(max(t, t_now), known=True, start=q, mavs=tuple(mavs))
+        checker = self.planning_checker(scenario)
+        if checker.is_valid_config(q):
+            return self.from_rest(q, t, mavs, "split", t_now, None)
+        loose = self.planning_checker(relax(scenario))
+        if id(loose) not in self._routes:
+            self._routes[id(loose)] = route_space(loose)
+        paths = self._routes[id(loose)]
+        rng = np.random.default_rng([self.seed, self._count])
+        self._count += 1
+        anchor = q[np.argmin(np.linalg.norm(q - q.mean(axis=0), axis=1))]
+        cells = formation_at(anchor, len(mavs), FORMATION_SPACING * checker.min_separation, checker, [paths])
+        if cells is None:
+            raise SwarmpathError(f"no connected formation near ({anchor[0]:.2f}, {anchor[1]:.2f}) to join the team in")
+        _, cols = linear_sum_assignment(paths.distances(q, cells) ** 2)
+        routes = paths.routes(q, cells[cols])
+        if any(r is None for r in routes):
+            raise SwarmpathError("some MAV has no free path to join the team")
+        W, _, _ = coordinate(list(routes), loose, paths, rng=rng)
+        joined = checker.is_valid_configs(W)
+        W = W[: int(np.argmax(joined)) + 1]
+        from swarmpath.timing.schedule import schedule
+
+        part, _, _ = schedule(Plan(scenario=scenario.name, waypoints=W), self.timing_checker(relax(scenario)),
+                              profile=self.policy.profile, compare=())
+        rest = self.from_rest(W[-1], t + float(part.times[-1]), mavs, "split", t_now, None)
+        offset = float(part.times[-1])
+        plan = Plan(scenario=scenario.name, waypoints=np.concatenate([W, rest.W[1:]]),
+                    times=np.concatenate([part.times, offset + np.asarray(rest.plan.times)[1:]]),
+                    pieces=tuple(part.pieces) + tuple(rest.plan.pieces), meta=dict(rest.plan.meta))
+        steps = {**(rest.steps or {}), "join": time.perf_counter() - started - rest.time_s}
+        return Repair(plan.waypoints, plan, "reconnect", ("reconnect",) + rest.tried, time.perf_counter() - started,
+                      steps)
+
+    def timed(self, W: np.ndarray, scenario: Scenario) -> Plan:
+        """W timed with the policy's profile, certified with the timing's rules (at rest at W[0])."""
+        from swarmpath.timing.schedule import schedule
+
+        plan, _, _ = schedule(Plan(scenario=scenario.name, waypoints=W), self.timing_checker(scenario),
+                              profile=self.policy.profile, compare=())
+        return plan
+
+    def _reuse(self, q, scenario, checker, route, rng):
+        if route is None:
+            return None
+        W = np.concatenate([q[None], route])
+        return W if checker.is_valid_path(W) else None
+
+    def _detour(self, q, scenario, checker, route, rng):
+        from swarmpath.planning.deploy import coordinate, route_space
+
+        if route is None:
+            return None
+        W = np.concatenate([q[None], route])
+        good = checker.is_valid_configs(W)
+        motions = checker.is_valid_motions(W[:-1], W[1:])
+        if motions.all() or not good[-1]:
+            return None
+        bad = np.flatnonzero(~motions)
+        a = int(bad[0])
+        while not good[a]:
+            a -= 1
+        b = int(bad[-1]) + 1
+        while not good[b]:
+            b += 1
+        if id(checker) not in self._routes:
+            self._routes[id(checker)] = route_space(checker)  # the visibility graph, once per world
+        paths = self._routes[id(checker)]
+        routes = paths.routes(W[a], W[b])
+        if any(r is None for r in routes):
+            return None
+        around, _, _ = coordinate(list(routes), checker, paths, rng=rng)
+        out = np.concatenate([W[:a], around, W[b + 1:]])
+        return out if checker.is_valid_path(out) else None
+
+    def _full(self, q, scenario, checker, route, rng):
+        from swarmpath.pipeline import SmoothingConfig, choose_planner, plan_stage, smooth_stages
+
+        planner, _ = choose_planner(self.policy.planner, 1, scenario.n)
+        result = plan_stage(scenario, checker, seed=int(rng.integers(2**31)), planner=planner)
+        if not self.policy.minimise:
+            return result.W
+        _, best = smooth_stages(result.W, checker, seed=int(rng.integers(2**31)), config=SmoothingConfig())
+        return best.W
+
+
+def relax(scenario: Scenario) -> Scenario:
+    """The scenario without rule 4 (a range no pair exceeds, no line of sight): what a split
+    team keeps while it joins again."""
+    c = scenario.constraints
+    return replace(scenario, constraints=replace(c, max_range=1e9, line_of_sight=False, localization="connected"))
+
+
+def ideal_value(scenario: Scenario) -> float:
+    """The ideal coverage value of the team: n disjoint footprints, m^2 (FORMATS.md)."""
+    w, h = scenario.camera.footprint
+    return scenario.n * w * h
+
+
+def _shortened(W: np.ndarray, checker, rng, iterations: int) -> np.ndarray:
+    from swarmpath.smoothing import shortcut
+
+    if W.shape[0] <= 2:
+        return W
+    return shortcut(W, checker, rng=rng, max_iters=iterations).W
+
+
+def _cut(T: np.ndarray, C: np.ndarray, starts: np.ndarray, cuts: list[float]):
+    """Pieces (T, C) starting at ``starts`` cut at the instants ``cuts``: [(start time, (T, C))]."""
+    edges = [starts[0]] + list(cuts) + [starts[-1]]
+    out = []
+    for a, b in zip(edges[:-1], edges[1:]):
+        keep = np.flatnonzero((starts[1:] > a + 1e-12) & (starts[:-1] < b - 1e-12))
+        PT, PC = [], []
+        for j in keep:
+            lo, hi = max(starts[j], a), min(starts[j + 1], b)
+            PT.append(hi - lo)
+            PC.append(shifted(C[j], lo - starts[j]) if lo > starts[j] else C[j])
+        if PT:
+            out.append((a, (np.array(PT), np.stack(PC))))
+    return out

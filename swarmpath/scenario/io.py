@@ -262,7 +262,9 @@ def scenario_to_mapping(scenario: Scenario) -> dict[str, Any]:
         "name": scenario.name,
         "world": {"bounds": list(w.bounds), "obstacles": [p.tolist() for p in w.obstacles],
                   "goal_areas": [p.tolist() for p in w.goal_areas]},
-        "team": {"start": t.start.tolist(), "mav_radius": t.mav_radius},
+        "team": {"start": t.start.tolist(), "mav_radius": t.mav_radius,
+                 **{key: getattr(t, key).tolist() for key in ("start_velocity", "start_acceleration")
+                    if getattr(t, key) is not None}},
         "constraints": {"min_separation": c.min_separation, "max_range": c.max_range, "localization": c.localization,
                         "min_neighbors": c.min_neighbors, "line_of_sight": c.line_of_sight},
         "camera": {"footprint": list(scenario.camera.footprint)},

@@ -4,7 +4,7 @@
 chunk (:func:`fly_missions` flies many at once, one batched RotorPy engine for all their
 MAVs): between chunks it takes the events that have happened (the team learns of an event at
 its time, never before), watches every flying MAV's distance from its reference, and
-re-plans (:mod:`swarmpath.mission.replan`).
+re-plans (:mod:`swarmpath.missions.replan`).
 
 A re-plan is committed at ``t_c = t + latency estimate + allowance``: the new plan starts
 from the reference's own state at ``t_c`` (a moving start), so the reference keeps its
@@ -32,10 +32,10 @@ from typing import Sequence
 import numpy as np
 
 from swarmpath.errors import SwarmpathError
-from swarmpath.mission.events import Event
-from swarmpath.mission.reference import Reference, Segment
-from swarmpath.mission.replan import Policy, Replanner, ideal_value
-from swarmpath.mission.world import Timeline
+from swarmpath.missions.events import Event
+from swarmpath.missions.reference import Reference, Segment
+from swarmpath.missions.replan import Policy, Replanner, ideal_value
+from swarmpath.missions.world import Timeline
 from swarmpath.scenario.io import Plan
 from swarmpath.scenario.model import Safety, Scenario
 from swarmpath.timing.pieces import Piece, pieces_to_path
@@ -51,7 +51,7 @@ class MissionOptions:
 
     level: the disturbance level drawn for the flight (``calm``, ``light``, ``moderate``,
     ``strong``); margins: planning margins (default :data:`MARGINS` of the level, all three
-    rules); allowance, profile, planner: the plans' (:class:`~swarmpath.mission.replan.Policy`);
+    rules); allowance, profile, planner: the plans' (:class:`~swarmpath.missions.replan.Policy`);
     vehicle, controller, engine: the simulator's; dt s, the control step; chunk s, the time
     between decisions; commit_allowance s, added to the latency estimate at a commit;
     latency s, a fixed mission time per re-plan instead of the measured one (None);
@@ -72,7 +72,7 @@ class MissionOptions:
     chunk: float = 0.1
     commit_allowance: float = 0.1
     latency: float | None = None
-    drift: float = 0.75
+    drift: float = 0.9
     settle: float = 0.3
     t_extra: float = 2.0
     max_time: float | None = None
@@ -111,7 +111,8 @@ class Replan:
     when its path starts after the brake (and the hover); reaction s, the wall time of the
     keep test and the brake; latency s, of the whole re-plan (reaction and the path's plan);
     missed, commits missed and made again; plan, the index of the plan it produced (None);
-    detail, one line; steps, the path's plan's seconds per step (path, shortcut, end, timing).
+    detail, one line; steps, the path's plan's seconds per step (path, shortcut, end, timing);
+    cpu s, the process's CPU time of the whole re-plan (the latency on an idle core).
     """
 
     trigger: str
@@ -127,6 +128,7 @@ class Replan:
     plan: int | None
     detail: str
     steps: dict | None = None
+    cpu: float = 0.0
 
     def to_dict(self) -> dict:
         return dict(self.__dict__)
@@ -152,6 +154,9 @@ class MissionRun:
         self.reference.splice(Segment(0.0, self.mavs, _path(self.initial), plan=0,
                                       route=np.asarray(self.initial.waypoints), arrivals=times))
         self.plans: list[Plan] = [_with_mission_meta(self.initial, t0=0.0, mavs=self.mavs, trigger=None)]
+        #: each plan's own scenario: its sub-team's start state, the world known at its commit,
+        #: the margins its timing kept (``verify --with-margins`` judges what it was certified with)
+        self.plan_scenarios: list[Scenario] = [replace(scenario, safety=options.policy.timing_margins())]
         self.replans: list[Replan] = []
         self.pending = list(range(len(self.events)))
         self.splits: list[dict] = []
@@ -165,6 +170,7 @@ class MissionRun:
         self.max_time = options.max_time or 3 * self.reference.end + 60.0
         self.holding: dict | None = None
         self.estimate = 0.05  # s, the first stage's latency expected at the next commit
+        self._cpu = 0.0
         self._t: list[np.ndarray] = [np.zeros(1)]
         self._X: list[np.ndarray] = [self.start[None]]
         self._V: list[np.ndarray] = [np.zeros((1, n, 3))]
@@ -267,6 +273,7 @@ class MissionRun:
 
     def _replan(self, trigger: str, t: float, event: int | None) -> None:
         started = time.perf_counter()
+        self._cpu = time.process_time()
         mavs = self.flying(t)
         allowance = self.options.commit_allowance
         t_c = self._quantised(t + self.estimate + allowance)
@@ -316,6 +323,7 @@ class MissionRun:
 
     def _hold(self, t: float, why: str) -> None:
         started = time.perf_counter()
+        self._cpu = time.process_time()
         mavs = self.flying(t)
         t_c = self._quantised(t + self.estimate + self.options.commit_allowance)
         try:
@@ -338,6 +346,7 @@ class MissionRun:
         if t - h["calm"] < 1.0:
             return
         started = time.perf_counter()
+        self._cpu = time.process_time()
         mavs = self.flying(t)
         try:
             repair = self.replanner.from_rest(h["q"], t, mavs, "drift", t, h["route"])
@@ -382,6 +391,7 @@ class MissionRun:
                     pieces=tuple(zip(durations.tolist(), coefs)),
                     meta={"timing": {"profile": self.options.profile, "duration": path.duration}})
         index = len(self.plans)
+        self.plan_scenarios.append(replace(sub, safety=self.options.policy.timing_margins()))
         self.plans.append(_with_mission_meta(plan, t0=t_c, mavs=mavs, trigger=trigger, strategy=strategy,
                                              obstacles=sub.world.obstacles, goal_areas=sub.world.goal_areas))
         self.reference.splice(Segment(t_c, tuple(mavs), path, plan=index, route=W, arrivals=t_c + times))
@@ -390,7 +400,7 @@ class MissionRun:
     def _record(self, trigger, t, event, outcome, strategy, commit, start, reaction, latency, missed, plan, detail,
                 steps=None):
         self.replans.append(Replan(trigger, float(t), event, outcome, strategy, commit, start, float(reaction),
-                                   float(latency), missed, plan, detail, steps))
+                                   float(latency), missed, plan, detail, steps, time.process_time() - self._cpu))
         self.wall["replan"] += latency
 
     # ------------------------------------------------------------------ the outcome
@@ -412,12 +422,13 @@ class MissionRun:
                       velocities=np.concatenate(self._V), lost_at=self.out_of_control.copy(), meta=meta)
 
     def result(self, *, flight_wall_s: float = 0.0):
-        from swarmpath.mission.verdict import MissionResult, judge_mission
+        from swarmpath.missions.verdict import MissionResult, judge_mission
 
         flight = self.flight()
         verdict = judge_mission(self, flight)
         return MissionResult(scenario=self.scenario, events=self.events, options=self.options, seed=self.seed,
-                             plans=tuple(self.plans), replans=tuple(self.replans), flight=flight, verdict=verdict,
+                             plans=tuple(self.plans), plan_scenarios=tuple(self.plan_scenarios),
+                             replans=tuple(self.replans), flight=flight, verdict=verdict,
                              undisturbed_duration=float(self.initial.times[-1]),
                              wall={**self.wall, "flight": flight_wall_s})
 
@@ -441,12 +452,13 @@ def initial_plan(scenario: Scenario, options: MissionOptions, *, seed: int = 0) 
 
 
 def fly_missions(runs: Sequence[MissionRun], *, engine: str | None = None, threads: int | None = None,
-                 progress=None) -> list:
+                 progress=None, judged: bool = True) -> list:
     """Fly missions together, chunk by chunk, in one engine for all their MAVs; their results.
 
     engine: ``auto`` (batched from 8 MAV-flights where torch is installed), ``per-mav``,
     ``batched``, or ``reference`` (no simulation: every MAV flies its reference exactly)
-    (default: the first run's option); progress: a callable of (done, total).
+    (default: the first run's option); progress: a callable of (done, total); judged: return
+    the :class:`~swarmpath.missions.verdict.MissionResult` of each (else None, the runs alone).
     """
     from swarmpath.simulation import rotorpy_adapter as adapter
 
@@ -490,7 +502,7 @@ def fly_missions(runs: Sequence[MissionRun], *, engine: str | None = None, threa
         if progress is not None:
             progress(sum(r.done for r in runs), len(runs))
         k = k_next
-    return [r.result(flight_wall_s=float(w)) for r, w in zip(runs, wall)]
+    return [r.result(flight_wall_s=float(w)) if judged else None for r, w in zip(runs, wall)]
 
 
 class PerfectTracking:
@@ -518,3 +530,26 @@ def _with_mission_meta(plan: Plan, **mission) -> Plan:
     meta = dict(plan.meta)
     meta["mission"] = {k: (list(v) if isinstance(v, tuple) and k == "mavs" else v) for k, v in mission.items()}
     return replace(plan, meta=meta)
+
+
+def forecast(scenario: Scenario, options: MissionOptions, *, initial: Plan, seed: int = 0,
+             latency: float = 0.3, dt: float = 0.1):
+    """The event generator's ``trace`` (:func:`swarmpath.scenario.generate.random_events`): a
+    function of a list of event mappings that dry-runs the mission's own re-planning with them
+    (every MAV flying its reference exactly, every re-plan taking ``latency`` s) and returns
+    where the team will be, ``(t (m,) s, positions (m, n, 2) m)`` every ``dt`` s, or None when
+    a re-plan cannot take the events (no brake, no path, a split)."""
+    from swarmpath.missions.events import events_from_mapping
+
+    dry = replace(options, latency=latency, engine="reference")
+
+    def trace(events):
+        run = MissionRun(scenario, events_from_mapping({"events": list(events)}, scenario), options=dry, seed=seed,
+                         initial=initial)
+        fly_missions([run], engine="reference", judged=False)
+        if run.splits or any(r.outcome in ("failed", "held") for r in run.replans) or run.holding is not None:
+            return None
+        t = np.arange(int(np.ceil(run.reference.end / dt)) + 1) * dt
+        return t, run.reference.flat(t)["x"][..., :2]
+
+    return trace

@@ -1,7 +1,7 @@
 """Re-planning in flight, fast because it reuses: keep, then repair, then plan afresh.
 
 What the team knows at a trigger's time (the events so far) makes a world
-(:class:`~swarmpath.mission.world.Timeline` cut at that time). From the reference's state
+(:class:`~swarmpath.missions.world.Timeline` cut at that time). From the reference's state
 at the commit instant ``t_c``:
 
 1. **keep**: the rest of the current reference, for the MAVs still flying, is certified
@@ -42,9 +42,9 @@ import numpy as np
 from swarmpath import metrics
 from swarmpath.errors import SwarmpathError
 from swarmpath.geometry.feasibility import FeasibilityChecker
-from swarmpath.mission.events import Event
-from swarmpath.mission.reference import Reference
-from swarmpath.mission.world import Timeline
+from swarmpath.missions.events import Event
+from swarmpath.missions.reference import Reference
+from swarmpath.missions.world import Timeline
 from swarmpath.scenario.io import Plan
 from swarmpath.scenario.model import Safety, Scenario
 from swarmpath.timing.certificates import piece_violations, pieces_certified
@@ -279,8 +279,9 @@ class Replanner:
         known = self.known(t_now)
         scenario = known.scenario_at(max(t, t_now), known=True, start=q, mavs=tuple(mavs))
         checker = self.planning_checker(scenario)
-        if checker.is_valid_config(q):
-            return self.from_rest(q, t, mavs, "split", t_now, None)
+        if checker.is_valid_config(q):  # the brake, pulled together, joined the team
+            rest = self.from_rest(q, t, mavs, "split", t_now, None)
+            return replace(rest, strategy="reconnect", tried=("reconnect",) + rest.tried)
         loose = self.planning_checker(relax(scenario))
         if id(loose) not in self._routes:
             self._routes[id(loose)] = route_space(loose)

@@ -17,7 +17,7 @@ import numpy as np
 
 from swarmpath import metrics
 from swarmpath.geometry.feasibility import FeasibilityChecker
-from swarmpath.mission.replan import ideal_value
+from swarmpath.missions.replan import ideal_value
 from swarmpath.simulation.flight import Flight
 from swarmpath.simulation.verdict import FlightViolation, judge
 
@@ -60,9 +60,10 @@ class MissionVerdict:
 
 @dataclass(frozen=True)
 class MissionResult:
-    """What :func:`swarmpath.mission.fly` returns: the mission's scenario, events and options,
+    """What :func:`swarmpath.mission` (and :func:`~swarmpath.missions.loop.fly_missions`) return: the mission's scenario, events and options,
     every plan flown (the first, then each re-plan's: plan files of the sub-team's moving start,
-    ``meta.mission`` saying when and for which MAVs), the re-plans, the flight, the verdict,
+    ``meta.mission`` saying when and for which MAVs) and each plan's scenario (that start, the
+    world known at its commit, the margins its timing kept), the re-plans, the flight, the verdict,
     the undisturbed plan's duration s and wall times s."""
 
     scenario: Any
@@ -70,6 +71,7 @@ class MissionResult:
     options: Any
     seed: int
     plans: tuple
+    plan_scenarios: tuple
     replans: tuple
     flight: Flight
     verdict: MissionVerdict
@@ -94,7 +96,7 @@ class MissionResult:
         """The content of ``mission.json``."""
         o = self.options
         return {
-            "format": "swarmpath.mission/1",
+            "format": "swarmpath.missions/1",
             "scenario": self.scenario.name,
             "mavs": self.scenario.n,
             "seed": self.seed,
@@ -113,7 +115,7 @@ class MissionResult:
 
 
 def judge_mission(run, flight: Flight) -> MissionVerdict:
-    """Judge a :class:`~swarmpath.mission.loop.MissionRun`'s flight (module docstring)."""
+    """Judge a :class:`~swarmpath.missions.loop.MissionRun`'s flight (module docstring)."""
     timeline = run.timeline
     t = flight.t
     end = float(t[-1])

@@ -16,7 +16,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from swarmpath.mission.events import Event
+from swarmpath.missions.events import Event
 from swarmpath.scenario.model import Safety, Scenario, Team, frozen_array
 
 

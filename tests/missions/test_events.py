@@ -4,7 +4,7 @@ import pytest
 
 from conftest import make_scenario
 from swarmpath.errors import SwarmpathError
-from swarmpath.mission.events import DEFAULT_WARNING, events_from_mapping, load_events, save_events
+from swarmpath.missions.events import DEFAULT_WARNING, events_from_mapping, load_events, save_events
 
 SCN = make_scenario(team={"start": [[1, 1], [2, 1], [1.5, 2]]})
 FORMATS_EXAMPLE = {

@@ -1,0 +1,180 @@
+"""Mission campaigns: many missions over bundled and generated maps, random events, statistics.
+
+A campaign draws each mission's map (a bundled scenario, or one of
+:func:`swarmpath.scenario.generate.random_scenario`'s), its disturbance level and its events
+(:func:`swarmpath.scenario.generate.random_events`, each event drawn against a dry run of
+the mission's own re-planning, :func:`swarmpath.missions.loop.forecast`), plans each map once
+per level before take-off, and flies the missions in batches, one batched RotorPy engine
+for every MAV of a batch (:func:`swarmpath.missions.loop.fly_missions`). Every mission's
+outcome is a plain row (:func:`row`) for the statistics of :func:`summary`.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, replace
+from typing import Any, Iterator
+
+import numpy as np
+
+from swarmpath.experiments.reliability import wilson
+from swarmpath.missions.events import events_from_mapping
+from swarmpath.missions.loop import MissionOptions, MissionRun, fly_missions, forecast, initial_plan
+
+
+@dataclass(frozen=True)
+class MissionSpec:
+    """One mission of a campaign: ``label`` (map), its scenario mapping, level, seed, events mapping."""
+
+    label: str
+    scenario: dict
+    level: str
+    seed: int
+    events: dict
+
+
+class Planned:
+    """Plans before take-off, made once per map and level (a campaign flies a map many times)."""
+
+    def __init__(self):
+        self._plans: dict = {}
+        self.wall = 0.0
+
+    def get(self, label: str, scenario, options: MissionOptions):
+        key = (label, options.level, options.safety)
+        if key not in self._plans:
+            started = time.perf_counter()
+            self._plans[key] = initial_plan(scenario, options, seed=0)
+            self.wall += time.perf_counter() - started
+        return self._plans[key]
+
+
+def draw_events(spec_scenario: dict, scenario, options: MissionOptions, plan, rng: np.random.Generator, *,
+                count=(1, 3)) -> dict:
+    """Random events for one mission, drawn against its own dry run."""
+    from swarmpath.scenario.generate import random_events
+
+    margin = min(options.safety.obstacle_margin, options.safety.separation_margin, options.safety.range_margin)
+    trace = forecast(scenario, options, initial=plan, seed=0)
+    return random_events(rng, spec_scenario, trace, count=count, margin=margin)
+
+
+def fly_batch(specs: list[MissionSpec], planned: Planned, *, options: MissionOptions = MissionOptions(),
+              engine: str | None = None) -> list[dict]:
+    """Fly a batch of missions together; one :func:`row` each."""
+    from swarmpath.scenario.io import scenario_from_mapping
+
+    runs = []
+    for spec in specs:
+        scenario = scenario_from_mapping(spec.scenario, label=spec.label)
+        opts = replace(options, level=spec.level)
+        plan = planned.get(spec.label, scenario, opts)
+        runs.append(MissionRun(scenario, events_from_mapping(spec.events, scenario), options=opts, seed=spec.seed,
+                               initial=plan))
+    started = time.perf_counter()
+    results = fly_missions(runs, engine=engine)
+    wall = time.perf_counter() - started
+    return [row(spec, result, wall / len(specs)) for spec, result in zip(specs, results)]
+
+
+def row(spec: MissionSpec, result, wall_s: float) -> dict[str, Any]:
+    """A mission's outcome as plain values."""
+    v = result.verdict
+    return {
+        "label": spec.label, "level": spec.level, "seed": spec.seed, "mavs": result.scenario.n,
+        "events": [e["kind"] for e in spec.events["events"]],
+        "success": v.success, "reasons": list(v.reasons), "rules_broken": v.rules_broken,
+        "violations": [str(x) for x in v.violations[:5]],
+        "splits": len(v.splits),
+        "replans": [{"trigger": r.trigger, "outcome": r.outcome, "strategy": r.strategy, "latency": r.latency,
+                     "reaction": r.reaction, "cpu": r.cpu, "missed": r.missed}
+                    for r in result.replans],
+        "extra_time": result.extra_time, "undisturbed": result.undisturbed_duration,
+        "min_separation": v.min_separation, "min_clearance": v.min_clearance,
+        "wall_s": wall_s,
+    }
+
+
+def summary(rows: list[dict]) -> dict[str, Any]:
+    """Missions, successes, Wilson interval, re-plans per mission, latency distributions (per
+    team size: 3-10, 11-20, more) and extra mission time."""
+    n = len(rows)
+    ok = sum(r["success"] for r in rows)
+    low, high = wilson(ok, n)
+    out: dict[str, Any] = {"missions": n, "successes": ok, "rate": ok / n if n else 0.0, "wilson": (low, high),
+                           "rules_broken": sum(r["rules_broken"] for r in rows),
+                           "replans_per_mission": float(np.mean([len(r["replans"]) for r in rows])) if rows else 0.0}
+    classes = {"3-10": (3, 10), "11-20": (11, 20), "21+": (21, 10**9)}
+    out["latency"] = {}
+    for name, (a, b) in classes.items():
+        lat = [p["latency"] for r in rows if a <= r["mavs"] <= b for p in r["replans"]]
+        planned = [p["latency"] for r in rows if a <= r["mavs"] <= b for p in r["replans"] if p["outcome"] != "kept"]
+        if lat:
+            out["latency"][name] = {"replans": len(lat), "median": float(np.median(lat)),
+                                    "p95": float(np.percentile(lat, 95)), "max": float(np.max(lat)),
+                                    "planned": len(planned),
+                                    "planned_median": float(np.median(planned)) if planned else None,
+                                    "planned_p95": float(np.percentile(planned, 95)) if planned else None}
+    extra = [r["extra_time"] for r in rows if r["extra_time"] is not None]
+    if extra:
+        out["extra_time"] = {"median": float(np.median(extra)), "p95": float(np.percentile(extra, 95)),
+                             "max": float(np.max(extra))}
+    out["failures"] = [{"label": r["label"], "level": r["level"], "seed": r["seed"], "reasons": r["reasons"]}
+                       for r in rows if not r["success"]]
+    return out
+
+
+def bundled_specs(names, levels, missions: int, *, seed: int = 0, count=(1, 3),
+                  options: MissionOptions = MissionOptions(), planned: Planned | None = None) -> Iterator[MissionSpec]:
+    """``missions`` missions per bundled map and level, each with its own events."""
+    from swarmpath.scenario.io import load_scenario, read_mapping, resolve_scenario
+
+    planned = planned or Planned()
+    for name in names:
+        path = resolve_scenario(name)
+        mapping = dict(read_mapping(path))
+        scenario = load_scenario(path)
+        for level in levels:
+            opts = replace(options, level=level)
+            plan = planned.get(name, scenario, opts)
+            for k in range(missions):
+                rng = np.random.default_rng([seed, _h(name), _h(level), k])
+                yield MissionSpec(name, mapping, level, int(rng.integers(2**31)),
+                                  draw_events(mapping, scenario, opts, plan, rng, count=count))
+
+
+def generated_specs(maps: int, levels, missions: int, *, seed: int = 0, mavs=(3, 20), count=(1, 3),
+                    options: MissionOptions = MissionOptions(), planned: Planned | None = None,
+                    size=(20.0, 40.0)) -> Iterator[MissionSpec]:
+    """``missions`` missions per level on each of ``maps`` random maps (families at random)."""
+    from swarmpath.errors import SwarmpathError
+    from swarmpath.scenario.generate import random_scenario
+    from swarmpath.scenario.io import scenario_from_mapping
+
+    planned = planned or Planned()
+    made = 0
+    k = 0
+    while made < maps:
+        rng = np.random.default_rng([seed, 7, k])
+        label = f"generated-{seed}-{k}"
+        k += 1
+        mapping = random_scenario(rng, mavs=mavs, size=size, name=label)
+        scenario = scenario_from_mapping(mapping, label=label)
+        specs = []
+        try:
+            for level in levels:
+                opts = replace(options, level=level)
+                plan = planned.get(label, scenario, opts)
+                for j in range(missions):
+                    r = np.random.default_rng([seed, 7, k, _h(level), j])
+                    specs.append(MissionSpec(label, mapping, level, int(r.integers(2**31)),
+                                             draw_events(mapping, scenario, opts, plan, r, count=count)))
+        except SwarmpathError:
+            continue  # the map does not fit the margins (or no plan): another map
+        made += 1
+        yield from specs
+
+
+def _h(text: str) -> int:
+    return int.from_bytes(text.encode()[:8].ljust(8, b"\0"), "little") % 2**31

@@ -1,0 +1,86 @@
+"""A mission's files: ``mission.json``, every plan (with its own scenario), the flight, the figures.
+
+``DIR/mission.json`` (format ``swarmpath.missions/1``) holds the events, each re-plan with its
+trigger, latencies and the plan it produced, the verdict and the figures of the run;
+``DIR/events.yaml`` the events flown; ``DIR/plans/plan-K.json`` each plan (the first, then
+each re-plan's) beside ``plan-K.scenario.json``, the scenario it was certified for (its
+sub-team's moving start, the world known at its commit, the margins its timing kept), so
+``swarmpath verify plans/plan-K.scenario.json plans/plan-K.json --with-margins`` checks it;
+``DIR/flight.npz`` and ``flight.json`` the flight (all n MAVs; ``meta.left_at`` when each
+lost MAV left); ``mission-paths.png`` and ``mission-timeline.png`` the figures. Every file
+is written atomically.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from swarmpath.errors import SwarmpathError
+from swarmpath.missions.events import events_from_mapping, save_events
+from swarmpath.scenario.io import jsonable, read_text, save_plan, scenario_to_mapping, write_atomic
+
+MISSION_FORMAT = "swarmpath.missions/1"
+
+
+def write_mission(result, out, *, figures: bool = True) -> list[Path]:
+    """Write a :class:`~swarmpath.missions.verdict.MissionResult` into the folder ``out``; the files."""
+    from swarmpath.simulation.flight import save_flight
+
+    out = Path(out)
+    (out / "plans").mkdir(parents=True, exist_ok=True)
+    files = []
+    for k, (plan, scenario) in enumerate(zip(result.plans, result.plan_scenarios)):
+        save_plan(out / "plans" / f"plan-{k:02d}.json", plan)
+        write_atomic(out / "plans" / f"plan-{k:02d}.scenario.json", json.dumps(jsonable(scenario_to_mapping(scenario))) + "\n")
+        files += [out / "plans" / f"plan-{k:02d}.json", out / "plans" / f"plan-{k:02d}.scenario.json"]
+    save_events(out / "events.yaml", result.events)
+    files.append(out / "events.yaml")
+    files += save_flight(out, result.flight, {"success": result.success})
+    doc = result.to_dict()
+    if figures:
+        from swarmpath.plots.mission import mission_figures
+
+        figs = mission_figures(result.scenario, result.flight, doc["events"], doc["replans"], out)
+        doc["figures"] = [f.name for f in figs]
+        files += figs
+    write_atomic(out / "mission.json", json.dumps(jsonable(doc), indent=1) + "\n")
+    files.append(out / "mission.json")
+    return files
+
+
+def load_mission(path, scenario) -> dict:
+    """A mission's ``mission.json`` (or its folder) read back: the mapping, with ``events``
+    validated against ``scenario`` (:class:`~swarmpath.missions.events.Event` tuples) and the
+    folder under ``dir``.
+
+    Raises
+    ------
+    SwarmpathError
+        naming the file: missing, not JSON, not a mission, or of another scenario.
+    """
+    path = Path(path)
+    file = path / "mission.json" if path.is_dir() else path
+    try:
+        doc = json.loads(read_text(file))
+    except json.JSONDecodeError as exc:
+        raise SwarmpathError(f"{file}: not valid JSON ({exc})") from None
+    if not isinstance(doc, dict) or doc.get("format") != MISSION_FORMAT:
+        raise SwarmpathError(f"{file}: format must be '{MISSION_FORMAT}' (a mission written by swarmpath mission)")
+    if doc.get("scenario") != scenario.name:
+        raise SwarmpathError(f"{file}: scenario names '{doc.get('scenario')}' but the scenario is '{scenario.name}'")
+    doc["events"] = events_from_mapping({"events": doc.get("events", [])}, scenario, label=str(file))
+    doc["dir"] = file.parent
+    return doc
+
+
+def is_mission_file(path) -> bool:
+    """Whether ``path`` is a mission folder or a ``mission.json`` (by its format, not its name)."""
+    path = Path(path)
+    file = path / "mission.json" if path.is_dir() else path
+    if not file.is_file():
+        return False
+    try:
+        return json.loads(file.read_text(encoding="utf-8")).get("format") == MISSION_FORMAT
+    except (OSError, ValueError, AttributeError):
+        return False

@@ -376,6 +376,49 @@ def export_plan(scenario: Scenario, plan: PlanLike, out: str | os.PathLike, *, f
                   flight=flight, tolerance=tolerance, uris=uris)
 
 
+def mission(scenario: Scenario, events, *, level: str = "light", seed: int = 0, out: str | os.PathLike | None = None,
+            figures: bool = True, **options):
+    """Fly a mission that re-plans in flight, as ``swarmpath mission``: the scenario's plan (made
+    with the level's margins) in RotorPy, the events met as they happen, re-plans spliced in.
+
+    Parameters
+    ----------
+    events : an events file's path, its mapping (FORMATS.md, swarmpath.events/1), or Events
+    level : the disturbance level drawn for the flight (calm, light, moderate, strong)
+    seed : seeds the draw and the planners
+    out : a folder to write mission.json, the plans, the flight and the figures into
+    options : :class:`~swarmpath.missions.loop.MissionOptions` fields (margins, latency, engine, ...)
+
+    Returns
+    -------
+    MissionResult
+        ``success``, ``verdict`` (reasons, violations, coverage value), ``replans`` (trigger,
+        outcome, strategy, commit, latency), ``plans``, ``flight``, ``extra_time``.
+
+    Raises
+    ------
+    SwarmpathError
+        for bad events (naming the file and key) or options, or a scenario the margins do not fit.
+    """
+    from pathlib import Path
+
+    from swarmpath.missions.events import Event, events_from_mapping, load_events
+    from swarmpath.missions.files import write_mission
+    from swarmpath.missions.loop import MissionOptions, MissionRun, fly_missions
+
+    if isinstance(events, Mapping):
+        events = events_from_mapping(events, scenario)
+    elif isinstance(events, (str, os.PathLike)):
+        events = load_events(events, scenario)
+    elif not all(isinstance(e, Event) for e in events):
+        raise SwarmpathError("events must be an events file, its mapping or a sequence of Event")
+    run = MissionRun(scenario, tuple(events), options=MissionOptions(level=level, **options), seed=seed)
+    (result,) = fly_missions([run])
+    if out is not None:
+        write_mission(result, Path(out), figures=figures)
+    return result
+
+
 def trajectory(scenario: Scenario, plan: PlanLike, *, profile: str | None = None):
     """``(path, profile)``: the :class:`~swarmpath.timing.trajectory.TimedPath` a plan flies
     (its own pieces, what ``verify`` certified; or the waypoints timed with ``profile``, by

@@ -328,6 +328,34 @@ def _simulate(args: argparse.Namespace) -> int:
     return 0 if result["feasible"] else 1
 
 
+def _mission(args: argparse.Namespace) -> int:
+    from swarmpath import api
+
+    scenario = api.load_scenario(args.scenario)
+    out = Path(args.out)
+    _make_folder(out)
+    options = {"engine": args.engine} | ({"latency": args.latency} if args.latency is not None else {})
+    result = api.mission(scenario, args.events, level=args.level, seed=args.seed, out=out,
+                         figures=not args.no_figure, **options)
+    v = result.verdict
+    m = result.options.safety
+    print(f"{scenario.name}: {scenario.n} MAVs, {args.level} level, margins {m.obstacle_margin:g} / "
+          f"{m.separation_margin:g} / {m.range_margin:g} m; plan {result.undisturbed_duration:.1f} s, "
+          f"{len(result.events)} events")
+    for e in result.events:
+        print(f"  event: {e.describe()}")
+    for r in result.replans:
+        at = f", switch at t={r.commit:.2f} s" if r.commit is not None and r.outcome != "kept" else ""
+        print(f"  t={r.t:.2f} s {r.trigger}: {r.outcome} ({r.strategy}) in {r.latency:.3f} s{at}")
+    extra = f", {result.extra_time:+.1f} s against the plan" if result.extra_time is not None else ""
+    print(f"  {'success' if v.success else 'FAILED'}: coverage value {v.coverage_value:.3f} of the ideal "
+          f"{v.ideal_value:.3f} m^2, flown {result.flight.t[-1]:.1f} s{extra}")
+    for reason in v.reasons:
+        print(f"  - {reason}")
+    print(f"wrote {out / 'mission.json'} and the plans, the flight and the figures beside it")
+    return 0 if v.success else 1
+
+
 def _plot(args: argparse.Namespace) -> int:
     import numpy as np
 
@@ -589,6 +617,19 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--workers", type=int, help="processes splitting the MAVs (default: CPU count, at most one per MAV)")
     g.add_argument("--no-animation", action="store_true", help="skip flight.gif")
     p.set_defaults(func=_simulate)
+
+    p = sub.add_parser("mission", help="fly a plan in the simulator, meet the events of a file and re-plan in "
+                                       "flight; write DIR/mission.json, the plans, the flight and figures")
+    p.add_argument("scenario", help="scenario file (YAML or JSON) or bundled scenario name")
+    p.add_argument("--events", required=True, metavar="FILE", help="events file (swarmpath.events/1)")
+    p.add_argument("--out", required=True, metavar="DIR", help="output folder")
+    p.add_argument("--level", choices=LEVEL_NAMES, default="light", help=LEVEL_HELP + " (light)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the disturbance draw and the planners")
+    p.add_argument("--engine", choices=("auto", "per-mav", "batched"), default="auto", help="RotorPy engine")
+    p.add_argument("--latency", type=float, help="expert: every re-plan takes this many seconds of mission time "
+                                                 "(reproducible runs) instead of its measured wall time")
+    p.add_argument("--no-figure", action="store_true", help="do not draw the figures")
+    p.set_defaults(func=_mission)
 
     p = sub.add_parser("experiment", help="batch runs of the thesis's protocol, stored in SQLite (resumable)")
     p.add_argument("scenarios", nargs="+", metavar="SCENARIO", help="scenario files or bundled names")

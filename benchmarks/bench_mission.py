@@ -1,0 +1,129 @@
+"""Missions that adapt: a campaign over bundled and generated maps, random events, each level.
+
+Every mission flies its map's plan (planned once per map and level before take-off, with the
+level's margins) in RotorPy (crazyflie, integral controller, a random draw of the level),
+meets one to three random events (swarmpath.scenario.generate.random_events, each drawn
+against a dry run of the mission's own re-planning: obstacles that never appear on a MAV,
+losses that leave a team that can still connect, goals the team can reach, winds), re-plans
+in flight, and is judged (FORMATS.md: the flying MAVs keep rules 1 to 4 at every sample
+and end at rest with the ideal coverage value of the remaining team). Missions fly in
+batches, one batched engine for all their MAVs.
+
+Prints: missions, successes, the 95 % Wilson interval, rules broken, re-plans per mission,
+the re-plan latency distribution per team size (wall time in this warm process, and CPU
+time: what an idle core would take; median, 95th percentile, max; all re-plans, and those
+that had to plan a new path), extra mission time against the undisturbed plan, and every
+failed mission's reasons. Rows go to ``--out`` (JSON lines) as batches finish; started
+again with the same arguments, the campaign flies only the missions not there.
+
+    .venv/bin/python benchmarks/bench_mission.py [--maps corridor,forest,rooms,forest-10,plaza-20]
+        [--generated 20] [--levels light,moderate] [--missions 5] [--batch 12] [--seed 0]
+        [--out mission-campaign.jsonl]
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import json
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+
+from swarmpath.missions.campaign import MissionSpec, Planned, bundled_specs, fly_batch, generated_specs, summary
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--maps", default="corridor,forest,rooms,forest-10,plaza-20", help="bundled maps ('' for none)")
+    p.add_argument("--generated", type=int, default=20, help="random maps (3 to 20 MAVs)")
+    p.add_argument("--levels", default="light,moderate")
+    p.add_argument("--missions", type=int, default=5, help="missions per map and level")
+    p.add_argument("--bundled-missions", type=int, help="missions per bundled map and level (default --missions)")
+    p.add_argument("--batch", type=int, default=12, help="missions flown together")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--mavs", default="3,20", help="team sizes of the generated maps, inclusive")
+    p.add_argument("--out", default="mission-campaign.jsonl")
+    p.add_argument("--engine", default="auto")
+    args = p.parse_args(argv)
+    levels = [x for x in args.levels.split(",") if x]
+    maps = [x for x in args.maps.split(",") if x]
+    mavs = tuple(int(x) for x in args.mavs.split(","))
+    out = Path(args.out)
+    done = {}
+    if out.exists():
+        for line in out.read_text().splitlines():
+            r = json.loads(line)
+            done[(r["label"], r["level"], r["seed"])] = r
+    planned = Planned()
+    started = time.perf_counter()
+    print(f"load {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores at the start")
+    specs = []
+    for spec in itertools.chain(
+            bundled_specs(maps, levels, args.bundled_missions or args.missions, seed=args.seed, planned=planned),
+            generated_specs(args.generated, levels, args.missions, seed=args.seed, mavs=mavs, planned=planned)):
+        specs.append(spec)
+        print(f"  {spec.label} ({len(spec.scenario['team']['start'])} MAVs) {spec.level}: "
+              f"{', '.join(e['kind'] for e in spec.events['events'])} ({time.perf_counter() - started:.0f} s)", flush=True)
+    todo = [s for s in specs if (s.label, s.level, s.seed) not in done]
+    print(f"{len(specs)} missions drawn ({len(todo)} to fly) in {time.perf_counter() - started:.0f} s "
+          f"(plans before take-off {planned.wall:.0f} s)")
+    rows = [done[(s.label, s.level, s.seed)] for s in specs if (s.label, s.level, s.seed) in done]
+    todo.sort(key=lambda s: (s.level, len(s.scenario["team"]["start"])))
+    for k in range(0, len(todo), args.batch):
+        batch = todo[k:k + args.batch]
+        t0 = time.perf_counter()
+        new = fly_batch(batch, planned, engine=args.engine)
+        with out.open("a") as fh:
+            for r in new:
+                fh.write(json.dumps(r) + "\n")
+        rows += new
+        bad = sum(not r["success"] for r in new)
+        print(f"batch {k // args.batch + 1}: {len(batch)} missions, {sum(r['mavs'] for r in new)} MAVs, "
+              f"{bad} failed, {time.perf_counter() - t0:.0f} s (load {os.getloadavg()[0]:.1f})", flush=True)
+    print()
+    print(table(summary(rows), rows))
+    print(f"\nwall time {time.perf_counter() - started:.0f} s, load {os.getloadavg()[0]:.1f} at the end")
+    return 0
+
+
+def table(s: dict, rows: list[dict]) -> str:
+    low, high = s["wilson"]
+    lines = ["| missions | successes | rate | 95 % Wilson | rules broken | re-plans / mission |",
+             "|---:|---:|---:|---|---:|---:|",
+             f"| {s['missions']} | {s['successes']} | {100 * s['rate']:.1f} % | {100 * low:.1f}-{100 * high:.1f} % "
+             f"| {s['rules_broken']} | {s['replans_per_mission']:.2f} |", ""]
+    lines += ["| MAVs | re-plans | wall median s | p95 s | max s | CPU median s | p95 s | max s | new paths | their wall median s | p95 s |",
+              "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
+    for name, (a, b) in {"3-10": (3, 10), "11-20": (11, 20), "21+": (21, 10**9)}.items():
+        reps = [p for r in rows if a <= r["mavs"] <= b for p in r["replans"]]
+        if not reps:
+            continue
+        wall = np.array([p["latency"] for p in reps])
+        cpu = np.array([p["cpu"] or 0.0 for p in reps])
+        new = np.array([p["latency"] for p in reps if p["outcome"] != "kept"])
+        q = lambda x, f: f"{f(x):.3f}" if x.size else "-"  # noqa: E731
+        lines.append(f"| {name} | {len(reps)} | {q(wall, np.median)} | {q(wall, lambda x: np.percentile(x, 95))} | "
+                     f"{q(wall, np.max)} | {q(cpu, np.median)} | {q(cpu, lambda x: np.percentile(x, 95))} | "
+                     f"{q(cpu, np.max)} | {new.size} | {q(new, np.median)} | {q(new, lambda x: np.percentile(x, 95))} |")
+    if "extra_time" in s:
+        e = s["extra_time"]
+        lines += ["", f"extra mission time against the undisturbed plan: median {e['median']:.2f} s, "
+                      f"95th percentile {e['p95']:.2f} s, max {e['max']:.2f} s"]
+    kinds = {}
+    for r in rows:
+        for p in r["replans"]:
+            kinds.setdefault((p["trigger"], p["outcome"], p["strategy"]), 0)
+            kinds[(p["trigger"], p["outcome"], p["strategy"])] += 1
+    lines += ["", "re-plans by trigger, outcome and strategy: " +
+              ", ".join(f"{t}/{o}/{st} {c}" for (t, o, st), c in sorted(kinds.items()))]
+    if s["failures"]:
+        lines += ["", "failed missions:"]
+        lines += [f"- {f['label']} {f['level']} seed {f['seed']}: " + "; ".join(f["reasons"]) for f in s["failures"]]
+    return "\n".join(lines)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -79,13 +79,20 @@ class Track:
 @dataclass(frozen=True)
 class Replay:
     """A scenario, its planned track and, optionally, a flown one; ``marks``, the
-    violations the checker found (of the plan and the flight); ``meta`` is free (profile, ...)."""
+    violations the checker found (of the plan and the flight); ``meta`` is free (profile, ...).
+
+    A mission's replay also has its ``events`` (dicts: t s, kind, label; an obstacle's
+    polygon and solid_from s, a goal's goal_areas, a loss's mav) and its ``switches`` (dicts:
+    t s, when a new plan took over, and label), to be marked where they happen.
+    """
 
     scenario: Scenario
     plan: Track
     flight: Track | None = None
     meta: dict | None = None
     marks: tuple[Mark, ...] = ()
+    events: tuple = ()
+    switches: tuple = ()
 
     @property
     def tracks(self) -> tuple[Track, ...]:
@@ -121,7 +128,7 @@ def track(label: str, t: np.ndarray, positions: np.ndarray, checker: Feasibility
 
 
 def make_replay(scenario: Scenario, path, *, flight=None, dt: float = DEFAULT_DT, meta: dict | None = None,
-                marks=()) -> Replay:
+                marks=(), events=(), switches=()) -> Replay:
     """The replay of a timed plan and, optionally, of a flight of it.
 
     Parameters
@@ -154,7 +161,8 @@ def make_replay(scenario: Scenario, path, *, flight=None, dt: float = DEFAULT_DT
         idx = np.clip(np.searchsorted(flight.t, grid - 1e-9), 0, len(flight.t) - 1)
         flown = track("flight", flight.t[idx], flight.positions[idx], checker)
     return Replay(scenario=scenario, plan=plan, flight=flown, meta=dict(meta or {}),
-                  marks=tuple(sorted(marks, key=lambda k: (k.t, k.source))))
+                  marks=tuple(sorted(marks, key=lambda k: (k.t, k.source))), events=tuple(events),
+                  switches=tuple(switches))
 
 
 def edge_intervals(edges: np.ndarray) -> np.ndarray:

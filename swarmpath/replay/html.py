@@ -78,6 +78,10 @@ def page_data(replay: Replay, *, title: str | None = None) -> dict:
     }
     if sc.n <= ALL_PAIRS_UP_TO:
         data["pair_distances"] = _mm(replay.plan.distances().T)
+    if replay.events or replay.switches:  # a mission: marked on the timeline, drawn on the map once known
+        data["events"] = [{k: (_mm(v) if k in ("polygon", "goal_areas") else v) for k, v in e.items()}
+                          for e in replay.events]
+        data["switches"] = [dict(s) for s in replay.switches]
     return data
 
 

@@ -139,6 +139,8 @@
       el("h3", { text: "At the slider's time" }, side);
       this.readoutTable = el("table", { class: "sp-readout" }, side);
       this.nowMarks = el("div", { class: "sp-now" }, side);
+      if ((this.data.events || []).length || (this.data.switches || []).length)
+        this.status = el("div", { class: "sp-status" }, side);
       el("h3", { text: "Pair distances" }, side);
       this.plotCanvas = el("canvas", { class: "sp-plot", title: "click to go to a time" }, side);
       this.legend = el("div", { class: "sp-legend" }, side);
@@ -188,6 +190,10 @@
       ];
       if (this.tracks.length > 1) items.splice(1, 0, ["#1565c0", "solid", "closest pair (flown)"]);
       if (this.data.pair_distances) items.push(["#9e9e9e", "solid", "every pair (planned)"]);
+      if (this.data.events) {
+        items.push(["#6a1b9a", "solid", "event: O obstacle, L lost MAV, G goal, W wind"]);
+        items.push(["#000", "dashed", "switch k: a new plan takes over"]);
+      }
       for (const [color, style, text] of items) {
         const row = el("div", {}, this.legend);
         el("span", { class: "sp-swatch", style: "border-top: 3px " + style + " " + color }, row);
@@ -429,7 +435,21 @@
       this.drawPlot();
       this.clock.textContent = "t = " + this.time.toFixed(2) + " s / " + this.end.toFixed(2) + " s";
       this.fillReadout();
+      this.fillMissionLine();
       this.root.dataset.frame = String(frameAt(this.tracks[0].t, this.time));
+    }
+
+    // A mission's last event and switch by the slider's time (and how many so far, for tests).
+    fillMissionLine() {
+      if (!this.status) return;
+      const past = (list) => (list || []).filter((e) => e.t <= this.time + 1e-9);
+      const happened = past(this.data.events), switched = past(this.data.switches);
+      const parts = [];
+      if (happened.length) parts.push("event: " + happened[happened.length - 1].label);
+      if (switched.length) parts.push("switch " + switched.length + ": " + switched[switched.length - 1].label);
+      this.status.textContent = parts.length ? parts.join(" \u2014 ") : "no event yet";
+      this.root.dataset.events = String(happened.length);
+      this.root.dataset.switches = String(switched.length);
     }
 
     fillReadout() {
@@ -487,6 +507,7 @@
       ctx.restore();
       ctx.save();
       this.clipToPlot(ctx);
+      this.drawEvents(ctx);
       const plan = this.tracks[0];
       const k = frameAt(plan.t, this.time);
       this.drawEdges(ctx, plan, k);
@@ -498,6 +519,24 @@
       this.drawTeam(ctx, plan, k, false, lit);
       this.drawIds(ctx);
       ctx.restore();
+    }
+
+    // A mission's events from when the team knows them: an obstacle outlined, filled once solid;
+    // a new goal area outlined once in force (drawn each frame: they change with time).
+    drawEvents(ctx) {
+      for (const e of this.data.events || []) {
+        if (e.t > this.time + 1e-9) continue;
+        if (e.kind === "obstacle") {
+          this.polygon(ctx, e.polygon);
+          if (e.solid_from <= this.time + 1e-9) { ctx.fillStyle = "#6a1b9a"; ctx.fill(); }
+          ctx.strokeStyle = "#6a1b9a"; ctx.lineWidth = 2; ctx.setLineDash([4, 3]); ctx.stroke(); ctx.setLineDash([]);
+        } else if (e.kind === "goal") {
+          for (const g of e.goal_areas) {
+            this.polygon(ctx, g);
+            ctx.strokeStyle = "#2e7d32"; ctx.lineWidth = 2.5; ctx.setLineDash([6, 3]); ctx.stroke(); ctx.setLineDash([]);
+          }
+        }
+      }
     }
 
     // The map, the paths, the axes and every mark: redrawn only when the view changes.
@@ -770,6 +809,16 @@
         if (m.until > m.t) { ctx.beginPath(); ctx.moveTo(x, base - 1.5); ctx.lineTo(X(m.until), base - 1.5); ctx.stroke(); }
       }
       ctx.restore();
+      const KIND = { obstacle: "#6a1b9a", lose: "#c62828", goal: "#2e7d32", wind: "#1565c0" };
+      const mark = (t, color, dash, text) => {
+        ctx.save();
+        ctx.strokeStyle = color; ctx.setLineDash(dash); ctx.lineWidth = 1.5;
+        ctx.beginPath(); ctx.moveTo(X(t), T); ctx.lineTo(X(t), H - B); ctx.stroke();
+        ctx.fillStyle = color; ctx.font = "10px sans-serif"; ctx.fillText(text, X(t) + 2, T + 9);
+        ctx.restore();
+      };
+      for (const e of d.events || []) mark(e.t, KIND[e.kind] || "#333", [], e.kind[0].toUpperCase());
+      (d.switches || []).forEach((sw, j) => mark(sw.t, "#000", [3, 3], String(j + 1)));
       ctx.save();
       ctx.strokeStyle = "#1e88e5"; ctx.lineWidth = 2;
       ctx.beginPath(); ctx.moveTo(X(this.time), T); ctx.lineTo(X(this.time), H - B); ctx.stroke();

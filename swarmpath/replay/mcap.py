@@ -14,6 +14,9 @@ Topics (log times from 0 at the plan's start):
 - ``/plan/distances`` (JSON, every frame): closest pair and nearest neighbours beside the
   limits, for the Plot panel
 - with a flight, the same as ``/flight/...`` and ``/flight/tf`` (``map -> flown/mav{i}``)
+- a mission's: ``/mission/events`` (Log, at each event's and each switch's time: what
+  happened, in the Log panel and on the timeline), ``/mission/world`` (SceneUpdate, at each
+  event's time: an obstacle outlined once known and filled once solid, a new goal area)
 """
 
 from __future__ import annotations
@@ -94,11 +97,36 @@ def write_mcap(replay: Replay, file: str | Path) -> Path:
                     "min_separation": sc.constraints.min_separation, "max_range": sc.constraints.max_range,
                     "edges": int(tr.edges[k].sum()), "localized": bool(tr.localized[k]),
                 }, log_time=ns)
+        if replay.events or replay.switches:
+            _mission_channels(ch, fm, ctx, scene, replay)
     finally:
         writer.close()
     file.parent.mkdir(parents=True, exist_ok=True)
     write_atomic(file, buf.getvalue())
     return file
+
+
+def _mission_channels(ch, fm, ctx, scene, replay: Replay) -> None:
+    """A mission's events and switches as Log messages where they happen, and its obstacles and
+    goal areas in the scene from when they are known."""
+    log = ch.LogChannel("/mission/events", context=ctx)
+    world = ch.SceneUpdateChannel("/mission/world", context=ctx)
+    notes = [(e["t"], fm.LogLevel.Warning if e["kind"] == "lose" else fm.LogLevel.Info, f"event: {e['label']}")
+             for e in replay.events]
+    notes += [(s["t"], fm.LogLevel.Info, f"switch {k}: {s['label']}") for k, s in enumerate(replay.switches, 1)]
+    for t, level, text in sorted(notes, key=lambda x: x[0]):
+        log.log(fm.Log(timestamp=fm.Timestamp.from_epoch_secs(float(t)), level=level, message=text, name="mission"),
+                log_time=int(round(t * 1e9)))
+    purple, green = (0.42, 0.11, 0.6), (0.18, 0.49, 0.2)
+    for k, e in enumerate(replay.events):
+        if e["kind"] == "obstacle":
+            known = scene._polygons([e["polygon"]], 0.02, scene._color(purple, 0.15), scene._color(purple), f"event-{k}")
+            solid = scene._polygons([e["polygon"]], 0.02, scene._color(purple, 0.9), scene._color(purple), f"event-{k}")
+            world.log(fm.SceneUpdate(entities=[known]), log_time=int(round(e["t"] * 1e9)))
+            world.log(fm.SceneUpdate(entities=[solid]), log_time=int(round(e["solid_from"] * 1e9)))
+        elif e["kind"] == "goal":
+            goal = scene._polygons(e["goal_areas"], 0.02, scene._color(green, 0.3), scene._color(green), f"event-{k}")
+            world.log(fm.SceneUpdate(entities=[goal]), log_time=int(round(e["t"] * 1e9)))
 
 
 class _Scene:

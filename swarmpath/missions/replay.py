@@ -1,0 +1,111 @@
+"""A mission's replay (the HTML page, the MCAP file): the spliced reference and the flight, with
+the events and the switches where they happen.
+
+The reference is rebuilt from the mission's plans (each from its commit instant, for its
+sub-team; a lost MAV landing where it was); at every frame the edges, rule 4 and the pair
+distances are those of the MAVs still flying, judged by the checker of the world then in
+force (:class:`~swarmpath.missions.world.Timeline`), so a lost MAV draws no edge and a new
+obstacle blocks sight from when it is solid.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from swarmpath.geometry.feasibility import FeasibilityChecker
+from swarmpath.geometry.primitives import pair_distances, pair_indices
+from swarmpath.missions.reference import Reference, Segment
+from swarmpath.missions.world import Timeline
+from swarmpath.replay.frames import DEFAULT_DT, Replay, Track
+from swarmpath.timing.pieces import Piece, pieces_to_path
+
+
+def mission_replay(scenario, events, plans, flight, *, dt: float = DEFAULT_DT, meta: dict | None = None) -> Replay:
+    """The :class:`~swarmpath.replay.frames.Replay` of a mission.
+
+    scenario: the mission's; events: its :class:`~swarmpath.missions.events.Event` tuple;
+    plans: its plans in order (``meta.mission``: t0, mavs, trigger, strategy); flight: the
+    :class:`~swarmpath.simulation.Flight` (all n MAVs); dt s, frame spacing.
+    """
+    timeline = Timeline(scenario, tuple(events))
+    reference = Reference(scenario.n, scenario.motion.altitude)
+    for k, plan in enumerate(plans):
+        m = plan.meta["mission"]
+        path = pieces_to_path([Piece(float(T), np.asarray(C, dtype=float)) for T, C in plan.pieces])
+        reference.splice(Segment(float(m["t0"]), tuple(int(i) for i in m["mavs"]), path, plan=k))
+    for e in events:
+        if e.kind == "lose":
+            k = min(int(np.searchsorted(flight.t, e.t - 1e-9)), len(flight.t) - 1)
+            reference.land(e.mav, e.t, flight.positions[k, e.mav])
+    end = float(flight.t[-1])
+    t = np.append(np.arange(int(np.ceil(end / dt - 1e-9))) * dt, end)
+    plan = _track("plan", t, reference.flat(t)["x"], timeline)
+    idx = np.clip(np.searchsorted(flight.t, t - 1e-9), 0, len(flight.t) - 1)
+    flown = _track("flight", flight.t[idx], flight.positions[idx], timeline)
+    marks = []
+    for e in events:
+        d = {"t": float(e.t), "kind": e.kind, "label": e.describe()}
+        if e.kind == "obstacle":
+            d.update(polygon=np.asarray(e.polygon).tolist(), solid_from=float(e.solid_from))
+        elif e.kind == "goal":
+            d["goal_areas"] = [np.asarray(g).tolist() for g in e.goal_areas]
+        elif e.kind == "lose":
+            d["mav"] = int(e.mav)
+        marks.append(d)
+    switches = [{"t": float(p.meta["mission"]["t0"]),
+                 "label": f"{p.meta['mission'].get('trigger')}: {p.meta['mission'].get('strategy')}"} for p in plans[1:]]
+    return Replay(scenario=scenario, plan=plan, flight=flown, meta={"profile": "mission", **(meta or {})},
+                  events=tuple(marks), switches=tuple(switches))
+
+
+def replay_of_folder(scenario, folder, *, dt: float = DEFAULT_DT) -> Replay:
+    """The replay of a mission written by ``swarmpath mission --out DIR`` (or its ``mission.json``)."""
+    from swarmpath.missions.files import load_mission
+    from swarmpath.scenario.io import load_plan, load_scenario
+    from swarmpath.simulation.flight import load_flight
+
+    doc = load_mission(folder, scenario)
+    root = Path(doc["dir"])
+    plans = []
+    for entry in doc["plans"]:
+        file = root / entry["file"]
+        plans.append(load_plan(file, load_scenario(file.with_name(file.stem + ".scenario.json"))))
+    flight = load_flight(root)
+    return mission_replay(scenario, doc["events"], plans, flight, dt=dt,
+                          meta={"vehicle": flight.meta.get("vehicle"), "level": flight.meta.get("level")})
+
+
+def _track(label: str, t: np.ndarray, positions: np.ndarray, timeline: Timeline) -> Track:
+    """A :class:`Track` whose edges, rule 4 and distances are those of the MAVs flying at each frame."""
+    m, n = positions.shape[:2]
+    I, J = pair_indices(n)
+    edges = np.zeros((m, I.size), dtype=bool)
+    localized = np.ones(m, dtype=bool)
+    closest = np.full(m, np.inf)
+    nearest = np.zeros((m, n))
+    cuts = [0.0] + timeline.changes(0.0, float(t[-1]) + 1.0) + [np.inf]
+    for a, b in zip(cuts[:-1], cuts[1:]):
+        rows = np.flatnonzero((t >= a - 1e-9) & (t < b - 1e-9))
+        mavs = list(timeline.flying(a))
+        if rows.size == 0 or len(mavs) < 2:
+            continue
+        checker = FeasibilityChecker(timeline.scenario_at(a, known=False, mavs=tuple(mavs)))
+        Q = np.ascontiguousarray(positions[rows][:, mavs, :2])
+        sub_I, sub_J = pair_indices(len(mavs))
+        full = {(i, j): p for p, (i, j) in enumerate(zip(I.tolist(), J.tolist()))}
+        cols = [full[(mavs[i], mavs[j])] for i, j in zip(sub_I.tolist(), sub_J.tolist())]
+        for s in range(0, rows.size, 512):
+            part = Q[s:s + 512]
+            edges[rows[s:s + 512][:, None], cols] = checker.edges_throughout(part, part)
+            localized[rows[s:s + 512]] = checker.localization_valid(part, part)
+        d = pair_distances(Q)
+        closest[rows] = d.min(axis=1)
+        square = np.full((rows.size, len(mavs), len(mavs)), np.inf)
+        square[:, sub_I, sub_J] = d
+        square[:, sub_J, sub_I] = d
+        nearest[rows[:, None], mavs] = square.min(axis=2)
+    closest[~np.isfinite(closest)] = 0.0
+    return Track(label=label, t=np.asarray(t, dtype=float), positions=np.asarray(positions, dtype=float), edges=edges,
+                 localized=localized, closest=closest, nearest=nearest)

@@ -400,9 +400,32 @@ def _time(args: argparse.Namespace) -> int:
     return 0
 
 
+def _mission_replay(args: argparse.Namespace):
+    """The replay of ``args.plan`` when it is a mission (its folder or mission.json), else None."""
+    from swarmpath.missions.files import is_mission_file
+
+    if not is_mission_file(args.plan):
+        return None
+    from swarmpath.missions.replay import replay_of_folder
+    from swarmpath.scenario.io import load_scenario
+
+    if getattr(args, "flight", None):
+        raise SwarmpathError("--flight: a mission replays its own flight")
+    return replay_of_folder(load_scenario(resolve_scenario(args.scenario)), Path(args.plan), dt=args.dt or 0.05)
+
+
 def _export(args: argparse.Namespace) -> int:
     from swarmpath import api
 
+    replay = _mission_replay(args)
+    if replay is not None:
+        if args.format != "mcap":
+            raise SwarmpathError(f"--format {args.format}: a mission exports as mcap only")
+        from swarmpath.replay.mcap import write_mcap
+
+        file = write_mcap(replay, Path(args.out) / f"{replay.scenario.name}.mcap")
+        print(f"{replay.scenario.name}: mission, {len(replay.events)} events, {len(replay.switches)} switches; wrote {file}")
+        return 0
     scenario, plan = _load_feasible(args)
     flight = _load_flight_arg(args, scenario)
     files = api.export_plan(scenario, plan, args.out, format=args.format, flight=flight, dt=args.dt,
@@ -415,6 +438,10 @@ def _view(args: argparse.Namespace) -> int:
     from swarmpath import api
     from swarmpath.replay.html import write_page
 
+    replay = _mission_replay(args)
+    if replay is not None:
+        print(f"wrote {write_page(replay, Path(args.out))}")
+        return 0
     scenario, plan = _load_plan(args)  # an infeasible plan is shown, its violations marked
     flight = _load_flight_arg(args, scenario)
     replay = api.replay_of(scenario, plan, profile=args.profile, flight=flight, dt=args.dt)
@@ -720,7 +747,7 @@ def build_parser() -> argparse.ArgumentParser:
     from swarmpath.export import FORMATS
 
     p = sub.add_parser("export", help="export a timed plan for real fleets (csv, mrs, crazyswarm, cflib) or Foxglove (mcap)")
-    _scenario_and_plan(p, "plan file")
+    _scenario_and_plan(p, "plan file, or a mission's folder or mission.json (--format mcap)")
     p.add_argument("--format", required=True, choices=FORMATS)
     p.add_argument("--out", required=True, metavar="DIR", help="folder for one file per MAV (mcap: SCENARIO.mcap)")
     p.add_argument("--profile", choices=PROFILES, help="re-time the plan with a profile: " + profiles_help()
@@ -735,7 +762,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_export)
 
     p = sub.add_parser("view", help="one self-contained HTML page replaying a plan (and a flight of it)")
-    _scenario_and_plan(p, "plan file")
+    _scenario_and_plan(p, "plan file, or a mission (the folder of swarmpath mission --out, or its mission.json)")
     p.add_argument("--out", required=True, metavar="PAGE", help="the HTML file to write")
     p.add_argument("--flight", metavar="FLIGHT_DIR", help="also the flown team (a swarmpath simulate --out folder)")
     p.add_argument("--profile", choices=PROFILES, help="re-time the plan with a profile: " + profiles_help()

@@ -15,9 +15,16 @@ towards the team's middle where the free brake would leave the graph (a MAV lost
 middle, the rest flying apart).
 
 The team brakes over one duration T, the least of a geometric grid at which every MAV's
-velocity and acceleration keep ``max_speed`` and ``max_acceleration``: decided from the
-Bernstein control points of ``p'`` and ``p''`` on a few halvings of [0, T] (the curve lies in
-their convex hull, so a disk holding them holds it). The piece is then certified at every
+velocity and acceleration keep ``max_speed`` and ``max_acceleration`` (within
+``LIMIT_TOLERANCE``): decided from the Bernstein control points of ``p'`` and ``p''`` on a few
+halvings of [0, T] (the curve lies in their convex hull, so a disk holding them holds it). A state whose acceleration the quartic
+cannot brake on from within the limits (at a corner, a turn at full acceleration with the
+brake's deceleration on top; near full speed, still speeding up) first relaxes its
+acceleration along a cubic of jerk about ``max_acceleration / RELAX_S``, to nothing or to a
+slight deceleration along its velocity (a turn at full speed straightens without speeding
+up), then brakes with the quartic; its speed grows meanwhile by at most
+``|a0|^2 RELAX_S / (2 max_acceleration)``, less than a reference of continuous snap keeps
+below the limit while it speeds up that hard. The piece is then certified at every
 instant with rules 1 to 4 (:mod:`swarmpath.timing.certificates`); a state from which it is
 refused cannot come to rest keeping the rules, an input error that says so. The plan goes
 on from the stop, at rest: the waypoints of a moving start are ``team.start``, the stop,
@@ -43,19 +50,32 @@ LONGEST = 4.0
 HALVINGS = 3
 #: A state this close to rest (m/s, m/s^2) needs no brake.
 AT_REST = 1e-9
+#: Relative tolerance on the limits: a curve tangent to the speed limit's circle (a turn at full
+#: speed) has control points just outside it at any subdivision; 1e-5 of 2 m/s is 20 um/s.
+LIMIT_TOLERANCE = 1e-5
+
+
+#: A relaxed acceleration goes from its value to 0 in this many seconds per max_acceleration.
+RELAX_S = 0.1
 
 
 @dataclass(frozen=True)
 class Continuation:
-    """The first piece of a moving start and where it ends: piece (ascending coefficients
-    (5, n, 2), duration s), stop (n, 2) m, the team at rest there."""
+    """The first pieces of a moving start and where they end: pieces (ascending coefficients
+    (d + 1, n, 2), durations s), stop (n, 2) m, the team at rest there."""
 
-    piece: Piece
+    pieces: tuple[Piece, ...]
     stop: np.ndarray
 
     @property
     def duration(self) -> float:
-        return self.piece.duration
+        return float(sum(p.duration for p in self.pieces))
+
+
+def end_of(pieces) -> np.ndarray:
+    """Where consecutive pieces end, (n, 2) m."""
+    last = pieces[-1]
+    return np.tensordot(last.duration ** np.arange(last.coef.shape[0]), last.coef, axes=1)
 
 
 def natural_stop(position, velocity, acceleration, T: float) -> np.ndarray:
@@ -104,37 +124,60 @@ def peak_derivative(coef: np.ndarray, T: float, order: int, halvings: int = HALV
 
 
 def brake(position, velocity, acceleration, *, max_speed: float, max_acceleration: float,
-          toward: np.ndarray | None = None, pull: float = 0.0) -> Piece:
-    """The team's brake to rest of least duration within the limits (module docstring);
-    with ``toward`` (2,) m, each stop is moved the share ``pull`` of the way from the free
-    brake's stop towards that point.
+          toward: np.ndarray | None = None, pull: float = 0.0) -> tuple[Piece, ...]:
+    """The team's brake to rest of least duration within the limits (module docstring): the
+    quartic, or a relaxing cubic then the quartic; with ``toward`` (2,) m, each stop is moved
+    the share ``pull`` of the way from the free brake's stop towards that point.
 
     Raises
     ------
     SwarmpathError
-        when no duration tried keeps both limits (a speed at the limit with an acceleration
-        pushing past it).
+        when no duration tried keeps both limits.
     """
-    v0 = np.asarray(velocity, dtype=float)
-    a0 = np.asarray(acceleration, dtype=float)
+    p0, v0, a0 = (np.asarray(x, dtype=float) for x in (position, velocity, acceleration))
+    found = _quartic(p0, v0, a0, max_speed, max_acceleration, toward, pull)
+    if found is not None:
+        return (found,)
+    # Relax the acceleration first: a cubic taking it linearly from a0 to a small deceleration
+    # along the velocity (a turn at full speed must slow down as it straightens, or the speed
+    # grows), then the quartic from there.
+    tau = RELAX_S * float(np.linalg.norm(a0, axis=-1).max(initial=0.0)) / max_acceleration
+    speed = np.linalg.norm(v0, axis=-1, keepdims=True)
+    along = np.divide(v0, speed, out=np.zeros_like(v0), where=speed > 0)
+    for share in (0.0, 0.05, 0.2, 0.5) if tau > 0 else ():
+        a1 = -share * max_acceleration * along
+        C = np.zeros((4,) + p0.shape)
+        C[0], C[1], C[2], C[3] = p0, v0, a0 / 2, (a1 - a0) / (6 * tau)
+        if peak_derivative(C, tau, 1) > max_speed * (1 + LIMIT_TOLERANCE):
+            continue
+        p1 = np.tensordot(tau ** np.arange(4), C, axes=1)
+        v1 = v0 + (a0 + a1) * tau / 2
+        rest = _quartic(p1, v1, a1, max_speed, max_acceleration, toward, pull)
+        if rest is not None:
+            return (Piece(tau, C), rest)
+    raise SwarmpathError(f"the team cannot come to rest within motion.max_speed {max_speed:g} m/s and "
+                         f"motion.max_acceleration {max_acceleration:g} m/s^2 from its start state")
+
+
+def _quartic(p0, v0, a0, max_speed, max_acceleration, toward, pull) -> Piece | None:
+    """The least-duration brake (the quartic, or the quintic to a pulled stop) within the limits, or None."""
     fastest = float(np.linalg.norm(v0, axis=-1).max(initial=0.0))
     least = max(1.5 * fastest / max_acceleration, 0.05)
     if toward is not None and pull > 0:  # moving the stops asks for more time
-        free = natural_stop(position, v0, a0, least)
+        free = natural_stop(p0, v0, a0, least)
         least = max(least, float(np.sqrt(5.8 * pull * np.linalg.norm(toward - free, axis=-1).max() / max_acceleration)))
     T = least
     while T <= LONGEST * least + 1.0:
         stop = None
         if toward is not None and pull > 0:
-            free = natural_stop(position, v0, a0, T)
+            free = natural_stop(p0, v0, a0, T)
             stop = free + pull * (np.asarray(toward, dtype=float) - free)
-        C = brake_coefficients(position, v0, a0, T, stop)
-        if (peak_derivative(C, T, 1) <= max_speed * (1 + 1e-9)
-                and peak_derivative(C, T, 2) <= max_acceleration * (1 + 1e-9)):
+        C = brake_coefficients(p0, v0, a0, T, stop)
+        if (peak_derivative(C, T, 1) <= max_speed * (1 + LIMIT_TOLERANCE)
+                and peak_derivative(C, T, 2) <= max_acceleration * (1 + LIMIT_TOLERANCE)):
             return Piece(float(T), C)
         T *= GROWTH
-    raise SwarmpathError(f"the team cannot come to rest within motion.max_speed {max_speed:g} m/s and "
-                         f"motion.max_acceleration {max_acceleration:g} m/s^2 from its start state")
+    return None
 
 
 def continuation(scenario, checker, *, max_speed: float | None = None,
@@ -157,16 +200,15 @@ def continuation(scenario, checker, *, max_speed: float | None = None,
     key = "team.start_velocity" if team.start_velocity is not None else "team.start_acceleration"
     motion = scenario.motion
     try:
-        piece = brake(p0, v0, a0, max_speed=max_speed or motion.max_speed,
-                      max_acceleration=max_acceleration or motion.max_acceleration)
+        pieces = brake(p0, v0, a0, max_speed=max_speed or motion.max_speed,
+                       max_acceleration=max_acceleration or motion.max_acceleration)
     except SwarmpathError as exc:
         raise SwarmpathError(f"{scenario.source}: {key}: {exc}") from None
-    found = piece_violations([piece.duration], [piece.coef], checker)
+    found = piece_violations([p.duration for p in pieces], [p.coef for p in pieces], checker)
     if found:
         raise SwarmpathError(f"{scenario.source}: {key}: the team cannot come to rest from its start state "
                              f"keeping the rules: {found[0].describe(with_index=False)}")
-    stop = np.tensordot(piece.duration ** np.arange(piece.coef.shape[0]), piece.coef, axes=1)
-    return Continuation(piece, stop)
+    return Continuation(pieces, end_of(pieces))
 
 
 def _to_bernstein(k: int) -> np.ndarray:

@@ -184,12 +184,12 @@ def _moving_start(W: np.ndarray, checker, kind: Profile, v: float, a: float, sta
         raise SwarmpathError(f"a plan of a moving start goes from team.start to where its brake comes to rest "
                              f"({np.round(start.stop, 3).tolist()}), then on")
     if W.shape[0] == 2:
-        path = pieces_to_path([start.piece])
+        path = pieces_to_path(list(start.pieces))
         return TimingResult(path, np.array([0.0, start.duration]), path.duration, kind.value,
                             time.perf_counter() - started)
     rest = _from_rest(W[1:], checker, kind, v, a, started)
     durations, coefs = rest.path.pieces()
-    path = pieces_to_path([start.piece] + [Piece(float(T), C) for T, C in zip(durations, coefs)])
+    path = pieces_to_path(list(start.pieces) + [Piece(float(T), C) for T, C in zip(durations, coefs)])
     times = np.concatenate([[0.0], start.duration + np.asarray(rest.times)])
     return TimingResult(path, times, path.duration, kind.value, time.perf_counter() - started,
                         n_blends_shrunk=rest.n_blends_shrunk, n_stops=rest.n_stops, n_through=rest.n_through)

@@ -62,16 +62,17 @@ def test_the_brake_keeps_the_limits_against_dense_samples(vel, acc):
     v *= min(1.0, 1.8 / max(np.linalg.norm(v, axis=1).max(), 1e-9))  # within max_speed, room to brake
     a *= min(1.0, 1.0 / max(np.linalg.norm(a, axis=1).max(), 1e-9))
     p = np.zeros((2, 2))
-    piece = brake(p, v, a, max_speed=2.0, max_acceleration=1.0)
-    path = pieces_to_path([piece])
-    t = np.linspace(0.0, piece.duration, 2001)
+    pieces = brake(p, v, a, max_speed=2.0, max_acceleration=1.0)
+    path = pieces_to_path(list(pieces))
+    duration = path.duration
+    t = np.linspace(0.0, duration, 2001)
     assert np.linalg.norm(path.evaluate(t, 1), axis=-1).max() <= 2.0 + 1e-9
     assert np.linalg.norm(path.evaluate(t, 2), axis=-1).max() <= 1.0 + 1e-9
     assert np.abs(path.evaluate(0.0) - p).max() < 1e-12
     assert np.abs(path.evaluate(0.0, 1) - v).max() < 1e-12
     assert np.abs(path.evaluate(0.0, 2) - a).max() < 1e-12
-    assert np.abs(path.poly(piece.duration, 1)).max() < 1e-9  # at rest at the end
-    assert np.abs(path.poly(piece.duration, 2)).max() < 1e-9
+    assert np.abs(path.poly(duration, 1)).max() < 1e-9  # at rest at the end
+    assert np.abs(path.poly(duration, 2)).max() < 1e-9
 
 
 @given(st.floats(0.1, 5.0), st.lists(st.floats(-3, 3), min_size=10, max_size=10))
@@ -88,9 +89,9 @@ def test_without_acceleration_the_brake_is_a_synchronized_segment():
     v = np.array([[1.0, 0.0], [0.0, 2.0]])
     C = brake_coefficients(np.zeros((2, 2)), v, np.zeros((2, 2)), 3.0)
     t = np.linspace(0, 3, 31)
-    P = np.einsum("k,knc->nc", np.ones(5), C)  # at t = 1 s ... any t: every MAV on its velocity's line
-    assert np.allclose(P[0, 1], 0.0) and np.allclose(P[1, 0], 0.0)
-    progress = np.stack([np.einsum("k,knc->nc", s ** np.arange(5), C) for s in t])
+    assert np.allclose(C[5], 0.0)  # the free stop's quintic is the quartic
+    progress = np.stack([np.einsum("k,knc->nc", s ** np.arange(C.shape[0]), C) for s in t])
+    assert np.allclose(progress[:, 0, 1], 0.0) and np.allclose(progress[:, 1, 0], 0.0)  # each on its velocity's line
     assert np.allclose(progress[:, 0, 0] / 1.0, progress[:, 1, 1] / 2.0)
 
 
@@ -130,3 +131,21 @@ def test_a_zero_state_is_rest():
     scn = moving([[0, 0], [0, 0]], [[0, 0], [0, 0]])
     assert not scn.team.is_moving and scn.team.start_velocity is None
     assert continuation(scn, FeasibilityChecker(scn)) is None
+
+
+@pytest.mark.parametrize("v, a, relaxed", [
+    ([[1.95, 0.0]], [[0.9, 0.0]], True),    # near full speed and still speeding up
+    ([[1.5, 0.0]], [[0.0, 1.0]], None),     # turning at full acceleration
+    ([[2.0, 0.0]], [[0.0, 0.6]], None),     # full speed in a turn
+])
+def test_near_the_limits_the_brake_keeps_them_relaxing_its_acceleration_first_where_it_must(v, a, relaxed):
+    p = np.zeros((1, 2))
+    v, a = np.array(v), np.array(a)
+    pieces = brake(p, v, a, max_speed=2.0, max_acceleration=1.0)
+    if relaxed:
+        assert len(pieces) == 2  # no quartic alone keeps the speed limit there
+    path = pieces_to_path(list(pieces))
+    t = np.linspace(0.0, path.duration, 4001)
+    assert np.linalg.norm(path.evaluate(t, 1), axis=-1).max() <= 2.0 * (1 + 1e-5)
+    assert np.linalg.norm(path.evaluate(t, 2), axis=-1).max() <= 1.0 * (1 + 1e-5)
+    assert np.abs(path.evaluate(0.0, 2) - a).max() < 1e-12 and np.abs(path.poly(path.duration, 1)).max() < 1e-9

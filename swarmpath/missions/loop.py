@@ -169,6 +169,9 @@ class MissionRun:
         self.gust_phase = self.disturbance.gust_phases(n, rng)
         self.max_time = options.max_time or 3 * self.reference.end + 60.0
         self.holding: dict | None = None
+        #: the reference is certified in the world known so far (false after a re-plan found
+        #: no certified brake and the old plan flew on): keep tests then judge everything
+        self.certified = True
         self.estimate = 0.05  # s, the first stage's latency expected at the next commit
         self._cpu = 0.0
         self._t: list[np.ndarray] = [np.zeros(1)]
@@ -277,7 +280,9 @@ class MissionRun:
         mavs = self.flying(t)
         allowance = self.options.commit_allowance
         t_c = self._quantised(t + self.estimate + allowance)
-        why = "the team is split" if trigger == "split" else self.replanner.keep(self.reference, t_c, mavs, t)
+        change = self.events[event] if event is not None else None
+        why = "the team is split" if trigger == "split" else \
+            self.replanner.keep(self.reference, t_c, mavs, t, change=change, certified=self.certified)
         if why is None:
             reaction = self._clock(started)
             self._record(trigger, t, event, "kept", "keep", t_c, None, reaction, reaction, 0, None,
@@ -286,12 +291,13 @@ class MissionRun:
         missed = 0
         while True:
             try:
-                piece, q = self.replanner.brake(self.reference, t_c, mavs, t, relaxed=trigger == "split")
+                brake, q = self.replanner.brake(self.reference, t_c, mavs, t, relaxed=trigger == "split")
             except SwarmpathError as exc:
                 if trigger == "lose":  # the rest cannot brake keeping rule 4: a split in all but the instant
                     self.splits.append({"event": event, "t": t, "mav": self.events[event].mav, "instant": False})
                     trigger, why = "split", f"the rest cannot stay joined ({exc})"
                     continue
+                self.certified = False
                 self._record(trigger, t, event, "failed", "brake", None, None, self._clock(started), 0.0, missed, None,
                              str(exc))
                 return
@@ -301,7 +307,7 @@ class MissionRun:
             missed += 1
             t_c = self._quantised(t + reaction + allowance)
         self.estimate = max(0.5 * self.estimate, reaction)
-        t_q = t_c + (piece.duration if piece is not None else 0.0)
+        t_q = t_c + _duration(brake)
         route = self.reference.segment_at(t_c).rest_of_route(t_q, mavs)
         kind = "split" if trigger == "split" else ("drift" if trigger == "settled" else trigger)
         try:
@@ -310,14 +316,15 @@ class MissionRun:
             else:
                 repair = self.replanner.from_rest(q, t_q, mavs, kind, t, route)
         except SwarmpathError as exc:
-            index = self._splice(t_c, mavs, q, piece, None, trigger, "hold")
+            index = self._splice(t_c, mavs, q, brake, None, trigger, "hold")
             self._record(trigger, t, event, "held", "hold", t_c, None, reaction, self._clock(started), missed, index,
                          f"{why or trigger}; no path from the stop: {exc}")
             return
         latency = self._clock(started)
         t_start = max(t_q, self._quantised(t + latency + allowance))
-        index = self._splice(t_c, mavs, q, piece, repair, trigger, repair.strategy, t_start=t_start)
+        index = self._splice(t_c, mavs, q, brake, repair, trigger, repair.strategy, t_start=t_start)
         self.holding = None
+        self.certified = True
         self._record(trigger, t, event, "replanned", repair.strategy, t_c, t_start, reaction, latency, missed, index,
                      why or trigger, repair.steps)
 
@@ -327,14 +334,15 @@ class MissionRun:
         mavs = self.flying(t)
         t_c = self._quantised(t + self.estimate + self.options.commit_allowance)
         try:
-            piece, q = self.replanner.brake(self.reference, t_c, mavs, t)
+            brake, q = self.replanner.brake(self.reference, t_c, mavs, t)
         except SwarmpathError as exc:
+            self.certified = False
             self._record("drift", t, None, "failed", "brake", None, None, self._clock(started), 0.0, 0, None, str(exc))
             return
         reaction = self._clock(started)
         route = self.reference.segment_at(t_c).rest_of_route(t_c, mavs)
-        index = self._splice(t_c, mavs, q, piece, None, "drift", "hold")
-        self.holding = {"since": t_c + (piece.duration if piece else 0.0), "q": q, "route": route, "calm": None}
+        index = self._splice(t_c, mavs, q, brake, None, "drift", "hold")
+        self.holding = {"since": t_c + _duration(brake), "q": q, "route": route, "calm": None}
         self._record("drift", t, None, "held", "hold", t_c, None, reaction, reaction, 0, index, why)
 
     def _settle(self, t: float, deviation: float) -> None:
@@ -357,23 +365,23 @@ class MissionRun:
             return
         latency = self._clock(started)
         t_start = self._quantised(t + latency + self.options.commit_allowance)
-        index = self._splice(t_start, mavs, h["q"], None, repair, "settled", repair.strategy, t_start=t_start)
+        index = self._splice(t_start, mavs, h["q"], (), repair, "settled", repair.strategy, t_start=t_start)
         self.holding = None
         self._record("settled", t, None, "replanned", repair.strategy, t_start, t_start, 0.0, latency, 0, index,
                      "every MAV back near its reference", repair.steps)
 
-    def _splice(self, t_c: float, mavs, q, piece: Piece | None, repair, trigger: str, strategy: str, *,
+    def _splice(self, t_c: float, mavs, q, brake, repair, trigger: str, strategy: str, *,
                 t_start: float | None = None) -> int:
-        """Fly from t_c: the brake, a hover at q until t_start, then the repair's path (or hold)."""
-        pieces = [piece] if piece is not None else []
-        t_q = t_c + (piece.duration if piece is not None else 0.0)
+        """Fly from t_c: the brake (its pieces), a hover at q until t_start, then the repair's path (or hold)."""
+        pieces = list(brake)
+        t_q = t_c + _duration(brake)
         wait = 0.0 if t_start is None else max(0.0, t_start - t_q)
         if repair is None or wait > 1e-9:
             pieces.append(Piece(max(wait, self.options.dt) if repair is not None else self.options.dt,
                                 np.asarray(q, dtype=float)[None]))
-        waypoints = [self.reference.state(t_c, mavs)[0]] if piece is not None else []
+        waypoints = [self.reference.state(t_c, mavs)[0]] if brake else []
         waypoints.append(np.asarray(q, dtype=float))
-        times = [0.0] if piece is not None else []
+        times = [0.0] if brake else []
         times.append(t_q - t_c)
         if repair is not None:
             rest = repair.plan
@@ -520,6 +528,10 @@ def _hold(run: MissionRun, t: np.ndarray) -> dict:
     """A finished mission's MAVs hold their last reference (still simulated, no longer recorded)."""
     last = run.flat(np.array([run.t]))
     return {k: np.repeat(v, t.size, axis=0) for k, v in last.items()}
+
+
+def _duration(pieces) -> float:
+    return float(sum(p.duration for p in pieces))
 
 
 def _path(plan: Plan):

@@ -48,7 +48,7 @@ from swarmpath.missions.world import Timeline
 from swarmpath.scenario.io import Plan
 from swarmpath.scenario.model import Safety, Scenario
 from swarmpath.timing.certificates import piece_violations, pieces_certified
-from swarmpath.timing.continuation import brake
+from swarmpath.timing.continuation import brake, end_of
 from swarmpath.timing.pieces import Piece, shifted
 
 #: Strategies from rest, in the order tried, per trigger.
@@ -122,7 +122,8 @@ class Replanner:
         # The rules depend on the obstacles, the team's size and the margins only (every
         # scenario asked for here is at rest: a moving one would change the timing).
         assert not scenario.team.is_moving
-        key = (tuple(p.tobytes() for p in scenario.world.obstacles), scenario.n, scenario.constraints, margins)
+        key = (tuple(p.tobytes() for p in scenario.world.obstacles), scenario.world.bounds, scenario.team.mav_radius,
+               scenario.n, scenario.constraints, margins)
         if key not in self._checkers:
             self._checkers[key] = FeasibilityChecker(replace(scenario, safety=margins).with_margins())
         return self._checkers[key]
@@ -136,10 +137,11 @@ class Replanner:
     # ------------------------------------------------------------------ certificates in time
 
     def violations(self, durations, coefs, t0: float, mavs, known: Timeline, *, first_only: bool = True,
-                   relaxed: bool = False) -> list:
+                   relaxed: bool = False, rules: str = "all") -> list:
         """The timing checker's records of pieces flown from mission time t0 by ``mavs``, each
         part judged in the world then in force (obstacles known to ``known``, solid from their
-        ``t + warning``); empty when certified. ``relaxed``: rules 1 to 3 only (a split team)."""
+        ``t + warning``); empty when certified. ``relaxed``: rules 1 to 3 only (a split team);
+        ``rules="localization"``: rule 4 only (:func:`localization_only`)."""
         T = np.asarray(durations, dtype=float)
         C = np.asarray(coefs, dtype=float)
         if T.size == 0:
@@ -150,7 +152,11 @@ class Replanner:
         found = []
         for a, (PT, PC) in parts:
             scenario = known.scenario_at(a, known=False, mavs=tuple(mavs))
-            checker = self.timing_checker(relax(scenario) if relaxed else scenario)
+            if rules == "localization":
+                scenario = localization_only(replace(scenario, safety=self.policy.timing_margins()).with_margins())
+                checker = self.checker(scenario, Safety())
+            else:
+                checker = self.timing_checker(relax(scenario) if relaxed else scenario)
             if first_only and pieces_certified(PT, PC, checker).all():
                 continue
             found += piece_violations(PT, PC, checker)
@@ -174,17 +180,42 @@ class Replanner:
 
     # ------------------------------------------------------------------ the strategies
 
-    def keep(self, reference: Reference, t_c: float, mavs, t_now: float) -> str | None:
-        """Why the rest of the reference from t_c cannot be kept for ``mavs``, or None (keep it)."""
+    def keep(self, reference: Reference, t_c: float, mavs, t_now: float, *, change: Event | None = None,
+             certified: bool = True) -> str | None:
+        """Why the rest of the reference from t_c cannot be kept for ``mavs``, or None (keep it).
+
+        ``certified``: the reference is certified in the world known before ``change`` (every
+        plan spliced in was, and the last re-plan succeeded); then only what the change can
+        break is judged again: after a loss, rule 4 of the rest (rules 1 to 3 of a subset of a
+        certified team hold); after a new obstacle, the pieces whose team hull comes within
+        reach of it (the hull holds every MAV and every sight segment); after a goal or a wind,
+        no piece (the rules did not change). Otherwise every piece, every rule."""
         known = self.known(t_now)
         T, C = reference.pieces(t_c, reference.end, mavs)
-        found = self.violations(T, C, t_c, mavs, known)
+        rules = "all"
+        if certified and change is not None:
+            if change.kind in ("goal", "wind"):
+                T, C = T[:0], C[:0]
+            elif change.kind == "lose":
+                rules = "localization"
+            elif change.kind == "obstacle":
+                near = _near(C, T, change.polygon, self.timeline.scenario.team.mav_radius + self.policy.margins.obstacle_margin)
+                starts = t_c + np.concatenate([[0.0], np.cumsum(T)])
+                found = []
+                for j in np.flatnonzero(near):
+                    found = self.violations(T[j:j + 1], C[j:j + 1], starts[j], mavs, known)
+                    if found:
+                        break
+                T, C = T[:0], C[:0]
+                if found:
+                    return f"the rest of the plan breaks a rule: {found[0].describe(with_index=False)}"
+        found = self.violations(T, C, t_c, mavs, known, rules=rules)
         if found:
             return f"the rest of the plan breaks a rule: {found[0].describe(with_index=False)}"
         return self.end_ok(reference.end_configuration(mavs), mavs, known, t_now)
 
     def brake(self, reference: Reference, t_c: float, mavs, t_now: float, *,
-              relaxed: bool = False) -> tuple[Piece | None, np.ndarray]:
+              relaxed: bool = False) -> tuple[tuple[Piece, ...], np.ndarray]:
         """The certified brake from the reference's state at t_c, and where it stops.
 
         The free brake first; where it is refused, brakes steered the shares :data:`PULLS`
@@ -194,22 +225,22 @@ class Replanner:
         Raises SwarmpathError when every brake is refused (the free brake's first violation)."""
         p, v, a = reference.state(t_c, mavs)
         if np.abs(v).max(initial=0.0) < 1e-9 and np.abs(a).max(initial=0.0) < 1e-9:
-            return None, p
+            return (), p
         motion = self.timeline.scenario.motion
         known = self.known(t_now)
         middle = p.mean(axis=0)
         first = None
         for pull in (PULLS[::-1] if relaxed else PULLS):
             try:
-                piece = brake(p, v, a, max_speed=motion.max_speed, max_acceleration=motion.max_acceleration,
-                              toward=middle, pull=pull)
+                pieces = brake(p, v, a, max_speed=motion.max_speed, max_acceleration=motion.max_acceleration,
+                               toward=middle, pull=pull)
             except SwarmpathError as exc:
                 first = first or str(exc)
                 continue
-            found = self.violations([piece.duration], [piece.coef], t_c, mavs, known, relaxed=relaxed)
+            found = self.violations([x.duration for x in pieces], _stacked(pieces), t_c, mavs, known,
+                                    relaxed=relaxed)
             if not found:
-                stop = np.tensordot(piece.duration ** np.arange(piece.coef.shape[0]), piece.coef, axes=1)
-                return piece, stop
+                return pieces, end_of(pieces)
             first = first or found[0].describe(with_index=False)
         raise SwarmpathError(f"the team cannot brake at t={t_c:.2f} s keeping the rules: {first}")
 
@@ -371,10 +402,44 @@ def relax(scenario: Scenario) -> Scenario:
     return replace(scenario, constraints=replace(c, max_range=1e9, line_of_sight=False, localization="connected"))
 
 
+def localization_only(scenario: Scenario) -> Scenario:
+    """The scenario whose checker judges rule 4 alone (as this scenario's): bounds far away, a
+    separation no pair of a feasible team comes near (a micrometre), no radius; the obstacles
+    only where they block sight."""
+    c = scenario.constraints
+    x0, y0, x1, y1 = scenario.world.bounds
+    far = 1e3 + max(x1 - x0, y1 - y0)
+    world = replace(scenario.world, bounds=(x0 - far, y0 - far, x1 + far, y1 + far),
+                    obstacles=scenario.world.obstacles if c.line_of_sight else ())
+    return replace(scenario, world=world, team=replace(scenario.team, mav_radius=0.0),
+                   constraints=replace(c, min_separation=1e-6), safety=Safety())
+
+
+def _near(C: np.ndarray, T: np.ndarray, polygon: np.ndarray, reach: float) -> np.ndarray:
+    """(J,) bool: pieces whose control points' box (all MAVs) comes within ``reach`` of the polygon's box."""
+    if C.shape[0] == 0:
+        return np.zeros(0, dtype=bool)
+    from swarmpath.geometry.curves import bernstein
+
+    B = bernstein(T, C)  # (J, d + 1, n, 2): the pieces lie in their control points' hull
+    lo, hi = B.min(axis=(1, 2)), B.max(axis=(1, 2))
+    plo, phi = polygon.min(axis=0) - reach - 1e-6, polygon.max(axis=0) + reach + 1e-6
+    return np.all((hi >= plo) & (lo <= phi), axis=1)
+
+
 def ideal_value(scenario: Scenario) -> float:
     """The ideal coverage value of the team: n disjoint footprints, m^2 (FORMATS.md)."""
     w, h = scenario.camera.footprint
     return scenario.n * w * h
+
+
+def _stacked(pieces) -> np.ndarray:
+    """Ascending coefficients of pieces of any degrees, padded to one (J, d + 1, n, 2) array."""
+    rows = max(p.coef.shape[0] for p in pieces)
+    out = np.zeros((len(pieces), rows) + pieces[0].coef.shape[1:])
+    for j, p in enumerate(pieces):
+        out[j, : p.coef.shape[0]] = p.coef
+    return out
 
 
 def _shortened(W: np.ndarray, checker, rng, iterations: int) -> np.ndarray:

@@ -9,6 +9,7 @@ from swarmpath.missions.events import events_from_mapping
 from swarmpath.missions.loop import MissionOptions, MissionRun, fly_missions, initial_plan
 from swarmpath.missions.files import load_mission, write_mission
 from swarmpath.scenario.io import load_plan, scenario_from_mapping
+from swarmpath.scenario.model import Safety
 from swarmpath.verify import report
 
 #: A strip 16 x 8 m: a wall stub half-way, the goal at the far end; three MAVs.
@@ -19,8 +20,9 @@ STRIP = {
     "team": {"start": [[1, 3], [2, 3], [1.5, 4]]},
     "constraints": {"min_separation": 0.5, "max_range": 3.0},
 }
-#: Deterministic: calm air, every re-plan taking 0.2 s of mission time.
-OPTIONS = MissionOptions(level="calm", latency=0.2)
+#: Deterministic: calm air (but the light level's margins, for the wind event), every re-plan
+#: taking 0.2 s of mission time.
+OPTIONS = MissionOptions(level="calm", margins=Safety(0.1, 0.1, 0.1), latency=0.2)
 
 
 @pytest.fixture(scope="module")

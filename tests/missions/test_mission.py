@@ -154,3 +154,38 @@ def test_the_files_are_written_and_read_back(strip, tmp_path):
         assert report(scenario, plan, with_margins=True)["feasible"]
     again = load_mission(tmp_path, strip[0])
     assert [e.kind for e in again["events"]] == ["obstacle", "lose"]
+
+
+def test_keep_judges_what_a_change_can_break_as_the_whole_check_does(strip):
+    # oracle: the keep test judging every piece with every rule (certified=False)
+    from swarmpath.missions.events import Event
+
+    scenario, plan = strip
+    run = MissionRun(scenario, (), options=OPTIONS, initial=plan)
+    line = scenario_from_mapping({**STRIP, "team": {"start": [[1, 4], [2.4, 4], [3.8, 4]]}}, label="line.yaml")
+    line_plan = initial_plan(line, OPTIONS)
+    line_run = MissionRun(line, (), options=OPTIONS, initial=line_plan)
+    rng = np.random.default_rng(0)
+    agree = {"lose": [0, 0], "obstacle": [0, 0]}
+    for k in range(12):
+        t = float(rng.uniform(0.5, 10.0))
+        mav = int(rng.integers(3))
+        lose = Event(t, "lose", mav=mav)
+        for where, flown in ((scenario, run), (line, line_run)):
+            runner = MissionRun(where, (lose,), options=OPTIONS, initial=flown.initial)
+            rest = tuple(i for i in range(3) if i != mav)
+            fast = runner.replanner.keep(flown.reference, t + 0.15, rest, t, change=lose, certified=True)
+            whole = runner.replanner.keep(flown.reference, t + 0.15, rest, t, change=lose, certified=False)
+            assert (fast is None) == (whole is None), (t, mav, fast, whole)
+            agree["lose"][fast is None] += 1
+        x, y = at(plan, float(rng.uniform(t, 13.0))) + rng.uniform(-1.5, 1.5, 2)
+        w = float(rng.uniform(0.3, 1.5))
+        box = np.array([[x - w, y - w], [x + w, y - w], [x + w, y + w], [x - w, y + w]])
+        box = np.clip(box, 0.1, [15.9, 7.9])
+        obstacle = Event(t, "obstacle", polygon=box, warning=0.5)
+        runner = MissionRun(scenario, (obstacle,), options=OPTIONS, initial=plan)
+        fast = runner.replanner.keep(run.reference, t + 0.15, (0, 1, 2), t, change=obstacle, certified=True)
+        whole = runner.replanner.keep(run.reference, t + 0.15, (0, 1, 2), t, change=obstacle, certified=False)
+        assert (fast is None) == (whole is None), (t, box, fast, whole)
+        agree["obstacle"][fast is None] += 1
+    assert all(a > 0 and b > 0 for a, b in agree.values()), agree  # both outcomes were met

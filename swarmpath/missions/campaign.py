@@ -83,7 +83,7 @@ def row(spec: MissionSpec, result, wall_s: float) -> dict[str, Any]:
     v = result.verdict
     return {
         "label": spec.label, "level": spec.level, "seed": spec.seed, "mavs": result.scenario.n,
-        "events": [e["kind"] for e in spec.events["events"]],
+        "events": [e["kind"] for e in spec.events["events"]], "events_file": spec.events,
         "success": v.success, "reasons": list(v.reasons), "rules_broken": v.rules_broken,
         "violations": [str(x) for x in v.violations[:5]],
         "splits": len(v.splits),

@@ -442,17 +442,22 @@ class MissionRun:
 
 
 def initial_plan(scenario: Scenario, options: MissionOptions, *, seed: int = 0) -> Plan:
-    """The plan before take-off: ``run`` with the mission's margins, timed with its profile
-    keeping the margins less the allowance; certified."""
+    """The plan before take-off: ``run`` (one route) with the mission's margins (and with line
+    of sight, sight kept at the obstacle margin: :func:`~swarmpath.missions.replan.guarded`),
+    timed with its profile keeping the margins less the allowance; certified."""
     from swarmpath.pipeline import planning_checker, run
     from swarmpath.timing.schedule import schedule
 
     from swarmpath.geometry.feasibility import FeasibilityChecker
+    from swarmpath.missions.replan import guarded
 
     policy = options.policy
     planned = replace(scenario, safety=policy.margins)
-    result = run(planned, seed=seed, checker=planning_checker(planned), planner=policy.planner, routes=None)
-    timing = FeasibilityChecker(replace(scenario, safety=policy.timing_margins()).with_margins())
+    checker = planning_checker(planned)
+    if scenario.constraints.line_of_sight:  # sight kept at the obstacle margin too (replan.guarded)
+        checker = FeasibilityChecker(guarded(scenario, policy.margins))
+    result = run(planned, seed=seed, checker=checker, planner=policy.planner, routes=1)
+    timing = FeasibilityChecker(guarded(scenario, policy.timing_margins()))
     plan, _, _ = schedule(Plan(scenario=scenario.name, waypoints=result.final.W,
                                meta={"safety": policy.margins.__dict__, "seed": seed}),
                           timing, profile=policy.profile, compare=())

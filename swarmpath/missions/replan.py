@@ -46,7 +46,7 @@ from swarmpath.missions.events import Event
 from swarmpath.missions.reference import Reference
 from swarmpath.missions.world import Timeline
 from swarmpath.scenario.io import Plan
-from swarmpath.scenario.model import Safety, Scenario
+from swarmpath.scenario.model import Safety, Scenario, frozen_array
 from swarmpath.timing.certificates import piece_violations, pieces_certified
 from swarmpath.timing.continuation import brake, end_of
 from swarmpath.timing.pieces import Piece, shifted
@@ -125,7 +125,7 @@ class Replanner:
         key = (tuple(p.tobytes() for p in scenario.world.obstacles), scenario.world.bounds, scenario.team.mav_radius,
                scenario.n, scenario.constraints, margins)
         if key not in self._checkers:
-            self._checkers[key] = FeasibilityChecker(replace(scenario, safety=margins).with_margins())
+            self._checkers[key] = FeasibilityChecker(guarded(scenario, margins))
         return self._checkers[key]
 
     def timing_checker(self, scenario: Scenario) -> FeasibilityChecker:
@@ -153,15 +153,18 @@ class Replanner:
         for a, (PT, PC) in parts:
             scenario = known.scenario_at(a, known=False, mavs=tuple(mavs))
             if rules == "localization":
-                scenario = localization_only(replace(scenario, safety=self.policy.timing_margins()).with_margins())
+                scenario = localization_only(guarded(scenario, self.policy.timing_margins()))
                 checker = self.checker(scenario, Safety())
             else:
                 checker = self.timing_checker(relax(scenario) if relaxed else scenario)
-            if first_only and pieces_certified(PT, PC, checker).all():
-                continue
-            found += piece_violations(PT, PC, checker)
-            if found and first_only:
+            if first_only:
+                ok = pieces_certified(PT, PC, checker)
+                if ok.all():
+                    continue
+                j = int(np.argmin(ok))  # explain the first refused piece alone (explaining all costs more)
+                found += piece_violations(PT[j:j + 1], PC[j:j + 1], checker) or [_refused(PT, PC, j, a)]
                 break
+            found += piece_violations(PT, PC, checker)
         return found
 
     def end_ok(self, end: np.ndarray, mavs, known: Timeline, t: float) -> str | None:
@@ -395,6 +398,26 @@ class Replanner:
         return best.W
 
 
+def guarded(scenario: Scenario, margins: Safety) -> Scenario:
+    """The rules tightened by ``margins`` (``Scenario.with_margins``), and with line of sight a
+    margin for sight too: the obstacles grown by the obstacle margin (mitred: a superset of
+    the rounded growth, a vertex per corner) instead of the team's radius. Centres keep the
+    same clearance either way; a sight segment then passes the obstacles at the margin, so a
+    MAV that drifts a few centimetres does not lose its neighbour behind a corner the plan
+    saw past (the range margin keeps distances, not sight)."""
+    if not scenario.constraints.line_of_sight or not scenario.world.obstacles or margins.obstacle_margin <= 0:
+        return replace(scenario, safety=margins).with_margins()
+    import shapely
+
+    grown = []
+    for poly in scenario.world.obstacles:
+        ring = shapely.Polygon(poly).buffer(margins.obstacle_margin, join_style="mitre", mitre_limit=10.0).exterior
+        grown.append(frozen_array(np.asarray(ring.coords)[:-1]))
+    sight = replace(scenario, world=replace(scenario.world, obstacles=tuple(grown)),
+                    safety=replace(margins, obstacle_margin=0.0))
+    return replace(sight.with_margins(), team=replace(sight.team, mav_radius=scenario.team.mav_radius))
+
+
 def relax(scenario: Scenario) -> Scenario:
     """The scenario without rule 4 (a range no pair exceeds, no line of sight): what a split
     team keeps while it joins again."""
@@ -431,6 +454,14 @@ def ideal_value(scenario: Scenario) -> float:
     """The ideal coverage value of the team: n disjoint footprints, m^2 (FORMATS.md)."""
     w, h = scenario.camera.footprint
     return scenario.n * w * h
+
+
+def _refused(T, C, j, t0):
+    """A record for piece j refused as a whole that explains nothing alone (a rounding case)."""
+    from swarmpath.geometry.feasibility import Violation
+
+    x, y = (float(v) for v in np.asarray(C[j][0]).mean(axis=0))
+    return Violation("certificate", (), "piece", j, 0.0, (x, y), f"not certified (from t={t0 + T[:j].sum():.3f} s)")
 
 
 def _stacked(pieces) -> np.ndarray:

@@ -3,8 +3,8 @@ every instant, and end at rest with the ideal coverage value of the remaining te
 
 The flight is cut where the world changes (a MAV lost, an obstacle solid); in each part the
 flown centres of the MAVs flying then are judged at every simulation sample by the checker
-of that part's world, with the rules as written (:func:`swarmpath.simulation.judge`, whose
-figures it keeps). A loss that splits the team at its instant is named as the event's,
+of that part's world, with the rules as written (the episodes, closest approach and
+clearance of :func:`swarmpath.simulation.judge`). A loss that splits the team at its instant is named as the event's,
 with how long rule 4 stayed broken until the team was joined again.
 """
 
@@ -19,7 +19,7 @@ from swarmpath import metrics
 from swarmpath.geometry.feasibility import FeasibilityChecker
 from swarmpath.missions.replan import ideal_value
 from swarmpath.simulation.flight import Flight
-from swarmpath.simulation.verdict import FlightViolation, judge
+from swarmpath.simulation.verdict import FlightViolation, _clearance, _closest, _episodes
 
 #: At the end the flying MAVs are at rest: slower than this, m/s, and this near their end, m.
 REST_SPEED = 0.1
@@ -132,11 +132,14 @@ def judge_mission(run, flight: Flight) -> MissionVerdict:
         part = Flight(t=t[rows], positions=flight.positions[rows][:, mavs], planned=flight.planned[rows][:, mavs],
                       velocities=flight.velocities[rows][:, mavs], lost_at=np.full(len(mavs), np.inf))
         if len(mavs) >= 2:
-            report = judge(part, checker, scenario)
-            least_sep = min(least_sep, report.min_separation)
-            if report.min_clearance is not None:
-                least_clear = report.min_clearance if least_clear is None else min(least_clear, report.min_clearance)
-            violations += [replace(v, mavs=tuple(mavs[i] for i in v.mavs)) for v in report.violations]
+            # The flight judge's own episodes and measures (not its slacks and tracking
+            # figures, which cost more than the rules at every sample of a campaign).
+            P = np.ascontiguousarray(part.positions[..., :2])
+            least_sep = min(least_sep, _closest(P)[0])
+            clear = _clearance(checker, P, part.t)[0]
+            if clear is not None:
+                least_clear = clear if least_clear is None else min(least_clear, clear)
+            violations += [replace(v, mavs=tuple(mavs[i] for i in v.mavs)) for v in _episodes(checker, P, part.t)]
         else:
             bad = np.flatnonzero(~checker.is_valid_configs(part.positions[..., :2]))
             if bad.size:

@@ -17,7 +17,7 @@ failed mission's reasons. Rows go to ``--out`` (JSON lines) as batches finish; s
 again with the same arguments, the campaign flies only the missions not there.
 
     .venv/bin/python benchmarks/bench_mission.py [--maps corridor,forest,rooms,forest-10,plaza-20]
-        [--generated 20] [--levels light,moderate] [--missions 5] [--batch 12] [--seed 0]
+        [--generated 18] [--levels light,moderate] [--missions 10] [--bundled-missions 12] [--batch 24] [--seed 0]
         [--out mission-campaign.jsonl]
 """
 
@@ -38,11 +38,11 @@ from swarmpath.missions.campaign import MissionSpec, Planned, bundled_specs, fly
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--maps", default="corridor,forest,rooms,forest-10,plaza-20", help="bundled maps ('' for none)")
-    p.add_argument("--generated", type=int, default=20, help="random maps (3 to 20 MAVs)")
+    p.add_argument("--generated", type=int, default=18, help="random maps (3 to 20 MAVs), levels taking turns")
     p.add_argument("--levels", default="light,moderate")
-    p.add_argument("--missions", type=int, default=5, help="missions per map and level")
-    p.add_argument("--bundled-missions", type=int, help="missions per bundled map and level (default --missions)")
-    p.add_argument("--batch", type=int, default=12, help="missions flown together")
+    p.add_argument("--missions", type=int, default=10, help="missions per generated map")
+    p.add_argument("--bundled-missions", type=int, default=12, help="missions per bundled map and level")
+    p.add_argument("--batch", type=int, default=24, help="missions flown together")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--mavs", default="3,20", help="team sizes of the generated maps, inclusive")
     p.add_argument("--out", default="mission-campaign.jsonl")
@@ -62,16 +62,19 @@ def main(argv=None) -> int:
     print(f"load {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores at the start")
     specs = []
     for spec in itertools.chain(
-            bundled_specs(maps, levels, args.bundled_missions or args.missions, seed=args.seed, planned=planned),
+            bundled_specs(maps, levels, args.bundled_missions, seed=args.seed, planned=planned),
             generated_specs(args.generated, levels, args.missions, seed=args.seed, mavs=mavs, planned=planned)):
         specs.append(spec)
         print(f"  {spec.label} ({len(spec.scenario['team']['start'])} MAVs) {spec.level}: "
               f"{', '.join(e['kind'] for e in spec.events['events'])} ({time.perf_counter() - started:.0f} s)", flush=True)
     todo = [s for s in specs if (s.label, s.level, s.seed) not in done]
     print(f"{len(specs)} missions drawn ({len(todo)} to fly) in {time.perf_counter() - started:.0f} s "
-          f"(plans before take-off {planned.wall:.0f} s)")
+          f"(plans before take-off {planned.wall:.0f} s); {len(planned.skipped)} generated maps skipped")
+    for why in planned.skipped:
+        print(f"  skipped {why}")
     rows = [done[(s.label, s.level, s.seed)] for s in specs if (s.label, s.level, s.seed) in done]
-    todo.sort(key=lambda s: (s.level, len(s.scenario["team"]["start"])))
+    # Missions of like length fly together (a batch lasts as long as its longest mission).
+    todo.sort(key=lambda s: planned.duration(s.label, s.level))
     for k in range(0, len(todo), args.batch):
         batch = todo[k:k + args.batch]
         t0 = time.perf_counter()
@@ -90,11 +93,20 @@ def main(argv=None) -> int:
 
 
 def table(s: dict, rows: list[dict]) -> str:
-    low, high = s["wilson"]
-    lines = ["| missions | successes | rate | 95 % Wilson | rules broken | re-plans / mission |",
-             "|---:|---:|---:|---|---:|---:|",
-             f"| {s['missions']} | {s['successes']} | {100 * s['rate']:.1f} % | {100 * low:.1f}-{100 * high:.1f} % "
-             f"| {s['rules_broken']} | {s['replans_per_mission']:.2f} |", ""]
+    lines = ["| missions | maps | successes | rate | 95 % Wilson | rules broken | re-plans / mission | worst deviation m |",
+             "|---|---:|---:|---:|---|---:|---:|---:|"]
+    groups = [("all", rows)] + [(lvl, [r for r in rows if r["level"] == lvl]) for lvl in sorted({r["level"] for r in rows})]
+    groups += [(kind, [r for r in rows if (r["label"].startswith("generated")) == (kind == "generated")])
+               for kind in ("bundled", "generated")]
+    for name, part in groups:
+        if not part:
+            continue
+        g = summary(part)
+        low, high = g["wilson"]
+        lines.append(f"| {name} ({g['missions']}) | {len({r['label'] for r in part})} | {g['successes']} | "
+                     f"{100 * g['rate']:.1f} % | {100 * low:.1f}-{100 * high:.1f} % | {g['rules_broken']} | "
+                     f"{g['replans_per_mission']:.2f} | {max(r.get('worst_deviation', 0.0) for r in part):.3f} |")
+    lines.append("")
     lines += ["| MAVs | re-plans | wall median s | p95 s | max s | CPU median s | p95 s | max s | new paths | their wall median s | p95 s |",
               "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for name, (a, b) in {"3-10": (3, 10), "11-20": (11, 20), "21+": (21, 10**9)}.items():

@@ -40,6 +40,14 @@ class Planned:
     def __init__(self):
         self._plans: dict = {}
         self.wall = 0.0
+        self.skipped: list[str] = []
+
+    def duration(self, label: str, level: str) -> float:
+        """The undisturbed duration of a map's plan at a level, s (inf if not planned)."""
+        for (name, lvl, _), plan in self._plans.items():
+            if name == label and lvl == level:
+                return float(plan.times[-1])
+        return float("inf")
 
     def get(self, label: str, scenario, options: MissionOptions):
         key = (label, options.level, options.safety)
@@ -92,7 +100,10 @@ def row(spec: MissionSpec, result, wall_s: float) -> dict[str, Any]:
                     for r in result.replans],
         "extra_time": result.extra_time, "undisturbed": result.undisturbed_duration,
         "min_separation": v.min_separation, "min_clearance": v.min_clearance,
-        "wall_s": wall_s,
+        "margins": [result.options.safety.obstacle_margin, result.options.safety.separation_margin,
+                    result.options.safety.range_margin],
+        "worst_deviation": _worst_deviation(result),
+        "flown": float(result.flight.t[-1]), "wall_s": wall_s,
     }
 
 
@@ -146,8 +157,10 @@ def bundled_specs(names, levels, missions: int, *, seed: int = 0, count=(1, 3),
 
 def generated_specs(maps: int, levels, missions: int, *, seed: int = 0, mavs=(3, 20), count=(1, 3),
                     options: MissionOptions = MissionOptions(), planned: Planned | None = None,
-                    size=(20.0, 40.0)) -> Iterator[MissionSpec]:
-    """``missions`` missions per level on each of ``maps`` random maps (families at random)."""
+                    size=(15.0, 30.0)) -> Iterator[MissionSpec]:
+    """``missions`` missions on each of ``maps`` random maps (families at random), the maps'
+    levels taking turns (one plan before take-off per map). A map whose start does not keep
+    the margins, or that the planner cannot plan, is drawn again (it is counted in ``skipped``)."""
     from swarmpath.errors import SwarmpathError
     from swarmpath.scenario.generate import random_scenario
     from swarmpath.scenario.io import scenario_from_mapping
@@ -162,18 +175,29 @@ def generated_specs(maps: int, levels, missions: int, *, seed: int = 0, mavs=(3,
         mapping = random_scenario(rng, mavs=mavs, size=size, name=label)
         scenario = scenario_from_mapping(mapping, label=label)
         specs = []
+        level = levels[made % len(levels)]
         try:
-            for level in levels:
-                opts = replace(options, level=level)
-                plan = planned.get(label, scenario, opts)
-                for j in range(missions):
-                    r = np.random.default_rng([seed, 7, k, _h(level), j])
-                    specs.append(MissionSpec(label, mapping, level, int(r.integers(2**31)),
-                                             draw_events(mapping, scenario, opts, plan, r, count=count)))
-        except SwarmpathError:
+            opts = replace(options, level=level)
+            plan = planned.get(label, scenario, opts)
+            for j in range(missions):
+                r = np.random.default_rng([seed, 7, k, _h(level), j])
+                specs.append(MissionSpec(label, mapping, level, int(r.integers(2**31)),
+                                         draw_events(mapping, scenario, opts, plan, r, count=count)))
+        except SwarmpathError as exc:
+            planned.skipped.append(f"{label}: {exc}")
             continue  # the map does not fit the margins (or no plan): another map
         made += 1
         yield from specs
+
+
+def _worst_deviation(result) -> float:
+    """The largest horizontal distance of a flying MAV from its reference over the flight, m."""
+    f = result.flight
+    err = np.linalg.norm(f.positions[..., :2] - f.planned[..., :2], axis=-1)
+    for e in result.events:
+        if e.kind == "lose":
+            err[f.t >= e.t, e.mav] = 0.0
+    return float(err.max())
 
 
 def _h(text: str) -> int:

@@ -42,7 +42,7 @@ from swarmpath.timing.pieces import Piece, pieces_to_path
 
 #: Safety margins (obstacle, separation, range, m) a mission plans with at each disturbance
 #: level unless told otherwise: what the flights of that level need, measured (README, Missions).
-MARGINS = {"calm": 0.03, "light": 0.10, "moderate": 0.14, "strong": 0.3}
+MARGINS = {"calm": 0.03, "light": 0.12, "moderate": 0.15, "strong": 0.3}
 
 
 @dataclass(frozen=True)

@@ -10,10 +10,12 @@ and end at rest with the ideal coverage value of the remaining team). Missions f
 batches, one batched engine for all their MAVs.
 
 Prints: missions, successes, the 95 % Wilson interval, rules broken, re-plans per mission,
-the re-plan latency distribution per team size (wall time in this warm process, and CPU
-time: what an idle core would take; median, 95th percentile, max; all re-plans, and those
-that had to plan a new path), extra mission time against the undisturbed plan, and every
-failed mission's reasons. Rows go to ``--out`` (JSON lines) as batches finish; started
+the re-plan latency distribution per team size (wall time in this warm process, and the
+re-planning thread's CPU time: what it takes with a core of its own; median, 95th
+percentile, max; all re-plans, and those that had to plan a new path), extra mission time
+against the undisturbed plan, and every failed mission's reasons. The missions' commit
+instants follow the CPU time by default (``--clock``): the machine is shared, and a
+mission's outcome should not hang on other work's load. Rows go to ``--out`` (JSON lines) as batches finish; started
 again with the same arguments, the campaign flies only the missions not there.
 
     .venv/bin/python benchmarks/bench_mission.py [--maps corridor,forest,rooms,forest-10,plaza-20]
@@ -32,7 +34,8 @@ from pathlib import Path
 
 import numpy as np
 
-from swarmpath.missions.campaign import MissionSpec, Planned, bundled_specs, fly_batch, generated_specs, summary
+from swarmpath.missions.campaign import Planned, bundled_specs, fly_batch, generated_specs, summary
+from swarmpath.missions.loop import MissionOptions
 
 
 def main(argv=None) -> int:
@@ -47,6 +50,9 @@ def main(argv=None) -> int:
     p.add_argument("--mavs", default="3,20", help="team sizes of the generated maps, inclusive")
     p.add_argument("--out", default="mission-campaign.jsonl")
     p.add_argument("--engine", default="auto")
+    p.add_argument("--clock", choices=("wall", "cpu"), default="cpu",
+                   help="a re-plan's time in mission time: its wall time, or its thread's CPU time (default: the "
+                        "machine is shared, so a mission's outcome does not hang on other work's load)")
     args = p.parse_args(argv)
     levels = [x for x in args.levels.split(",") if x]
     maps = [x for x in args.maps.split(",") if x]
@@ -60,10 +66,12 @@ def main(argv=None) -> int:
     planned = Planned()
     started = time.perf_counter()
     print(f"load {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores at the start")
+    options = MissionOptions(clock=args.clock)
     specs = []
     for spec in itertools.chain(
-            bundled_specs(maps, levels, args.bundled_missions, seed=args.seed, planned=planned),
-            generated_specs(args.generated, levels, args.missions, seed=args.seed, mavs=mavs, planned=planned)):
+            bundled_specs(maps, levels, args.bundled_missions, seed=args.seed, planned=planned, options=options),
+            generated_specs(args.generated, levels, args.missions, seed=args.seed, mavs=mavs, planned=planned,
+                            options=options)):
         specs.append(spec)
         print(f"  {spec.label} ({len(spec.scenario['team']['start'])} MAVs) {spec.level}: "
               f"{', '.join(e['kind'] for e in spec.events['events'])} ({time.perf_counter() - started:.0f} s)", flush=True)
@@ -78,7 +86,7 @@ def main(argv=None) -> int:
     for k in range(0, len(todo), args.batch):
         batch = todo[k:k + args.batch]
         t0 = time.perf_counter()
-        new = fly_batch(batch, planned, engine=args.engine)
+        new = fly_batch(batch, planned, engine=args.engine, options=MissionOptions(clock=args.clock))
         with out.open("a") as fh:
             for r in new:
                 fh.write(json.dumps(r) + "\n")
@@ -113,9 +121,9 @@ def table(s: dict, rows: list[dict]) -> str:
         reps = [p for r in rows if a <= r["mavs"] <= b for p in r["replans"]]
         if not reps:
             continue
-        wall = np.array([p["latency"] for p in reps])
+        wall = np.array([p.get("wall", p["latency"]) for p in reps])
         cpu = np.array([p["cpu"] or 0.0 for p in reps])
-        new = np.array([p["latency"] for p in reps if p["outcome"] != "kept"])
+        new = np.array([p.get("wall", p["latency"]) for p in reps if p["outcome"] != "kept"])
         q = lambda x, f: f"{f(x):.3f}" if x.size else "-"  # noqa: E731
         lines.append(f"| {name} | {len(reps)} | {q(wall, np.median)} | {q(wall, lambda x: np.percentile(x, 95))} | "
                      f"{q(wall, np.max)} | {q(cpu, np.median)} | {q(cpu, lambda x: np.percentile(x, 95))} | "

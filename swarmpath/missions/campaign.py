@@ -96,7 +96,8 @@ def row(spec: MissionSpec, result, wall_s: float) -> dict[str, Any]:
         "violations": [str(x) for x in v.violations[:5]],
         "splits": len(v.splits),
         "replans": [{"trigger": r.trigger, "outcome": r.outcome, "strategy": r.strategy, "latency": r.latency,
-                     "reaction": r.reaction, "cpu": r.cpu, "missed": r.missed}
+                     "reaction": r.reaction, "wall": r.wall, "cpu": r.cpu, "missed": r.missed,
+                     "commit_delay": None if r.commit is None else r.commit - r.t}
                     for r in result.replans],
         "extra_time": result.extra_time, "undisturbed": result.undisturbed_duration,
         "min_separation": v.min_separation, "min_clearance": v.min_clearance,

@@ -34,7 +34,7 @@ import numpy as np
 from swarmpath.errors import SwarmpathError
 from swarmpath.missions.events import Event
 from swarmpath.missions.reference import Reference, Segment
-from swarmpath.missions.replan import Policy, Replanner, ideal_value
+from swarmpath.missions.replan import CONFIRM_AFTER, KEEP_HORIZON, Policy, Replanner, ideal_value
 from swarmpath.missions.world import Timeline
 from swarmpath.scenario.io import Plan
 from swarmpath.scenario.model import Safety, Scenario
@@ -72,6 +72,7 @@ class MissionOptions:
     chunk: float = 0.1
     commit_allowance: float = 0.1
     latency: float | None = None
+    clock: str = "wall"
     drift: float = 0.9
     settle: float = 0.3
     t_extra: float = 2.0
@@ -86,6 +87,8 @@ class MissionOptions:
             raise SwarmpathError(f"chunk must be in (0, 1] s (got {self.chunk:g})")
         if self.latency is not None and self.latency < 0:
             raise SwarmpathError(f"latency must be >= 0 s (got {self.latency:g})")
+        if self.clock not in ("wall", "cpu"):
+            raise SwarmpathError(f"clock must be wall or cpu (got {self.clock!r})")
 
     @property
     def safety(self) -> Safety:
@@ -103,7 +106,8 @@ class MissionOptions:
 class Replan:
     """One re-plan: its trigger and what it did.
 
-    trigger: the event's kind, ``drift`` or ``settled``; t s, when the team learnt of it;
+    trigger: the event's kind, ``drift``, ``settled``, or ``confirm`` (the rest of a plan kept
+    after a loss, judged beyond the first stretch); t s, when the team learnt of it;
     event: its index in the events (None for drift); outcome: ``kept`` (the plan kept),
     ``replanned``, ``held`` (the team brakes and holds: drift, or no plan found),
     ``failed`` (not even a brake was certified: the old plan flies on); strategy: keep,
@@ -112,7 +116,8 @@ class Replan:
     keep test and the brake; latency s, of the whole re-plan (reaction and the path's plan);
     missed, commits missed and made again; plan, the index of the plan it produced (None);
     detail, one line; steps, the path's plan's seconds per step (path, shortcut, end, timing);
-    cpu s, the process's CPU time of the whole re-plan (the latency on an idle core).
+    wall and cpu s, the whole re-plan's wall time and its thread's CPU time (``reaction`` and
+    ``latency`` are in mission time: one of these by the ``clock`` option, or the fixed one).
     """
 
     trigger: str
@@ -129,6 +134,7 @@ class Replan:
     detail: str
     steps: dict | None = None
     cpu: float = 0.0
+    wall: float = 0.0
 
     def to_dict(self) -> dict:
         return dict(self.__dict__)
@@ -159,6 +165,7 @@ class MissionRun:
         self.plan_scenarios: list[Scenario] = [replace(scenario, safety=options.policy.timing_margins())]
         self.replans: list[Replan] = []
         self.pending = list(range(len(self.events)))
+        self.confirms: list[tuple[float, int]] = []  # (when, event): keep tests to finish
         self.splits: list[dict] = []
         rng = np.random.default_rng(seed)
         self.disturbance = Disturbance.draw_level(np.random.default_rng([seed, 1]), options.level)
@@ -173,7 +180,7 @@ class MissionRun:
         #: no certified brake and the old plan flew on): keep tests then judge everything
         self.certified = True
         self.estimate = 0.05  # s, the first stage's latency expected at the next commit
-        self._cpu = 0.0
+        self._started = _now()
         self._t: list[np.ndarray] = [np.zeros(1)]
         self._X: list[np.ndarray] = [self.start[None]]
         self._V: list[np.ndarray] = [np.zeros((1, n, 3))]
@@ -227,6 +234,9 @@ class MissionRun:
         while self.pending and self.events[self.pending[0]].t <= t + 1e-9:
             k = self.pending.pop(0)
             self._event(k, t)
+        for due in [c for c in self.confirms if c[0] <= t + 1e-9]:
+            self.confirms.remove(due)
+            self._replan("confirm", t, due[1])
         deviation = self._deviation()
         limit = self.options.drift * self._least_margin()
         if self.holding is None and deviation > limit:
@@ -234,7 +244,7 @@ class MissionRun:
         elif self.holding is not None:
             self._settle(t, deviation)
         end = self.reference.end
-        if self.holding is None and not self.pending and t >= end + self.options.t_extra:
+        if self.holding is None and not self.pending and not self.confirms and t >= end + self.options.t_extra:
             self.finished_at = t
         elif t >= self.max_time:
             self.finished_at = t
@@ -266,28 +276,40 @@ class MissionRun:
         d = self._X[-1][-1, mavs, :2] - self._R[-1][-1, mavs, :2]
         return float(np.linalg.norm(d, axis=-1).max())
 
-    def _clock(self, started: float) -> float:
-        """Mission time a stage took: measured, or the fixed ``latency``."""
-        return time.perf_counter() - started if self.options.latency is None else self.options.latency
+    def _clock(self, started: tuple[float, float]) -> float:
+        """Mission time a stage took since ``started`` (:func:`_now`): measured by the ``clock``
+        option, or the fixed ``latency``."""
+        if self.options.latency is not None:
+            return self.options.latency
+        wall, cpu = _now()
+        return wall - started[0] if self.options.clock == "wall" else cpu - started[1]
 
     def _quantised(self, t: float) -> float:
         dt = self.options.dt
         return math.ceil(t / dt - 1e-9) * dt
 
     def _replan(self, trigger: str, t: float, event: int | None) -> None:
-        started = time.perf_counter()
-        self._cpu = time.process_time()
+        started = self._started = _now()
         mavs = self.flying(t)
         allowance = self.options.commit_allowance
         t_c = self._quantised(t + self.estimate + allowance)
         change = self.events[event] if event is not None else None
+        # After a loss the next stretch is judged first, the rest confirmed soon after: the
+        # team reacts in the time a few seconds of plan take to judge, whatever its length.
+        until = t_c + KEEP_HORIZON if trigger == "lose" else None
         why = "the team is split" if trigger == "split" else \
-            self.replanner.keep(self.reference, t_c, mavs, t, change=change, certified=self.certified)
+            self.replanner.keep(self.reference, t_c, mavs, t, change=change, certified=self.certified, until=until)
         if why is None:
             reaction = self._clock(started)
+            partial = until is not None and until < self.reference.end
             self._record(trigger, t, event, "kept", "keep", t_c, None, reaction, reaction, 0, None,
-                         "the rest of the plan still keeps the rules and the goal")
+                         f"the plan keeps the rules until t={until:.2f} s; the rest is judged next" if partial
+                         else "the rest of the plan still keeps the rules and the goal")
+            if partial:
+                self.confirms.append((t + reaction + CONFIRM_AFTER, event))
             return
+        if trigger == "confirm":
+            trigger = self.events[event].kind
         missed = 0
         while True:
             try:
@@ -329,8 +351,7 @@ class MissionRun:
                      why or trigger, repair.steps)
 
     def _hold(self, t: float, why: str) -> None:
-        started = time.perf_counter()
-        self._cpu = time.process_time()
+        started = self._started = _now()
         mavs = self.flying(t)
         t_c = self._quantised(t + self.estimate + self.options.commit_allowance)
         try:
@@ -353,8 +374,7 @@ class MissionRun:
         h["calm"] = h["calm"] if h["calm"] is not None else t
         if t - h["calm"] < 1.0:
             return
-        started = time.perf_counter()
-        self._cpu = time.process_time()
+        started = self._started = _now()
         mavs = self.flying(t)
         try:
             repair = self.replanner.from_rest(h["q"], t, mavs, "drift", t, h["route"])
@@ -407,8 +427,10 @@ class MissionRun:
 
     def _record(self, trigger, t, event, outcome, strategy, commit, start, reaction, latency, missed, plan, detail,
                 steps=None):
+        wall, cpu = _now()
         self.replans.append(Replan(trigger, float(t), event, outcome, strategy, commit, start, float(reaction),
-                                   float(latency), missed, plan, detail, steps, time.process_time() - self._cpu))
+                                   float(latency), missed, plan, detail, steps, cpu - self._started[1],
+                                   wall - self._started[0]))
         self.wall["replan"] += latency
 
     # ------------------------------------------------------------------ the outcome
@@ -533,6 +555,11 @@ def _hold(run: MissionRun, t: np.ndarray) -> dict:
     """A finished mission's MAVs hold their last reference (still simulated, no longer recorded)."""
     last = run.flat(np.array([run.t]))
     return {k: np.repeat(v, t.size, axis=0) for k, v in last.items()}
+
+
+def _now() -> tuple[float, float]:
+    """Wall time and this thread's CPU time, s."""
+    return time.perf_counter(), time.thread_time()
 
 
 def _duration(pieces) -> float:

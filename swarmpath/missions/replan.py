@@ -60,6 +60,11 @@ STRATEGIES = {
     "drift": ("reuse", "detour", "full"),
     "split": ("full",),
 }
+#: After a loss the rest of the plan is first judged this far ahead only, s (a quick answer: the
+#: team can keep flying while the rest is judged, and still brake inside the judged stretch).
+KEEP_HORIZON = 4.0
+#: ... and the rest is confirmed this long after.
+CONFIRM_AFTER = 0.5
 #: Shares of the way from the free brake's stops towards the team's middle that a brake is steered.
 PULLS = (0.0, 0.25, 0.5, 0.75)
 #: Shortcut attempts on a re-planned path, per strategy: a planner's raw path needs a few hundred
@@ -184,8 +189,11 @@ class Replanner:
     # ------------------------------------------------------------------ the strategies
 
     def keep(self, reference: Reference, t_c: float, mavs, t_now: float, *, change: Event | None = None,
-             certified: bool = True) -> str | None:
+             certified: bool = True, until: float | None = None) -> str | None:
         """Why the rest of the reference from t_c cannot be kept for ``mavs``, or None (keep it).
+
+        ``until``: judge the pieces up to that time only (and not the end): a quick answer that
+        the mission confirms for the rest soon after (:data:`KEEP_HORIZON`).
 
         ``certified``: the reference is certified in the world known before ``change`` (every
         plan spliced in was, and the last re-plan succeeded); then only what the change can
@@ -194,7 +202,8 @@ class Replanner:
         reach of it (the hull holds every MAV and every sight segment); after a goal or a wind,
         no piece (the rules did not change). Otherwise every piece, every rule."""
         known = self.known(t_now)
-        T, C = reference.pieces(t_c, reference.end, mavs)
+        partial = until is not None and until < reference.end
+        T, C = reference.pieces(t_c, until if partial else reference.end, mavs)
         rules = "all"
         if certified and change is not None:
             if change.kind in ("goal", "wind"):
@@ -215,7 +224,7 @@ class Replanner:
         found = self.violations(T, C, t_c, mavs, known, rules=rules)
         if found:
             return f"the rest of the plan breaks a rule: {found[0].describe(with_index=False)}"
-        return self.end_ok(reference.end_configuration(mavs), mavs, known, t_now)
+        return None if partial else self.end_ok(reference.end_configuration(mavs), mavs, known, t_now)
 
     def brake(self, reference: Reference, t_c: float, mavs, t_now: float, *,
               relaxed: bool = False) -> tuple[tuple[Piece, ...], np.ndarray]:

@@ -17,9 +17,11 @@ longer, the team hovers at the stop until it is ready (the latency, measured in 
 process, is mission time: the simulation waits while the re-plan runs). With
 ``latency=L`` every re-plan takes L s of mission time instead, for reproducible runs.
 
-A MAV that drifts from its reference by more than ``drift`` times the least margin makes the
-team brake and hold until every MAV is back within ``settle`` times it for a second; the team
-then goes on from where it stopped.
+The team drifting beyond its margins makes it brake and hold: when the flown configuration's
+least slack of a rule (``clearance``, ``separation_slack``, ``range_slack`` as written,
+:func:`swarmpath.metrics.slacks_at`) falls below ``drift`` times that rule's margin. It goes
+on from where it stopped once every slack is back above ``settle`` times its margin and every
+MAV within a third of the least margin of its reference, for a second.
 """
 
 from __future__ import annotations
@@ -55,7 +57,7 @@ class MissionOptions:
     vehicle, controller, engine: the simulator's; dt s, the control step; chunk s, the time
     between decisions; commit_allowance s, added to the latency estimate at a commit;
     latency s, a fixed mission time per re-plan instead of the measured one (None);
-    drift and settle, shares of the least margin (see the module docstring); t_extra s,
+    drift and settle, shares of each rule's margin (see the module docstring); t_extra s,
     the hover flown after the last plan's end; max_time s, when to give up (default three
     times the first plan's duration plus a minute).
     """
@@ -73,8 +75,8 @@ class MissionOptions:
     commit_allowance: float = 0.1
     latency: float | None = None
     clock: str = "wall"
-    drift: float = 0.9
-    settle: float = 0.3
+    drift: float = 0.25
+    settle: float = 0.5
     t_extra: float = 2.0
     max_time: float | None = None
 
@@ -176,6 +178,7 @@ class MissionRun:
         self.gust_phase = self.disturbance.gust_phases(n, rng)
         self.max_time = options.max_time or 3 * self.reference.end + 60.0
         self.holding: dict | None = None
+        self._judge = None  # (key, scenario): the flying team's world now, for the drift watch
         #: the reference is certified in the world known so far (false after a re-plan found
         #: no certified brake and the old plan flew on): keep tests then judge everything
         self.certified = True
@@ -237,12 +240,11 @@ class MissionRun:
         for due in [c for c in self.confirms if c[0] <= t + 1e-9]:
             self.confirms.remove(due)
             self._replan("confirm", t, due[1])
-        deviation = self._deviation()
-        limit = self.options.drift * self._least_margin()
-        if self.holding is None and deviation > limit:
-            self._hold(t, f"a MAV is {deviation:.3f} m from its reference (limit {limit:.3f} m)")
+        share, rule = self._slack(t)
+        if self.holding is None and share < self.options.drift:
+            self._hold(t, f"the flown team kept {100 * share:.0f} % of its {rule} margin")
         elif self.holding is not None:
-            self._settle(t, deviation)
+            self._settle(t, share)
         end = self.reference.end
         if self.holding is None and not self.pending and not self.confirms and t >= end + self.options.t_extra:
             self.finished_at = t
@@ -268,6 +270,24 @@ class MissionRun:
     def _least_margin(self) -> float:
         m = self.options.safety
         return max(min(m.obstacle_margin, m.separation_margin, m.range_margin), 0.01)
+
+    def _slack(self, t: float) -> tuple[float, str]:
+        """The least share of its margin that a rule keeps in the flown configuration of the
+        MAVs flying (rules as written, the obstacles solid now), and that rule's name."""
+        from swarmpath import metrics
+
+        mavs = tuple(self.flying(t))
+        if len(mavs) < 1:
+            return np.inf, "none"
+        key = (mavs, len(self.timeline.obstacles(t)))
+        if self._judge is None or self._judge[0] != key:
+            self._judge = (key, self.timeline.scenario_at(t, known=False, mavs=mavs))
+        slacks = metrics.slacks_at(self._judge[1], self._X[-1][-1:, list(mavs), :2])[0]
+        m = self.options.safety
+        shares = [s / g if g > 0 else np.inf for s, g in zip(slacks, (m.obstacle_margin, m.separation_margin,
+                                                                       m.range_margin))]
+        k = int(np.argmin(shares))
+        return float(shares[k]), metrics.SLACK_NAMES[k]
 
     def _deviation(self) -> float:
         mavs = list(self.flying(self.t))
@@ -366,9 +386,9 @@ class MissionRun:
         self.holding = {"since": t_c + _duration(brake), "q": q, "route": route, "calm": None}
         self._record("drift", t, None, "held", "hold", t_c, None, reaction, reaction, 0, index, why)
 
-    def _settle(self, t: float, deviation: float) -> None:
+    def _settle(self, t: float, share: float) -> None:
         h = self.holding
-        if t < h["since"] or deviation > self.options.settle * self._least_margin():
+        if t < h["since"] or share < self.options.settle or self._deviation() > self._least_margin() / 3:
             h["calm"] = None
             return
         h["calm"] = h["calm"] if h["calm"] is not None else t

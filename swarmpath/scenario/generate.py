@@ -489,10 +489,14 @@ EVENT_KINDS = ("obstacle", "lose", "goal", "wind")
 #: Events of one mission are at least this far apart, s.
 EVENT_GAP = 1.5
 #: A new obstacle keeps this far (m, beyond the MAVs' radius and margin) from every flying
-#: MAV's forecast position from just before it is known until it is solid and the team has braked.
+#: MAV's forecast position from SHIFT_S before it is known until BRAKE_S after it is solid.
 OBSTACLE_CLEARANCE = 0.3
 #: ... over this long after it is solid, s (the brake of a MAV at full speed takes 3 s, 3 m).
 BRAKE_S = 2.0
+#: A mission runs late or early on its forecast by up to this much (a hold, a re-plan's latency
+#: other than the forecast's), s: what an event promises, it keeps over that shift: an obstacle's
+#: clearance from SHIFT_S earlier, a loss's rest keeping rule 4 from SHIFT_S before to SHIFT_S after.
+SHIFT_S = 3.0
 
 
 def random_events(
@@ -533,13 +537,14 @@ def random_events(
     What every event keeps (each checked against the forecast, not left to chance):
 
     - ``obstacle``: never appears on a MAV: every flying MAV's forecast keeps
-      ``mav_radius + margin + OBSTACLE_CLEARANCE`` from it from half a second before it is
+      ``mav_radius + margin + OBSTACLE_CLEARANCE`` from it from ``SHIFT_S`` before it is
       known until ``BRAKE_S`` after it is solid; it misses the goal areas; the flying MAVs
       can still reach a goal area (:func:`is_passable` from where they are, at the width that
       was passable before);
     - ``lose``: leaves at least two MAVs (and enough for ``min_neighbors``) whose forecast
-      positions keep rule 4 at that instant and for a second after, with the range shortened
-      by the margin (the one checker decides);
+      positions keep rule 4 from ``SHIFT_S`` before to ``SHIFT_S`` after that instant, with the
+      range shortened by the margin (the one checker decides), so a mission that runs late or
+      early on its forecast still keeps it at the instant;
     - ``goal``: one or two rectangles that hold the flying team's footprints apart, inside
       the bounds, clear of every obstacle known by then, reachable from where the team is;
     - ``wind``: a direction, a speed and a duration.
@@ -592,20 +597,20 @@ def random_events(
                               world=replace(base.world, obstacles=tuple(frozen_array(_ring(o)) for o in obstacles)),
                               constraints=replace(base.constraints, max_range=base.constraints.max_range - margin))
                 checker = FeasibilityChecker(sub)
-                span = np.linspace(te, te + 1.0, 11)
+                span = np.linspace(te - SHIFT_S, te + SHIFT_S, 61)
                 Q = np.stack([_at(t, P, s)[rest] for s in span])
                 if checker.localization_valid(Q, Q).all():
                     event = {"t": _r(te), "kind": "lose", "mav": int(mav)}
             elif kind == "obstacle":
                 w = float(rng.uniform(*warning))
-                centre = (_at(t, P, te + w + float(rng.uniform(1.0, 6.0)))[flying].mean(axis=0)
+                centre = (_at(t, P, te + w + float(rng.uniform(BRAKE_S + 0.5, 8.0)))[flying].mean(axis=0)
                           + rng.uniform(-1.0, 1.0, 2)) if rng.random() < ahead else \
                     rng.uniform(base.world.bounds[:2], base.world.bounds[2:])
                 poly = _rounded(_event_obstacle(rng, centre, size).intersection(box))
                 if poly is None or poly.intersects(shapely.union_all(goals)):
                     continue
                 clear = radius + margin + OBSTACLE_CLEARANCE
-                span = t[(t >= te - 0.5) & (t <= te + w + BRAKE_S)]
+                span = t[(t >= te - SHIFT_S) & (t <= te + w + BRAKE_S)]
                 near = np.concatenate([_at(t, P, s)[flying] for s in span]) if span.size else here
                 if shapely.distance(poly, shapely.points(near)).min() < clear:
                     continue

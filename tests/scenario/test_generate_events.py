@@ -8,7 +8,7 @@ from hypothesis import strategies as st
 
 import oracle
 from swarmpath.missions.events import events_from_mapping
-from swarmpath.scenario.generate import BRAKE_S, OBSTACLE_CLEARANCE, is_passable, random_events
+from swarmpath.scenario.generate import BRAKE_S, OBSTACLE_CLEARANCE, SHIFT_S, is_passable, random_events
 from swarmpath.scenario.io import scenario_from_mapping
 
 #: Five MAVs in a chain 1.2 m apart (range 2 m: each links its neighbours only), flying along x.
@@ -46,16 +46,17 @@ def test_losses_never_split_the_rest_and_obstacles_never_appear_on_a_mav(seed):
         flying = [i for i in range(5) if i not in lost]
         if e["kind"] == "lose":
             rest = [i for i in flying if i != e["mav"]]
-            q = at(t, P, e["t"])[rest]
-            sub = {**CHAIN, "team": {"start": q.tolist()}}
-            assert "localization" not in oracle.config_violations(sub, q)  # the brute-force oracle's rule 4
+            for s in np.arange(e["t"] - SHIFT_S, e["t"] + SHIFT_S + 1e-9, 0.25):  # and round it
+                q = at(t, P, s)[rest]
+                sub = {**CHAIN, "team": {"start": q.tolist()}}
+                assert "localization" not in oracle.config_violations(sub, q)  # the brute-force oracle's rule 4
             assert e["mav"] in (min(flying), max(flying))  # in a chain only an end may go
             lost.add(e["mav"])
         elif e["kind"] == "obstacle":
             poly = shapely.Polygon(e["polygon"])
             assert shapely.box(*CHAIN["world"]["bounds"]).covers(poly)
             assert not poly.intersects(shapely.Polygon(CHAIN["world"]["goal_areas"][0]))
-            for s in np.arange(e["t"] - 0.5, e["t"] + e["warning"] + BRAKE_S, 0.05):
+            for s in np.arange(e["t"] - SHIFT_S, e["t"] + e["warning"] + BRAKE_S, 0.05):
                 d = shapely.distance(poly, shapely.points(at(t, P, s)[flying]))
                 assert d.min() >= 0.1 + OBSTACLE_CLEARANCE - 1e-3  # never on a MAV (nor near one)
         elif e["kind"] == "goal":

@@ -36,12 +36,17 @@ import numpy as np
 from swarmpath.errors import SwarmpathError
 from swarmpath.missions.events import Event
 from swarmpath.missions.reference import Reference, Segment
-from swarmpath.missions.replan import CONFIRM_AFTER, KEEP_HORIZON, Policy, Replanner, ideal_value
+from swarmpath.missions.replan import (CONFIRM_AFTER, KEEP_HORIZON, REUSE_AHEAD, REUSE_BEHIND, REUSE_SHIFTS, Policy,
+                                       Replanner, ideal_value)
 from swarmpath.missions.world import Timeline
 from swarmpath.scenario.io import Plan
 from swarmpath.scenario.model import Safety, Scenario
 from swarmpath.timing.pieces import Piece, pieces_to_path
 
+#: A re-plan that found no certified brake is tried again this much later, s, up to MAX_RETRIES
+#: times (the old plan flies on meanwhile: a brake from a state a little further on may pass).
+RETRY_S = 0.3
+MAX_RETRIES = 10
 #: Safety margins (obstacle, separation, range, m) a mission plans with at each disturbance
 #: level unless told otherwise: what the flights of that level need, measured (README, Missions).
 MARGINS = {"calm": 0.03, "light": 0.12, "moderate": 0.15, "strong": 0.3}
@@ -108,8 +113,9 @@ class MissionOptions:
 class Replan:
     """One re-plan: its trigger and what it did.
 
-    trigger: the event's kind, ``drift``, ``settled``, or ``confirm`` (the rest of a plan kept
-    after a loss, judged beyond the first stretch); t s, when the team learnt of it;
+    trigger: the event's kind, ``drift``, ``settled``, ``confirm`` (the rest of a plan kept
+    after a loss, judged beyond the first stretch) or ``retry`` (a re-plan that found no
+    certified brake, tried again from a later state); t s, when the team learnt of it;
     event: its index in the events (None for drift); outcome: ``kept`` (the plan kept),
     ``replanned``, ``held`` (the team brakes and holds: drift, or no plan found),
     ``failed`` (not even a brake was certified: the old plan flies on); strategy: keep,
@@ -167,7 +173,8 @@ class MissionRun:
         self.plan_scenarios: list[Scenario] = [replace(scenario, safety=options.policy.timing_margins())]
         self.replans: list[Replan] = []
         self.pending = list(range(len(self.events)))
-        self.confirms: list[tuple[float, int]] = []  # (when, event): keep tests to finish
+        self.retries: dict = {}
+        self.confirms: list[tuple[float, int, str]] = []  # (when, event, trigger): keep tests to finish, retries
         self.splits: list[dict] = []
         rng = np.random.default_rng(seed)
         self.disturbance = Disturbance.draw_level(np.random.default_rng([seed, 1]), options.level)
@@ -239,7 +246,7 @@ class MissionRun:
             self._event(k, t)
         for due in [c for c in self.confirms if c[0] <= t + 1e-9]:
             self.confirms.remove(due)
-            self._replan("confirm", t, due[1])
+            self._replan(due[2], t, due[1])
         share, rule = self._slack(t)
         if self.holding is None and share < self.options.drift:
             self._hold(t, f"the flown team kept {100 * share:.0f} % of its {rule} margin")
@@ -326,10 +333,10 @@ class MissionRun:
                          f"the plan keeps the rules until t={until:.2f} s; the rest is judged next" if partial
                          else "the rest of the plan still keeps the rules and the goal")
             if partial:
-                self.confirms.append((t + reaction + CONFIRM_AFTER, event))
+                self.confirms.append((t + reaction + CONFIRM_AFTER, event, "confirm"))
             return
-        if trigger == "confirm":
-            trigger = self.events[event].kind
+        if trigger in ("confirm", "retry"):
+            trigger = self.events[event].kind if event is not None else "drift"
         missed = 0
         while True:
             try:
@@ -342,6 +349,9 @@ class MissionRun:
                 self.certified = False
                 self._record(trigger, t, event, "failed", "brake", None, None, self._clock(started), 0.0, missed, None,
                              str(exc))
+                if trigger != "split" and self.retries.get(event, 0) < MAX_RETRIES:  # from a later state
+                    self.retries[event] = self.retries.get(event, 0) + 1
+                    self.confirms.append((t + RETRY_S, event, "retry"))
                 return
             reaction = self._clock(started)
             if t + reaction <= t_c or missed >= 3:
@@ -350,7 +360,7 @@ class MissionRun:
             t_c = self._quantised(t + reaction + allowance)
         self.estimate = max(0.5 * self.estimate, reaction)
         t_q = t_c + _duration(brake)
-        route = self.reference.segment_at(t_c).rest_of_route(t_q, mavs)
+        route = self._routes_ahead(t_c, t_q, mavs)
         kind = "split" if trigger == "split" else ("drift" if trigger == "settled" else trigger)
         try:
             if trigger == "split":
@@ -370,6 +380,29 @@ class MissionRun:
         self._record(trigger, t, event, "replanned", repair.strategy, t_c, t_start, reaction, latency, missed, index,
                      why or trigger, repair.steps)
 
+    def _routes_ahead(self, t_c: float, t_q: float, mavs) -> list[np.ndarray] | None:
+        """Ways back onto the plan the brake at t_c leaves (stopping at t_q), for the ``reuse``
+        strategy: its waypoints from the last one passed or the next few, or from a point of its
+        reference (a configuration of a certified plan) some way behind or ahead of the stop,
+        then its waypoints after that point. None where the plan has no route (a hold)."""
+        seg = self.reference.segment_at(t_c)
+        if seg.route is None:
+            return None
+        cols = [seg.mavs.index(i) for i in mavs]
+        ahead = np.flatnonzero(seg.arrivals > t_q + 1e-9)
+        if not ahead.size:
+            return None
+        nxt = int(ahead[0])  # the route from the next waypoint first (the detour's)
+        starts = [nxt] + [k for k in range(max(nxt - REUSE_BEHIND, 0), min(nxt + REUSE_AHEAD, len(seg.route))) if k != nxt]
+        out = [seg.route[k:][:, cols] for k in starts]
+        for tau in t_q + np.array(REUSE_SHIFTS):
+            if t_c <= tau < seg.end:
+                rest = np.flatnonzero(seg.arrivals > tau + 1e-6)
+                if rest.size:
+                    p = self.reference.state(tau, mavs)[0]
+                    out.append(np.concatenate([p[None], seg.route[rest][:, cols]]))
+        return out
+
     def _hold(self, t: float, why: str) -> None:
         started = self._started = _now()
         mavs = self.flying(t)
@@ -381,7 +414,7 @@ class MissionRun:
             self._record("drift", t, None, "failed", "brake", None, None, self._clock(started), 0.0, 0, None, str(exc))
             return
         reaction = self._clock(started)
-        route = self.reference.segment_at(t_c).rest_of_route(t_c, mavs)
+        route = self._routes_ahead(t_c, t_c + _duration(brake), mavs)
         index = self._splice(t_c, mavs, q, brake, None, "drift", "hold")
         self.holding = {"since": t_c + _duration(brake), "q": q, "route": route, "calm": None}
         self._record("drift", t, None, "held", "hold", t_c, None, reaction, reaction, 0, index, why)

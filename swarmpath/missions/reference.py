@@ -61,14 +61,6 @@ class Segment:
             out = np.where(inside[..., None, None], out, 0.0)
         return out
 
-    def rest_of_route(self, t: float, mavs) -> np.ndarray | None:
-        """The waypoints (r', len(mavs), 2) still ahead at mission time t, or None."""
-        if self.route is None:
-            return None
-        cols = [self.mavs.index(i) for i in mavs]
-        ahead = np.flatnonzero(self.arrivals > t + 1e-9)
-        return self.route[ahead][:, cols] if ahead.size else None
-
 
 def columns(path: TimedPath, cols) -> TimedPath:
     """The trajectory of some of the team's columns."""

@@ -65,6 +65,12 @@ STRATEGIES = {
 KEEP_HORIZON = 4.0
 #: ... and the rest is confirmed this long after.
 CONFIRM_AFTER = 0.5
+#: A re-used route may be joined from the brake's stop at one of its last REUSE_BEHIND waypoints
+#: passed or its next REUSE_AHEAD ones.
+REUSE_BEHIND = 1
+REUSE_AHEAD = 3
+#: ... or at points of the plan's reference this many seconds from the stop's time.
+REUSE_SHIFTS = (-1.0, -0.5, 0.0, 0.5, 1.0, 1.5, 2.0, 3.0)
 #: Shares of the way from the free brake's stops towards the team's middle that a brake is steered.
 PULLS = (0.0, 0.25, 0.5, 0.75)
 #: Shortcut attempts on a re-planned path, per strategy: a planner's raw path needs a few hundred
@@ -364,14 +370,28 @@ class Replanner:
         return plan
 
     def _reuse(self, q, scenario, checker, route, rng):
+        """q, then the first of the routes ahead (``MissionRun._routes_ahead``: the old plan's
+        waypoints from one of its next few, or from a point of its reference a little behind or
+        ahead of the stop) whose straight segment from q the checker passes, nearest first,
+        and whose rest the checker passes too."""
         if route is None:
             return None
-        W = np.concatenate([q[None], route])
-        return W if checker.is_valid_path(W) else None
+        routes = route if isinstance(route, list) else [route]
+        heads = np.stack([r[0] for r in routes])
+        reach = np.linalg.norm(heads - q[None], axis=-1).max(axis=-1)
+        good = checker.is_valid_motions(np.broadcast_to(q, heads.shape), heads)
+        for k in np.argsort(reach):
+            if good[k]:
+                W = np.concatenate([q[None], routes[k]])
+                if checker.is_valid_path(W[1:]):
+                    return W
+        return None
 
     def _detour(self, q, scenario, checker, route, rng):
         from swarmpath.planning.deploy import coordinate, route_space
 
+        if isinstance(route, list):
+            route = route[0] if route else None
         if route is None:
             return None
         W = np.concatenate([q[None], route])

@@ -29,8 +29,9 @@ import numpy as np
 import shapely
 
 from swarmpath.errors import SwarmpathError
-from swarmpath.scenario.io import _Fields, frozen_array, read_mapping, write_atomic
-from swarmpath.scenario.model import Scenario
+from swarmpath.files import read_mapping, write_atomic
+from swarmpath.scenario.fields import Fields
+from swarmpath.scenario.model import Scenario, frozen_array
 
 EVENTS_FORMAT = "swarmpath.events/1"
 KINDS = ("obstacle", "lose", "goal", "wind")
@@ -107,7 +108,7 @@ def events_from_mapping(data: Any, scenario: Scenario, *, label: str = "<events>
         that is not the team's or is lost twice, a loss of the last MAV flying, a wind
         stronger than 10 m/s or a duration that is not > 0.
     """
-    f = _Fields(label)
+    f = Fields(label)
     if not isinstance(data, Mapping):
         raise f.fail("", "must hold a mapping at the top level")
     for key in data:

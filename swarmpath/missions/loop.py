@@ -39,7 +39,7 @@ from swarmpath.missions.reference import Reference, Segment
 from swarmpath.missions.replan import (CONFIRM_AFTER, KEEP_HORIZON, REUSE_AHEAD, REUSE_BEHIND, REUSE_SHIFTS, Policy,
                                        Replanner, ideal_value)
 from swarmpath.missions.world import Timeline
-from swarmpath.scenario.io import Plan
+from swarmpath.plans import Plan
 from swarmpath.scenario.model import Safety, Scenario
 from swarmpath.timing.pieces import Piece, pieces_to_path
 
@@ -50,6 +50,8 @@ MAX_RETRIES = 10
 #: Safety margins (obstacle, separation, range, m) a mission plans with at each disturbance
 #: level unless told otherwise: what the flights of that level need, measured (README, Missions).
 MARGINS = {"calm": 0.03, "light": 0.12, "moderate": 0.15, "strong": 0.3}
+#: A mission's report says how far it has flown every this many seconds of mission time.
+REPORT_S = 5.0
 
 
 @dataclass(frozen=True)
@@ -89,13 +91,13 @@ class MissionOptions:
         from swarmpath.simulation.disturbance import LEVELS
 
         if self.level not in LEVELS:
-            raise SwarmpathError(f"level must be one of {', '.join(LEVELS)} (got {self.level!r})")
+            raise SwarmpathError(f"level must be one of {', '.join(LEVELS)} (got {self.level!r})", key="level")
         if not 0 < self.chunk <= 1:
-            raise SwarmpathError(f"chunk must be in (0, 1] s (got {self.chunk:g})")
+            raise SwarmpathError(f"chunk must be in (0, 1] s (got {self.chunk:g})", key="chunk")
         if self.latency is not None and self.latency < 0:
-            raise SwarmpathError(f"latency must be >= 0 s (got {self.latency:g})")
+            raise SwarmpathError(f"latency must be >= 0 s (got {self.latency:g})", key="latency")
         if self.clock not in ("wall", "cpu"):
-            raise SwarmpathError(f"clock must be wall or cpu (got {self.clock!r})")
+            raise SwarmpathError(f"clock must be wall or cpu (got {self.clock!r})", key="clock")
 
     @property
     def safety(self) -> Safety:
@@ -150,17 +152,21 @@ class Replan:
 
 class MissionRun:
     """One mission as a state machine (module docstring): the engine flies it with
-    :meth:`flat` and :meth:`wind`, reports with :meth:`observe`, and lets it :meth:`decide`."""
+    :meth:`flat` and :meth:`wind`, reports with :meth:`observe`, and lets it :meth:`decide`.
+    ``report(text)``, if given, hears one line per event, per re-plan and per 5 s flown."""
 
     def __init__(self, scenario: Scenario, events: Sequence[Event] = (), *, options: MissionOptions = MissionOptions(),
-                 seed: int = 0, initial: Plan | None = None):
+                 seed: int = 0, initial: Plan | None = None, report=None):
         from swarmpath.simulation.disturbance import Disturbance
 
         self.scenario, self.options, self.seed = scenario, options, seed
+        self.report = report or (lambda text: None)
         self.events = tuple(sorted(events, key=lambda e: e.t))
         self.timeline = Timeline(scenario, self.events)
         self.replanner = Replanner(self.timeline, options.policy, seed=seed)
         self.initial = initial if initial is not None else initial_plan(scenario, options, seed=seed)
+        self.report(f"plan before take-off: {float(self.initial.times[-1]):.1f} s, "
+                    f"{len(self.initial.waypoints)} configurations")
         n = scenario.n
         self.mavs = tuple(range(n))
         self.reference = Reference(n, scenario.motion.altitude)
@@ -231,6 +237,9 @@ class MissionRun:
         self._X.append(X)
         self._V.append(V)
         self._R.append(planned)
+        if int(t[-1] / REPORT_S) > int(self.t / REPORT_S):
+            self.report(f"t={t[-1]:.1f} s flown, {len(self.flying(float(t[-1])))} MAVs flying, "
+                        f"the plan ends at {self.reference.end:.1f} s")
         self.t = float(t[-1])
 
     # ------------------------------------------------------------------ decisions
@@ -260,6 +269,7 @@ class MissionRun:
 
     def _event(self, k: int, t: float) -> None:
         e = self.events[k]
+        self.report(f"t={t:.2f} s event: {e.describe()}")
         if e.kind == "lose":
             where = self._X[-1][-1, e.mav]
             self.reference.land(e.mav, t, where)
@@ -485,6 +495,8 @@ class MissionRun:
                                    float(latency), missed, plan, detail, steps, cpu - self._started[1],
                                    wall - self._started[0]))
         self.wall["replan"] += latency
+        switch = f", switch at t={commit:.2f} s" if commit is not None and outcome in ("replanned", "held") else ""
+        self.report(f"t={t:.2f} s re-plan ({trigger}): {outcome}, {strategy}, {latency:.3f} s{switch}")
 
     # ------------------------------------------------------------------ the outcome
 
@@ -534,7 +546,7 @@ def initial_plan(scenario: Scenario, options: MissionOptions, *, seed: int = 0) 
     result = run(planned, seed=seed, checker=checker, planner=policy.planner, routes=1)
     timing = FeasibilityChecker(guarded(scenario, policy.timing_margins()))
     plan, _, _ = schedule(Plan(scenario=scenario.name, waypoints=result.final.W,
-                               meta={"safety": policy.margins.__dict__, "seed": seed}),
+                               meta={"safety": policy.margins.margins, "seed": seed}),
                           timing, profile=policy.profile, compare=())
     return plan
 
@@ -631,7 +643,7 @@ def _with_mission_meta(plan: Plan, **mission) -> Plan:
 
 def forecast(scenario: Scenario, options: MissionOptions, *, initial: Plan, seed: int = 0,
              latency: float = 0.3, dt: float = 0.1):
-    """The event generator's ``trace`` (:func:`swarmpath.scenario.generate.random_events`): a
+    """The event generator's ``trace`` (:func:`swarmpath.missions.generate.random_events`): a
     function of a list of event mappings that dry-runs the mission's own re-planning with them
     (every MAV flying its reference exactly, every re-plan taking ``latency`` s) and returns
     where the team will be, ``(t (m,) s, positions (m, n, 2) m)`` every ``dt`` s, or None when

@@ -45,7 +45,7 @@ from swarmpath.geometry.feasibility import FeasibilityChecker
 from swarmpath.missions.events import Event
 from swarmpath.missions.reference import Reference
 from swarmpath.missions.world import Timeline
-from swarmpath.scenario.io import Plan
+from swarmpath.plans import Plan
 from swarmpath.scenario.model import Safety, Scenario, frozen_array
 from swarmpath.timing.certificates import piece_violations, pieces_certified
 from swarmpath.timing.continuation import brake, end_of

@@ -15,10 +15,10 @@ from pathlib import Path
 import numpy as np
 
 from swarmpath.geometry.feasibility import FeasibilityChecker
-from swarmpath.geometry.primitives import pair_distances, pair_indices
+from swarmpath.geometry.primitives import pair_indices
 from swarmpath.missions.reference import Reference, Segment
 from swarmpath.missions.world import Timeline
-from swarmpath.replay.frames import DEFAULT_DT, Replay, Track
+from swarmpath.replay.frames import DEFAULT_DT, Replay, Track, track
 from swarmpath.timing.pieces import Piece, pieces_to_path
 
 
@@ -63,7 +63,8 @@ def mission_replay(scenario, events, plans, flight, *, dt: float = DEFAULT_DT, m
 def replay_of_folder(scenario, folder, *, dt: float = DEFAULT_DT) -> Replay:
     """The replay of a mission written by ``swarmpath mission --out DIR`` (or its ``mission.json``)."""
     from swarmpath.missions.files import load_mission
-    from swarmpath.scenario.io import load_plan, load_scenario
+    from swarmpath.plans import load_plan
+    from swarmpath.scenario.io import load_scenario
     from swarmpath.simulation.flight import load_flight
 
     doc = load_mission(folder, scenario)
@@ -78,13 +79,19 @@ def replay_of_folder(scenario, folder, *, dt: float = DEFAULT_DT) -> Replay:
 
 
 def _track(label: str, t: np.ndarray, positions: np.ndarray, timeline: Timeline) -> Track:
-    """A :class:`Track` whose edges, rule 4 and distances are those of the MAVs flying at each frame."""
+    """A :class:`Track` whose edges, rule 4, distances and clearances are those of the MAVs
+    flying at each frame, in the world then in force (:func:`swarmpath.replay.frames.track` of
+    each stretch between changes, its columns put back in the team's)."""
+    t = np.asarray(t, dtype=float)
+    positions = np.asarray(positions, dtype=float)
     m, n = positions.shape[:2]
     I, J = pair_indices(n)
+    full = {(i, j): p for p, (i, j) in enumerate(zip(I.tolist(), J.tolist()))}
     edges = np.zeros((m, I.size), dtype=bool)
     localized = np.ones(m, dtype=bool)
-    closest = np.full(m, np.inf)
+    closest, closest_pair = np.zeros(m), np.zeros(m, dtype=int)
     nearest = np.zeros((m, n))
+    clearance, clearance_mav, clearance_to = np.zeros(m), np.zeros(m, dtype=int), positions[:, 0, :2].copy()
     cuts = [0.0] + timeline.changes(0.0, float(t[-1]) + 1.0) + [np.inf]
     for a, b in zip(cuts[:-1], cuts[1:]):
         rows = np.flatnonzero((t >= a - 1e-9) & (t < b - 1e-9))
@@ -92,20 +99,15 @@ def _track(label: str, t: np.ndarray, positions: np.ndarray, timeline: Timeline)
         if rows.size == 0 or len(mavs) < 2:
             continue
         checker = FeasibilityChecker(timeline.scenario_at(a, known=False, mavs=tuple(mavs)))
-        Q = np.ascontiguousarray(positions[rows][:, mavs, :2])
+        sub = track(label, t[rows], positions[rows][:, mavs], checker)
         sub_I, sub_J = pair_indices(len(mavs))
-        full = {(i, j): p for p, (i, j) in enumerate(zip(I.tolist(), J.tolist()))}
-        cols = [full[(mavs[i], mavs[j])] for i, j in zip(sub_I.tolist(), sub_J.tolist())]
-        for s in range(0, rows.size, 512):
-            part = Q[s:s + 512]
-            edges[rows[s:s + 512][:, None], cols] = checker.edges_throughout(part, part)
-            localized[rows[s:s + 512]] = checker.localization_valid(part, part)
-        d = pair_distances(Q)
-        closest[rows] = d.min(axis=1)
-        square = np.full((rows.size, len(mavs), len(mavs)), np.inf)
-        square[:, sub_I, sub_J] = d
-        square[:, sub_J, sub_I] = d
-        nearest[rows[:, None], mavs] = square.min(axis=2)
-    closest[~np.isfinite(closest)] = 0.0
-    return Track(label=label, t=np.asarray(t, dtype=float), positions=np.asarray(positions, dtype=float), edges=edges,
-                 localized=localized, closest=closest, nearest=nearest)
+        cols = np.array([full[(mavs[i], mavs[j])] for i, j in zip(sub_I.tolist(), sub_J.tolist())])
+        edges[rows[:, None], cols] = sub.edges
+        localized[rows] = sub.localized
+        closest[rows], closest_pair[rows] = sub.closest, cols[sub.closest_pair]
+        nearest[rows[:, None], mavs] = sub.nearest
+        clearance[rows], clearance_mav[rows] = sub.clearance, np.asarray(mavs)[sub.clearance_mav]
+        clearance_to[rows] = sub.clearance_to
+    return Track(label=label, t=t, positions=positions, edges=edges, localized=localized, closest=closest,
+                 closest_pair=closest_pair, nearest=nearest, clearance=clearance, clearance_mav=clearance_mav,
+                 clearance_to=clearance_to)

@@ -18,6 +18,7 @@ import numpy as np
 from swarmpath import metrics
 from swarmpath.geometry.feasibility import FeasibilityChecker
 from swarmpath.missions.replan import ideal_value
+from swarmpath.scenario.model import Safety
 from swarmpath.simulation.flight import Flight
 from swarmpath.simulation.verdict import FlightViolation, _clearance, _closest, _episodes
 
@@ -100,8 +101,8 @@ class MissionResult:
             "scenario": self.scenario.name,
             "mavs": self.scenario.n,
             "seed": self.seed,
-            "options": {k: (asdict(v) if hasattr(v, "__dataclass_fields__") else v) for k, v in o.__dict__.items()},
-            "margins": asdict(o.safety),
+            "options": {k: _plain(v) for k, v in o.__dict__.items()},
+            "margins": o.safety.margins,
             "events": [e.to_dict() for e in self.events],
             "replans": [r.to_dict() for r in self.replans],
             "plans": [{"file": f"plans/plan-{k:02d}.json", **dict(p.meta.get("mission", {}))}
@@ -218,3 +219,14 @@ def _of_split(v: FlightViolation, splits) -> bool:
     return v.rule == "localization" and any(
         s["since"] is not None and s["since"] - 1e-9 <= v.time and (s["until"] is None or v.until <= s["until"] + 1e-9)
         for s in splits)
+
+
+def _plain(value: Any) -> Any:
+    """An option as JSON values: a dataclass as its fields, safety margins as their metres."""
+    if isinstance(value, Safety):
+        return value.margins
+    if hasattr(value, "__dataclass_fields__"):
+        return {f: _plain(getattr(value, f)) for f in value.__dataclass_fields__}
+    if isinstance(value, (set, frozenset)):
+        return sorted(value)
+    return value

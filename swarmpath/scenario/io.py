@@ -14,6 +14,8 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Any, Mapping
 
+import numpy as np
+
 from swarmpath.errors import SwarmpathError
 from swarmpath.files import parse_mapping, read_mapping
 from swarmpath.scenario.fields import Fields

@@ -8,9 +8,10 @@ import pytest
 from swarmpath.missions.events import events_from_mapping
 from swarmpath.missions.loop import MissionOptions, MissionRun, fly_missions, initial_plan
 from swarmpath.missions.files import load_mission, write_mission
-from swarmpath.scenario.io import load_plan, scenario_from_mapping
+from swarmpath.plans import load_plan
+from swarmpath.scenario.io import scenario_from_mapping
 from swarmpath.scenario.model import Safety
-from swarmpath.verify import report
+from swarmpath.verification import report
 
 #: A strip 16 x 8 m: a wall stub half-way, the goal at the far end; three MAVs.
 STRIP = {

@@ -2,7 +2,7 @@
 
 Every mission flies its map's plan (planned once per map and level before take-off, with the
 level's margins) in RotorPy (crazyflie, integral controller, a random draw of the level),
-meets one to three random events (swarmpath.scenario.generate.random_events, each drawn
+meets one to three random events (swarmpath.missions.generate.random_events, each drawn
 against a dry run of the mission's own re-planning: obstacles that never appear on a MAV,
 losses that leave a team that can still connect, goals the team can reach, winds), re-plans
 in flight, and is judged (FORMATS.md: the flying MAVs keep rules 1 to 4 at every sample
@@ -31,10 +31,12 @@ import json
 import os
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
-from swarmpath.missions.campaign import Planned, bundled_specs, fly_batch, generated_specs, summary
+from swarmpath.experiments.reliability import wilson
+from swarmpath.missions.campaign import Planned, bundled_specs, fly_batch, generated_specs
 from swarmpath.missions.loop import MissionOptions
 
 
@@ -98,6 +100,35 @@ def main(argv=None) -> int:
     print(table(summary(rows), rows))
     print(f"\nwall time {time.perf_counter() - started:.0f} s, load {os.getloadavg()[0]:.1f} at the end")
     return 0
+
+
+def summary(rows: list[dict]) -> dict[str, Any]:
+    """Missions, successes, Wilson interval, re-plans per mission, latency distributions (per
+    team size: 3-10, 11-20, more) and extra mission time."""
+    n = len(rows)
+    ok = sum(r["success"] for r in rows)
+    low, high = wilson(ok, n)
+    out: dict[str, Any] = {"missions": n, "successes": ok, "rate": ok / n if n else 0.0, "wilson": (low, high),
+                           "rules_broken": sum(r["rules_broken"] for r in rows),
+                           "replans_per_mission": float(np.mean([len(r["replans"]) for r in rows])) if rows else 0.0}
+    classes = {"3-10": (3, 10), "11-20": (11, 20), "21+": (21, 10**9)}
+    out["latency"] = {}
+    for name, (a, b) in classes.items():
+        lat = [p["latency"] for r in rows if a <= r["mavs"] <= b for p in r["replans"]]
+        planned = [p["latency"] for r in rows if a <= r["mavs"] <= b for p in r["replans"] if p["outcome"] != "kept"]
+        if lat:
+            out["latency"][name] = {"replans": len(lat), "median": float(np.median(lat)),
+                                    "p95": float(np.percentile(lat, 95)), "max": float(np.max(lat)),
+                                    "planned": len(planned),
+                                    "planned_median": float(np.median(planned)) if planned else None,
+                                    "planned_p95": float(np.percentile(planned, 95)) if planned else None}
+    extra = [r["extra_time"] for r in rows if r["extra_time"] is not None]
+    if extra:
+        out["extra_time"] = {"median": float(np.median(extra)), "p95": float(np.percentile(extra, 95)),
+                             "max": float(np.max(extra))}
+    out["failures"] = [{"label": r["label"], "level": r["level"], "seed": r["seed"], "reasons": r["reasons"]}
+                       for r in rows if not r["success"]]
+    return out
 
 
 def table(s: dict, rows: list[dict]) -> str:

@@ -16,7 +16,7 @@ ROOT = Path(swarmpath.__file__).parent
 LAYERS = (
     ("errors",), ("files",), ("scenario",), ("plans",), ("geometry",), ("metrics",),
     ("planning", "smoothing", "optimisation"), ("pipeline",), ("timing",), ("verification", "plots"),
-    ("simulation",), ("replay",), ("export",), ("api",), ("experiments",), ("cli",), ("__main__",),
+    ("simulation",), ("replay",), ("missions",), ("export",), ("api",), ("experiments",), ("cli",), ("__main__",),
 )
 LAYER = {f"swarmpath.{name}": k for k, names in enumerate(LAYERS) for name in names}
 

@@ -2,7 +2,7 @@
 
 A campaign draws each mission's map (a bundled scenario, or one of
 :func:`swarmpath.scenario.generate.random_scenario`'s), its disturbance level and its events
-(:func:`swarmpath.scenario.generate.random_events`, each event drawn against a dry run of
+(:func:`swarmpath.missions.generate.random_events`, each event drawn against a dry run of
 the mission's own re-planning, :func:`swarmpath.missions.loop.forecast`), plans each map once
 per level before take-off, and flies the missions in batches, one batched RotorPy engine
 for every MAV of a batch (:func:`swarmpath.missions.loop.fly_missions`). Every mission's
@@ -18,7 +18,6 @@ from typing import Any, Iterator
 
 import numpy as np
 
-from swarmpath.experiments.reliability import wilson
 from swarmpath.missions.events import events_from_mapping
 from swarmpath.missions.loop import MissionOptions, MissionRun, fly_missions, forecast, initial_plan
 
@@ -61,7 +60,7 @@ class Planned:
 def draw_events(spec_scenario: dict, scenario, options: MissionOptions, plan, rng: np.random.Generator, *,
                 count=(1, 3)) -> dict:
     """Random events for one mission, drawn against its own dry run."""
-    from swarmpath.scenario.generate import random_events
+    from swarmpath.missions.generate import random_events
 
     margin = min(options.safety.obstacle_margin, options.safety.separation_margin, options.safety.range_margin)
     trace = forecast(scenario, options, initial=plan, seed=0)
@@ -108,39 +107,11 @@ def row(spec: MissionSpec, result, wall_s: float) -> dict[str, Any]:
     }
 
 
-def summary(rows: list[dict]) -> dict[str, Any]:
-    """Missions, successes, Wilson interval, re-plans per mission, latency distributions (per
-    team size: 3-10, 11-20, more) and extra mission time."""
-    n = len(rows)
-    ok = sum(r["success"] for r in rows)
-    low, high = wilson(ok, n)
-    out: dict[str, Any] = {"missions": n, "successes": ok, "rate": ok / n if n else 0.0, "wilson": (low, high),
-                           "rules_broken": sum(r["rules_broken"] for r in rows),
-                           "replans_per_mission": float(np.mean([len(r["replans"]) for r in rows])) if rows else 0.0}
-    classes = {"3-10": (3, 10), "11-20": (11, 20), "21+": (21, 10**9)}
-    out["latency"] = {}
-    for name, (a, b) in classes.items():
-        lat = [p["latency"] for r in rows if a <= r["mavs"] <= b for p in r["replans"]]
-        planned = [p["latency"] for r in rows if a <= r["mavs"] <= b for p in r["replans"] if p["outcome"] != "kept"]
-        if lat:
-            out["latency"][name] = {"replans": len(lat), "median": float(np.median(lat)),
-                                    "p95": float(np.percentile(lat, 95)), "max": float(np.max(lat)),
-                                    "planned": len(planned),
-                                    "planned_median": float(np.median(planned)) if planned else None,
-                                    "planned_p95": float(np.percentile(planned, 95)) if planned else None}
-    extra = [r["extra_time"] for r in rows if r["extra_time"] is not None]
-    if extra:
-        out["extra_time"] = {"median": float(np.median(extra)), "p95": float(np.percentile(extra, 95)),
-                             "max": float(np.max(extra))}
-    out["failures"] = [{"label": r["label"], "level": r["level"], "seed": r["seed"], "reasons": r["reasons"]}
-                       for r in rows if not r["success"]]
-    return out
-
-
 def bundled_specs(names, levels, missions: int, *, seed: int = 0, count=(1, 3),
                   options: MissionOptions = MissionOptions(), planned: Planned | None = None) -> Iterator[MissionSpec]:
     """``missions`` missions per bundled map and level, each with its own events."""
-    from swarmpath.scenario.io import load_scenario, read_mapping, resolve_scenario
+    from swarmpath.files import read_mapping
+    from swarmpath.scenario.io import load_scenario, resolve_scenario
 
     planned = planned or Planned()
     for name in names:

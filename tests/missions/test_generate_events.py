@@ -1,4 +1,4 @@
-"""Random mission events (swarmpath.scenario.generate.random_events): what each kind promises."""
+"""Random mission events (swarmpath.missions.generate.random_events): what each kind promises."""
 
 import numpy as np
 import pytest
@@ -8,7 +8,8 @@ from hypothesis import strategies as st
 
 import oracle
 from swarmpath.missions.events import events_from_mapping
-from swarmpath.scenario.generate import BRAKE_S, OBSTACLE_CLEARANCE, SHIFT_S, is_passable, random_events
+from swarmpath.missions.generate import BRAKE_S, OBSTACLE_CLEARANCE, SHIFT_S, random_events
+from swarmpath.scenario.generate import is_passable
 from swarmpath.scenario.io import scenario_from_mapping
 
 #: Five MAVs in a chain 1.2 m apart (range 2 m: each links its neighbours only), flying along x.

@@ -135,12 +135,43 @@ def run(scenario: Scenario, *, seed: int = 0, planner: Mapping | None = None,
     from swarmpath.scenario.io import with_safety
 
     solved, flight = flight_margins(scenario, level=level, margins=margins, vehicle=vehicle, controller=controller)
+    checker = planning_checker(solved)
+    stop = None
+    if solved.team.is_moving:  # brake to rest (timing's certified first piece), plan from the stop
+        from swarmpath.timing.continuation import continuation
+
+        stop = continuation(solved, checker).stop
+        if not checker.is_valid_motion(np.asarray(solved.team.start, dtype=float), stop):
+            W = np.stack([solved.team.start, stop])
+            raise SwarmpathError(f"{scenario.source}: team.start_velocity: the straight segment from team.start to "
+                                 f"where the team comes to rest is infeasible ({checker.violations(W)[0]})")
+        planned = replace(solved, team=solved.team.at_rest(stop))
+        checker = planning_checker(planned)
+    else:
+        planned = solved
     # the margins chosen for the flight carry an allowance the timing may use: the path may too
-    trim = planning_checker(with_safety(solved, flight["timing_margins"])) if flight["allowance"] else None
-    result = pipeline.run(solved, seed=seed, planner_options=dict(planner or {}), smoothing=smoothing,
-                          checker=planning_checker(solved), planner=planner_name, routes=routes, progress=progress,
-                          trim=trim)
+    trim = planning_checker(with_safety(planned, flight["timing_margins"])) if flight["allowance"] else None
+    result = pipeline.run(planned, seed=seed, planner_options=dict(planner or {}), smoothing=smoothing,
+                          checker=checker, planner=planner_name, routes=routes, progress=progress, trim=trim)
+    if stop is not None:  # every stage's path starts at team.start, then the stop
+        result = _from_moving_start(solved, result)
     return replace(result, options={**result.options, "flight": flight})
+
+
+def _from_moving_start(scenario: Scenario, result: RunResult) -> RunResult:
+    """A run planned from a moving start's stop, each stage's path from ``team.start`` first."""
+    from dataclasses import replace
+
+    from swarmpath import metrics
+    from swarmpath.geometry.visibility import ShortestPaths
+
+    p0 = np.asarray(scenario.team.start, dtype=float)[None]
+    stages = tuple(replace(s, W=np.concatenate([p0, s.W]), length=metrics.length(np.concatenate([p0, s.W])))
+                   for s in result.stages)
+    paths = ShortestPaths(scenario)
+    return replace(result, stages=stages, scenario=scenario,
+                   lower_bound=metrics.lower_bound(scenario, stages[-1].W, paths=paths),
+                   lower_bound_ideal_end=metrics.lower_bound_ideal_end(scenario, stages[-1].W, paths=paths))
 
 
 def flight_margins(scenario: Scenario, *, level: str = DEFAULT_LEVEL, margins: str = "auto",

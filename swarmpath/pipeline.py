@@ -265,9 +265,9 @@ def run(scenario: Scenario, *, seed: int = 0, planner_options: dict | None = Non
     if routes < 1:
         raise SwarmpathError(f"routes must be >= 1 (got {routes})", key="routes")
     checker = checker or planning_checker(scenario)
-    if scenario.team.is_moving:
-        return _run_moving(scenario, checker, seed=seed, planner_options=planner_options, smoothing=smoothing,
-                           planner=planner, routes=routes)
+    if scenario.team.is_moving:  # the API plans a moving start from where its brake stops (timing)
+        raise SwarmpathError(f"{scenario.source}: team.start_velocity: the plan stages start at rest; "
+                             "plan a moving start with swarmpath.run", key="start_velocity")
     best, error, trials = None, None, []
     for k, (name, plan_seed) in enumerate(candidates(planner, seed, routes)):
         try:
@@ -308,27 +308,6 @@ def run(scenario: Scenario, *, seed: int = 0, planner_options: dict | None = Non
                "smoothing": {"min_points": smoothing.min_points, "shortcut_iterations": smoothing.shortcut_iterations,
                              "optimizer": smoothing.optimizer, "fixed_end": smoothing.fixed_end}}
     return RunResult(stages, bound, (planned.tree_nodes, planned.tree_parent), ideal, scenario=scenario, options=options)
-
-
-def _run_moving(scenario: Scenario, checker: FeasibilityChecker, **options) -> RunResult:
-    """A moving start (FORMATS.md): the team brakes to rest (the certified first piece of
-    :mod:`swarmpath.timing.continuation`) and the run plans from where it stops; every
-    stage's path starts at ``team.start``, then the stop."""
-    from swarmpath.timing.continuation import continuation
-
-    start = continuation(scenario, checker)
-    rest = replace(scenario, team=scenario.team.at_rest(start.stop))
-    checked = checker.scenario
-    result = run(rest, checker=FeasibilityChecker(replace(checked, team=checked.team.at_rest(start.stop))), **options)
-    p0 = np.asarray(scenario.team.start, dtype=float)[None]
-    if not checker.is_valid_motion(p0[0], start.stop):
-        raise SwarmpathError(f"{scenario.source}: team.start_velocity: the straight segment from team.start to where "
-                             f"the team comes to rest is infeasible ({checker.violations(np.concatenate([p0, start.stop[None]]))[0]})")
-    stages = tuple(replace(s, W=np.concatenate([p0, s.W]), length=metrics.length(np.concatenate([p0, s.W])))
-                   for s in result.stages)
-    paths = ShortestPaths(scenario)
-    return replace(result, stages=stages, lower_bound=metrics.lower_bound(scenario, stages[-1].W, paths=paths),
-                   lower_bound_ideal_end=metrics.lower_bound_ideal_end(scenario, stages[-1].W, paths=paths))
 
 
 def candidates(planner: str, seed: int, routes: int) -> list[tuple[str, int]]:

@@ -8,12 +8,13 @@ from hypothesis import strategies as st
 from conftest import make_scenario, scenario_dict
 from swarmpath.errors import SwarmpathError
 from swarmpath.geometry.feasibility import FeasibilityChecker
-from swarmpath.pipeline import run
-from swarmpath.scenario.io import Plan, plan_from_mapping, plan_to_mapping, scenario_from_mapping
+from swarmpath.api import run
+from swarmpath.plans import Plan, plan_from_mapping, plan_to_mapping
+from swarmpath.scenario.io import scenario_from_mapping
 from swarmpath.timing.continuation import brake, brake_coefficients, continuation, peak_derivative
 from swarmpath.timing.pieces import pieces_to_path
 from swarmpath.timing.schedule import schedule
-from swarmpath.verify import report
+from swarmpath.verification import report
 
 OPEN = {"world": {"obstacles": []}}
 

@@ -7,46 +7,61 @@ each re-plan's) beside ``plan-K.scenario.json``, the scenario it was certified f
 sub-team's moving start, the world known at its commit, the margins its timing kept), so
 ``swarmpath verify plans/plan-K.scenario.json plans/plan-K.json --with-margins`` checks it;
 ``DIR/flight.npz`` and ``flight.json`` the flight (all n MAVs; ``meta.left_at`` when each
-lost MAV left); ``mission-paths.png`` and ``mission-timeline.png`` the figures. Every file
-is written atomically.
+lost MAV left); ``mission-paths.png`` and ``mission-timeline.png`` the figures. The folder is written
+atomically (staged beside it and moved in).
 """
 
 from __future__ import annotations
 
 import json
+import shutil
 from pathlib import Path
 
 from swarmpath.errors import SwarmpathError
+from swarmpath.files import jsonable, read_text, staged_folder, write_atomic
 from swarmpath.missions.events import events_from_mapping, save_events
-from swarmpath.scenario.io import jsonable, read_text, save_plan, scenario_to_mapping, write_atomic
+from swarmpath.plans import save_plan
+from swarmpath.scenario.io import scenario_to_mapping
 
 MISSION_FORMAT = "swarmpath.missions/1"
 
 
-def write_mission(result, out, *, figures: bool = True) -> list[Path]:
-    """Write a :class:`~swarmpath.missions.verdict.MissionResult` into the folder ``out``; the files."""
+def write_mission(result, out, *, figures: bool = True, progress=None) -> list[Path]:
+    """Write a :class:`~swarmpath.missions.verdict.MissionResult` into the folder ``out``; the
+    files (in ``out``). Everything is written into a folder beside ``out`` first and moved in
+    at the end (:func:`swarmpath.files.staged_folder`): an error leaves nothing half-written,
+    and the plans of a mission written there before give way to these only then.
+    ``progress(text)`` hears of each kind of file as it is written."""
     from swarmpath.simulation.flight import save_flight
 
     out = Path(out)
-    (out / "plans").mkdir(parents=True, exist_ok=True)
-    files = []
-    for k, (plan, scenario) in enumerate(zip(result.plans, result.plan_scenarios)):
-        save_plan(out / "plans" / f"plan-{k:02d}.json", plan)
-        write_atomic(out / "plans" / f"plan-{k:02d}.scenario.json", json.dumps(jsonable(scenario_to_mapping(scenario))) + "\n")
-        files += [out / "plans" / f"plan-{k:02d}.json", out / "plans" / f"plan-{k:02d}.scenario.json"]
-    save_events(out / "events.yaml", result.events)
-    files.append(out / "events.yaml")
-    files += save_flight(out, result.flight, {"success": result.success})
-    doc = result.to_dict()
-    if figures:
-        from swarmpath.plots.mission import mission_figures
+    say = progress or (lambda text: None)
+    names = []
+    with staged_folder(out) as stage:
+        (stage / "plans").mkdir()
+        for k, (plan, scenario) in enumerate(zip(result.plans, result.plan_scenarios)):
+            save_plan(stage / "plans" / f"plan-{k:02d}.json", plan)
+            write_atomic(stage / "plans" / f"plan-{k:02d}.scenario.json",
+                         json.dumps(jsonable(scenario_to_mapping(scenario))) + "\n")
+            names += [f"plans/plan-{k:02d}.json", f"plans/plan-{k:02d}.scenario.json"]
+        say(f"{len(result.plans)} plans, each with its scenario")
+        save_events(stage / "events.yaml", result.events)
+        names.append("events.yaml")
+        names += [p.name for p in save_flight(stage, result.flight, {"success": result.success})]
+        say("the flight")
+        doc = result.to_dict()
+        if figures:
+            from swarmpath.plots.mission import mission_figures
 
-        figs = mission_figures(result.scenario, result.flight, doc["events"], doc["replans"], out)
-        doc["figures"] = [f.name for f in figs]
-        files += figs
-    write_atomic(out / "mission.json", json.dumps(jsonable(doc), indent=1) + "\n")
-    files.append(out / "mission.json")
-    return files
+            figs = mission_figures(result.scenario, result.flight, doc["events"], doc["replans"], stage)
+            doc["figures"] = [f.name for f in figs]
+            names += [f.name for f in figs]
+            say(f"{len(figs)} figures")
+        write_atomic(stage / "mission.json", json.dumps(jsonable(doc), indent=1) + "\n")
+        names.append("mission.json")
+        if (out / "plans").is_dir():  # a mission written here before: its plans give way to these
+            shutil.rmtree(out / "plans")
+    return [out / name for name in names]
 
 
 def load_mission(path, scenario) -> dict:

@@ -15,7 +15,8 @@ _API = {
     "SmoothingConfig": "swarmpath.pipeline", "RunResult": "swarmpath.pipeline", "Plan": "swarmpath.plans",
     "Scenario": "swarmpath.scenario.model", "SwarmpathError": "swarmpath.errors",
     "Disturbance": "swarmpath.simulation.disturbance",
-    "mission": "swarmpath.api", "MissionOptions": "swarmpath.missions.loop", "MissionResult": "swarmpath.missions.verdict",
+    "mission": "swarmpath.api", "mission_replay": "swarmpath.api", "export_mission": "swarmpath.api",
+    "MissionOptions": "swarmpath.missions.loop", "MissionResult": "swarmpath.missions.verdict",
     "load_events": "swarmpath.missions.events",
 }
 __all__ = ["__version__", *_API]

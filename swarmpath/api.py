@@ -20,7 +20,7 @@ from __future__ import annotations
 import os
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any, Union
+from typing import Any, Callable, Union
 
 import numpy as np
 
@@ -34,7 +34,8 @@ from swarmpath.timing.profiles import PROFILES
 
 __all__ = ["load_scenario", "scenario_to_mapping", "load_plan", "save_plan", "run", "flight_margins", "plan", "smooth",
            "time", "verify", "simulate",
-           "view", "replay_of", "export_plan", "trajectory", "TimedPlan", "SimulationResult", "PlanLike"]
+           "view", "replay_of", "export_plan", "trajectory", "mission", "mission_replay", "export_mission", "TimedPlan",
+           "SimulationResult", "PlanLike"]
 
 
 @dataclass(frozen=True)
@@ -407,17 +408,21 @@ def export_plan(scenario: Scenario, plan: PlanLike, out: str | os.PathLike, *, f
                   flight=flight, tolerance=tolerance, uris=uris)
 
 
-def mission(scenario: Scenario, events, *, level: str = "light", seed: int = 0, out: str | os.PathLike | None = None,
-            figures: bool = True, **options):
+def mission(scenario: Scenario, events, *, level: str = DEFAULT_LEVEL, seed: int = 0,
+            out: str | os.PathLike | None = None, figures: bool = True, progress: Callable[[str], None] | None = None,
+            **options):
     """Fly a mission that re-plans in flight, as ``swarmpath mission``: the scenario's plan (made
     with the level's margins) in RotorPy, the events met as they happen, re-plans spliced in.
 
     Parameters
     ----------
-    events : an events file's path, its mapping (FORMATS.md, swarmpath.events/1), or Events
+    events : an events file's path, its mapping (docs/formats.md, swarmpath.events/1), or Events
     level : the disturbance level drawn for the flight (calm, light, moderate, strong)
     seed : seeds the draw and the planners
-    out : a folder to write mission.json, the plans, the flight and the figures into
+    out : a folder to write mission.json, the plans, the flight and the figures into (staged
+        beside it and moved in whole; checked before the flight)
+    figures : also the mission's figures (with ``out``)
+    progress : called with one line of text per event, re-plan, 5 s flown and file kind written
     options : :class:`~swarmpath.missions.loop.MissionOptions` fields (margins, latency, engine, ...)
 
     Returns
@@ -429,25 +434,79 @@ def mission(scenario: Scenario, events, *, level: str = "light", seed: int = 0, 
     Raises
     ------
     SwarmpathError
-        for bad events (naming the file and key) or options, or a scenario the margins do not fit.
+        for bad events (naming the file and key) or options (naming the option), an ``out``
+        that cannot be written, or a scenario the margins do not fit.
     """
-    from pathlib import Path
+    from dataclasses import fields
 
+    from swarmpath.files import check_folder
     from swarmpath.missions.events import Event, events_from_mapping, load_events
     from swarmpath.missions.files import write_mission
     from swarmpath.missions.loop import MissionOptions, MissionRun, fly_missions
 
+    known = {f.name for f in fields(MissionOptions)} - {"level"}
+    for key in options:
+        if key not in known:
+            raise SwarmpathError(f"{key} is not an option of a mission (known: {', '.join(sorted(known))})", key=key)
     if isinstance(events, Mapping):
         events = events_from_mapping(events, scenario)
     elif isinstance(events, (str, os.PathLike)):
         events = load_events(events, scenario)
     elif not all(isinstance(e, Event) for e in events):
-        raise SwarmpathError("events must be an events file, its mapping or a sequence of Event")
-    run = MissionRun(scenario, tuple(events), options=MissionOptions(level=level, **options), seed=seed)
+        raise SwarmpathError("events must be an events file, its mapping or a sequence of Event", key="events")
+    if out is not None:
+        check_folder(out)
+    run = MissionRun(scenario, tuple(events), options=MissionOptions(level=level, **options), seed=seed,
+                     report=progress)
     (result,) = fly_missions([run])
     if out is not None:
-        write_mission(result, Path(out), figures=figures)
+        write_mission(result, out, figures=figures, progress=progress)
     return result
+
+
+def mission_replay(scenario: Scenario, mission: str | os.PathLike, *, dt: float = 0.05):
+    """The :class:`~swarmpath.replay.frames.Replay` of a mission written by :func:`mission`
+    (its ``out`` folder or its ``mission.json``): the reference rebuilt from its plans, the
+    flight, edges and rule 4 of the MAVs flying in the world then in force, and the mission's
+    ``events`` and ``switches`` (when each new plan took over) to mark on the timeline.
+    ``view`` writes it as a page (:func:`swarmpath.replay.html.write_page`).
+
+    Raises
+    ------
+    SwarmpathError
+        naming the file: not a mission, a mission of another scenario, a plan or flight missing.
+    """
+    from pathlib import Path
+
+    from swarmpath.missions.replay import replay_of_folder
+
+    if not dt > 0:
+        raise SwarmpathError(f"dt must be > 0 s (got {dt:g})", key="dt")
+    return replay_of_folder(scenario, Path(mission), dt=dt)
+
+
+def export_mission(scenario: Scenario, mission: str | os.PathLike, out: str | os.PathLike, *,
+                   format: str = "mcap", dt: float | None = None) -> list:
+    """Export a mission (as :func:`mission_replay` reads it) as ``swarmpath export --format
+    mcap``: one ``SCENARIO.mcap`` with the team, the plan and the flight, and the mission's
+    events and switches as Foxglove log messages at their times (``/mission/events``) and its
+    obstacles and goals as they come (``/mission/world``). Returns the file written, a list
+    whose ``summary`` is what the command prints. Written whole or not at all."""
+    from pathlib import Path
+
+    from swarmpath.export import DEFAULT_DT, Exported
+    from swarmpath.files import check_folder, staged_folder
+    from swarmpath.replay.mcap import write_mcap
+
+    if format != "mcap":
+        raise SwarmpathError(f"format {format}: a mission exports as mcap only", key="format")
+    out = check_folder(out)
+    replay = mission_replay(scenario, mission, dt=dt or DEFAULT_DT["mcap"])
+    with staged_folder(out) as stage:
+        write_mcap(replay, stage / f"{scenario.name}.mcap")
+    file = Path(out) / f"{scenario.name}.mcap"
+    return Exported([file], f"{scenario.name}: mission, {len(replay.events)} events, "
+                            f"{len(replay.switches)} switches; wrote {file}")
 
 
 def trajectory(scenario: Scenario, plan: PlanLike, *, profile: str | None = None):

@@ -331,29 +331,31 @@ def _simulate(args: argparse.Namespace) -> int:
 def _mission(args: argparse.Namespace) -> int:
     from swarmpath import api
 
-    scenario = api.load_scenario(args.scenario)
-    out = Path(args.out)
-    _make_folder(out)
+    scenario = _scenario(args.scenario)
     options = {"engine": args.engine} | ({"latency": args.latency} if args.latency is not None else {})
-    result = api.mission(scenario, args.events, level=args.level, seed=args.seed, out=out,
-                         figures=not args.no_figure, **options)
+    result = api.mission(scenario, args.events, level=args.level, seed=args.seed, out=args.out,
+                         figures=not args.no_figure, progress=_line_progress, **options)
     v = result.verdict
     m = result.options.safety
     print(f"{scenario.name}: {scenario.n} MAVs, {args.level} level, margins {m.obstacle_margin:g} / "
           f"{m.separation_margin:g} / {m.range_margin:g} m; plan {result.undisturbed_duration:.1f} s, "
-          f"{len(result.events)} events")
-    for e in result.events:
-        print(f"  event: {e.describe()}")
-    for r in result.replans:
-        at = f", switch at t={r.commit:.2f} s" if r.commit is not None and r.outcome != "kept" else ""
-        print(f"  t={r.t:.2f} s {r.trigger}: {r.outcome} ({r.strategy}) in {r.latency:.3f} s{at}")
+          f"{_count(len(result.events), 'event')}, {_count(len(result.replans), 're-plan')}")
     extra = f", {result.extra_time:+.1f} s against the plan" if result.extra_time is not None else ""
     print(f"  {'success' if v.success else 'FAILED'}: coverage value {v.coverage_value:.3f} of the ideal "
           f"{v.ideal_value:.3f} m^2, flown {result.flight.t[-1]:.1f} s{extra}")
     for reason in v.reasons:
         print(f"  - {reason}")
-    print(f"wrote {out / 'mission.json'} and the plans, the flight and the figures beside it")
+    print(f"wrote {Path(args.out) / 'mission.json'} and the plans, the flight and the figures beside it")
     return 0 if v.success else 1
+
+
+def _count(k: int, what: str) -> str:
+    return f"{k} {what}{'' if k == 1 else 's'}"
+
+
+def _line_progress(text: str) -> None:
+    """One line on stderr as a long command goes (the summary follows on stdout)."""
+    print(f"  {text}", file=sys.stderr, flush=True)
 
 
 def _plot(args: argparse.Namespace) -> int:
@@ -400,31 +402,22 @@ def _time(args: argparse.Namespace) -> int:
     return 0
 
 
-def _mission_replay(args: argparse.Namespace):
-    """The replay of ``args.plan`` when it is a mission (its folder or mission.json), else None."""
+def _is_mission(args: argparse.Namespace) -> bool:
+    """Whether ``args.plan`` is a mission (its folder or mission.json) rather than a plan file."""
     from swarmpath.missions.files import is_mission_file
 
     if not is_mission_file(args.plan):
-        return None
-    from swarmpath.missions.replay import replay_of_folder
-    from swarmpath.scenario.io import load_scenario
-
+        return False
     if getattr(args, "flight", None):
         raise SwarmpathError("--flight: a mission replays its own flight")
-    return replay_of_folder(load_scenario(resolve_scenario(args.scenario)), Path(args.plan), dt=args.dt or 0.05)
+    return True
 
 
 def _export(args: argparse.Namespace) -> int:
     from swarmpath import api
 
-    replay = _mission_replay(args)
-    if replay is not None:
-        if args.format != "mcap":
-            raise SwarmpathError(f"--format {args.format}: a mission exports as mcap only")
-        from swarmpath.replay.mcap import write_mcap
-
-        file = write_mcap(replay, Path(args.out) / f"{replay.scenario.name}.mcap")
-        print(f"{replay.scenario.name}: mission, {len(replay.events)} events, {len(replay.switches)} switches; wrote {file}")
+    if _is_mission(args):
+        print(api.export_mission(_scenario(args.scenario), args.plan, args.out, format=args.format, dt=args.dt).summary)
         return 0
     scenario, plan = _load_feasible(args)
     flight = _load_flight_arg(args, scenario)
@@ -438,8 +431,8 @@ def _view(args: argparse.Namespace) -> int:
     from swarmpath import api
     from swarmpath.replay.html import write_page
 
-    replay = _mission_replay(args)
-    if replay is not None:
+    if _is_mission(args):
+        replay = api.mission_replay(_scenario(args.scenario), args.plan, dt=args.dt)
         print(f"wrote {write_page(replay, Path(args.out))}")
         return 0
     scenario, plan = _load_plan(args)  # an infeasible plan is shown, its violations marked
@@ -650,7 +643,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("scenario", help="scenario file (YAML or JSON) or bundled scenario name")
     p.add_argument("--events", required=True, metavar="FILE", help="events file (swarmpath.events/1)")
     p.add_argument("--out", required=True, metavar="DIR", help="output folder")
-    p.add_argument("--level", choices=LEVEL_NAMES, default="light", help=LEVEL_HELP + " (light)")
+    p.add_argument("--level", choices=LEVEL_NAMES, default=DEFAULT_LEVEL, help=LEVEL_HELP + f" ({DEFAULT_LEVEL})")
     p.add_argument("--seed", type=int, default=0, help="seed of the disturbance draw and the planners")
     p.add_argument("--engine", choices=("auto", "per-mav", "batched"), default="auto", help="RotorPy engine")
     p.add_argument("--latency", type=float, help="expert: every re-plan takes this many seconds of mission time "

@@ -33,7 +33,7 @@ def example_scenario():
 
 
 def test_the_page_has_its_examples():
-    assert {"scenario", "plan", "flight"} <= set(examples())
+    assert {"scenario", "moving-start", "plan", "flight", "events"} <= set(examples())
 
 
 def test_the_scenario_example_loads_with_the_values_it_shows():
@@ -59,6 +59,26 @@ def test_the_plan_example_is_a_feasible_plan_of_the_example_scenario():
     # the samples are the pieces at the sample times, as the page says
     path, _ = swarmpath.trajectory(scenario, plan)
     assert abs(path.evaluate(plan.samples_t) - plan.samples_positions).max() < 1e-9
+
+
+def test_the_moving_start_example_is_the_state_it_shows():
+    data = yaml.safe_load(examples()["scenario"])
+    data["team"] = yaml.safe_load(examples()["moving-start"])["team"]
+    scenario = swarmpath.load_scenario(data)
+    assert scenario.team.is_moving
+    p, v, a = scenario.team.state()
+    assert v.tolist() == data["team"]["start_velocity"] and a.tolist() == data["team"]["start_acceleration"]
+    # the scenario example shows the keys at rest: all zero is rest
+    assert not example_scenario().team.is_moving
+
+
+def test_the_events_example_loads_against_the_example_scenario():
+    from swarmpath.missions.events import events_from_mapping
+
+    events = events_from_mapping(yaml.safe_load(examples()["events"]), example_scenario(), label="formats.md")
+    assert [e.kind for e in events] == ["wind", "obstacle", "lose", "goal"]  # sorted by time
+    obstacle = events[1]
+    assert obstacle.solid_from == 8.0 and events[2].mav == 2 and events[0].duration == 5.0
 
 
 def test_the_flight_example_names_what_a_flight_file_holds():

@@ -150,3 +150,15 @@ def test_near_the_limits_the_brake_keeps_them_relaxing_its_acceleration_first_wh
     assert np.linalg.norm(path.evaluate(t, 1), axis=-1).max() <= 2.0 * (1 + 1e-5)
     assert np.linalg.norm(path.evaluate(t, 2), axis=-1).max() <= 1.0 * (1 + 1e-5)
     assert np.abs(path.evaluate(0.0, 2) - a).max() < 1e-12 and np.abs(path.poly(path.duration, 1)).max() < 1e-9
+
+
+def test_a_moving_start_goes_through_the_file_mapping_and_back():
+    import swarmpath
+
+    scn = moving([[1.0, 0.5], [1.2, 0.4]], [[0.3, 0.0], [0.0, -0.2]])
+    data = swarmpath.scenario_to_mapping(scn)
+    assert data["team"]["start_velocity"] == [[1.0, 0.5], [1.2, 0.4]]
+    again = swarmpath.load_scenario(data)
+    assert all(np.array_equal(x, y) for x, y in zip(again.team.state(), scn.team.state()))
+    rest = swarmpath.scenario_to_mapping(scenario_from_mapping(scenario_dict(team={"start": [[3, 3], [4, 3]]})))
+    assert "start_velocity" not in rest["team"] and "start_acceleration" not in rest["team"]

@@ -90,7 +90,8 @@ def paths_figure(scenario, flight, events, replans, file) -> Path:
                 Line2D([], [], color="black", marker="o", mfc="white", ls="", ms=9,
                        label="switch k: the team's middle")]
     ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False)
-    ax.set_title(f"{scenario.name}: {n} MAVs, {len(events)} events, {len(switches)} switches")
+    plural = lambda k, what: f"{k} {what}{'' if k == 1 else 'es' if what.endswith('ch') else 's'}"  # noqa: E731
+    ax.set_title(f"{scenario.name}: {n} MAVs, {plural(len(events), 'event')}, {plural(len(switches), 'switch')}")
     return save(fig, file)
 
 

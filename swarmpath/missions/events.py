@@ -76,7 +76,8 @@ class Event:
         if self.kind == "lose":
             return f"MAV {self.mav} lost at t={self.t:.2f} s"
         if self.kind == "goal":
-            return f"goal areas replaced at t={self.t:.2f} s ({len(self.goal_areas)} areas)"
+            k = len(self.goal_areas)
+            return f"goal areas replaced at t={self.t:.2f} s ({k} area{'' if k == 1 else 's'})"
         return f"wind ({self.wind[0]:.2f}, {self.wind[1]:.2f}) m/s from t={self.t:.2f} s for {self.duration:.2f} s"
 
     def to_dict(self) -> dict[str, Any]:

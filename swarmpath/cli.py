@@ -367,6 +367,36 @@ def _simulate(args: argparse.Namespace) -> int:
     return 0 if result["feasible"] else 1
 
 
+def _mission(args: argparse.Namespace) -> int:
+    from swarmpath import api
+
+    scenario = _scenario(args.scenario)
+    options = {"engine": args.engine} | ({"latency": args.latency} if args.latency is not None else {})
+    result = api.mission(scenario, args.events, level=args.level, seed=args.seed, out=args.out,
+                         figures=not args.no_figure, progress=_line_progress, **options)
+    v = result.verdict
+    m = result.options.safety
+    print(f"{scenario.name}: {scenario.n} MAVs, {args.level} level, margins {m.obstacle_margin:g} / "
+          f"{m.separation_margin:g} / {m.range_margin:g} m; plan {result.undisturbed_duration:.1f} s, "
+          f"{_count(len(result.events), 'event')}, {_count(len(result.replans), 're-plan')}")
+    extra = f", {result.extra_time:+.1f} s against the plan" if result.extra_time is not None else ""
+    print(f"  {'success' if v.success else 'FAILED'}: coverage value {v.coverage_value:.3f} of the ideal "
+          f"{v.ideal_value:.3f} m^2, flown {result.flight.t[-1]:.1f} s{extra}")
+    for reason in v.reasons:
+        print(f"  - {reason}")
+    print(f"wrote {Path(args.out) / 'mission.json'} and the plans, the flight and the figures beside it")
+    return 0 if v.success else 1
+
+
+def _count(k: int, what: str) -> str:
+    return f"{k} {what}{'' if k == 1 else 's'}"
+
+
+def _line_progress(text: str) -> None:
+    """One line on stderr as a long command goes (the summary follows on stdout)."""
+    print(f"  {text}", file=sys.stderr, flush=True)
+
+
 def _plot(args: argparse.Namespace) -> int:
     import numpy as np
 
@@ -411,9 +441,23 @@ def _time(args: argparse.Namespace) -> int:
     return 0
 
 
+def _is_mission(args: argparse.Namespace) -> bool:
+    """Whether ``args.plan`` is a mission (its folder or mission.json) rather than a plan file."""
+    from swarmpath.missions.files import is_mission_file
+
+    if not is_mission_file(args.plan):
+        return False
+    if getattr(args, "flight", None):
+        raise SwarmpathError("--flight: a mission replays its own flight")
+    return True
+
+
 def _export(args: argparse.Namespace) -> int:
     from swarmpath import api
 
+    if _is_mission(args):
+        print(api.export_mission(_scenario(args.scenario), args.plan, args.out, format=args.format, dt=args.dt).summary)
+        return 0
     scenario, plan = _load_feasible(args)
     flight = _load_flight_arg(args, scenario)
     files = api.export_plan(scenario, plan, args.out, format=args.format, flight=flight, dt=args.dt,
@@ -426,6 +470,10 @@ def _view(args: argparse.Namespace) -> int:
     from swarmpath import api
     from swarmpath.replay.html import write_page
 
+    if _is_mission(args):
+        replay = api.mission_replay(_scenario(args.scenario), args.plan, dt=args.dt)
+        print(f"wrote {write_page(replay, Path(args.out))}")
+        return 0
     scenario, plan = _load_plan(args)  # an infeasible plan is shown, its violations marked
     flight = _load_flight_arg(args, scenario)
     replay = api.replay_of(scenario, plan, profile=args.profile, flight=flight, dt=args.dt)
@@ -650,6 +698,19 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--quiet", action="store_true", help="no progress lines or bar")
     p.set_defaults(func=_simulate)
 
+    p = sub.add_parser("mission", help="fly a plan in the simulator, meet the events of a file and re-plan in "
+                                       "flight; write DIR/mission.json, the plans, the flight and figures")
+    p.add_argument("scenario", help="scenario file (YAML or JSON) or bundled scenario name")
+    p.add_argument("--events", required=True, metavar="FILE", help="events file (swarmpath.events/1)")
+    p.add_argument("--out", required=True, metavar="DIR", help="output folder")
+    p.add_argument("--level", choices=LEVEL_NAMES, default=DEFAULT_LEVEL, help=LEVEL_HELP + f" ({DEFAULT_LEVEL})")
+    p.add_argument("--seed", type=int, default=0, help="seed of the disturbance draw and the planners")
+    p.add_argument("--engine", choices=("auto", "per-mav", "batched"), default="auto", help="RotorPy engine")
+    p.add_argument("--latency", type=float, help="expert: every re-plan takes this many seconds of mission time "
+                                                 "(reproducible runs) instead of its measured wall time")
+    p.add_argument("--no-figure", action="store_true", help="do not draw the figures")
+    p.set_defaults(func=_mission)
+
     p = sub.add_parser("experiment", help="batch runs of the thesis's protocol, stored in SQLite (resumable)")
     p.add_argument("scenarios", nargs="+", metavar="SCENARIO", help="scenario files or bundled names")
     p.add_argument("--trajectories", type=int, default=20, help="planner seeds per map (20)")
@@ -744,7 +805,7 @@ def build_parser() -> argparse.ArgumentParser:
     from swarmpath.export import FORMATS
 
     p = sub.add_parser("export", help="export a timed plan for real fleets (csv, mrs, crazyswarm, cflib) or Foxglove (mcap)")
-    _scenario_and_plan(p, "plan file")
+    _scenario_and_plan(p, "plan file, or a mission's folder or mission.json (--format mcap)")
     p.add_argument("--format", required=True, choices=FORMATS)
     p.add_argument("--out", required=True, metavar="DIR", help="folder for one file per MAV (mcap: SCENARIO.mcap)")
     p.add_argument("--profile", choices=PROFILES, help="re-time the plan with a profile: " + profiles_help()
@@ -759,7 +820,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_export)
 
     p = sub.add_parser("view", help="one self-contained HTML page replaying a plan (and a flight of it)")
-    _scenario_and_plan(p, "plan file")
+    _scenario_and_plan(p, "plan file, or a mission (the folder of swarmpath mission --out, or its mission.json)")
     p.add_argument("--out", required=True, metavar="PAGE", help="the HTML file to write")
     p.add_argument("--flight", metavar="FLIGHT_DIR", help="also the flown team (a swarmpath simulate --out folder)")
     p.add_argument("--profile", choices=PROFILES, help="re-time the plan with a profile: " + profiles_help()

@@ -266,6 +266,9 @@ def run(scenario: Scenario, *, seed: int = 0, planner_options: dict | None = Non
     if routes < 1:
         raise SwarmpathError(f"routes must be >= 1 (got {routes})", key="routes")
     checker = checker or planning_checker(scenario)
+    if scenario.team.is_moving:  # the API plans a moving start from where its brake stops (timing)
+        raise SwarmpathError(f"{scenario.source}: team.start_velocity: the plan stages start at rest; "
+                             "plan a moving start with swarmpath.run", key="start_velocity")
     best, error, trials = None, None, []
     for k, (name, plan_seed) in enumerate(candidates(planner, seed, routes)):
         try:

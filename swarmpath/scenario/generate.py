@@ -515,3 +515,4 @@ def _mapping(name, bounds, obstacles, goals, start, team, width) -> dict[str, An
     if not is_passable(out, width):
         raise AssertionError(f"{name}: generated map breaks its passage promise (width {width:g} m)")
     return out
+

@@ -47,7 +47,6 @@ from swarmpath.missions.reference import Reference
 from swarmpath.missions.world import Timeline
 from swarmpath.plans import Plan
 from swarmpath.scenario.model import Safety, Scenario, frozen_array
-from swarmpath.timing.certificates import piece_violations, pieces_certified
 from swarmpath.timing.continuation import brake, end_of
 from swarmpath.timing.pieces import Piece, shifted
 
@@ -169,13 +168,13 @@ class Replanner:
             else:
                 checker = self.timing_checker(relax(scenario) if relaxed else scenario)
             if first_only:
-                ok = pieces_certified(PT, PC, checker)
+                ok = checker.is_valid_pieces(PT, PC)
                 if ok.all():
                     continue
                 j = int(np.argmin(ok))  # explain the first refused piece alone (explaining all costs more)
-                found += piece_violations(PT[j:j + 1], PC[j:j + 1], checker) or [_refused(PT, PC, j, a)]
+                found += checker.piece_violations(PT[j:j + 1], PC[j:j + 1]) or [_refused(PT, PC, j, a)]
                 break
-            found += piece_violations(PT, PC, checker)
+            found += checker.piece_violations(PT, PC)
         return found
 
     def end_ok(self, end: np.ndarray, mavs, known: Timeline, t: float) -> str | None:

@@ -25,7 +25,7 @@ slight deceleration along its velocity (a turn at full speed straightens without
 up), then brakes with the quartic; its speed grows meanwhile by at most
 ``|a0|^2 RELAX_S / (2 max_acceleration)``, less than a reference of continuous snap keeps
 below the limit while it speeds up that hard. The piece is then certified at every
-instant with rules 1 to 4 (:mod:`swarmpath.timing.certificates`); a state from which it is
+instant with rules 1 to 4 (the checker's ``piece_violations``); a state from which it is
 refused cannot come to rest keeping the rules, an input error that says so. The plan goes
 on from the stop, at rest: the waypoints of a moving start are ``team.start``, the stop,
 then the path planned from the stop.
@@ -39,7 +39,6 @@ from math import comb
 import numpy as np
 
 from swarmpath.errors import SwarmpathError
-from swarmpath.timing.certificates import piece_violations
 from swarmpath.timing.pieces import Piece, shifted
 
 #: Braking durations tried grow by this factor from the least the peak deceleration allows.
@@ -204,7 +203,7 @@ def continuation(scenario, checker, *, max_speed: float | None = None,
                        max_acceleration=max_acceleration or motion.max_acceleration)
     except SwarmpathError as exc:
         raise SwarmpathError(f"{scenario.source}: {key}: {exc}") from None
-    found = piece_violations([p.duration for p in pieces], [p.coef for p in pieces], checker)
+    found = checker.piece_violations([p.duration for p in pieces], [p.coef for p in pieces])
     if found:
         raise SwarmpathError(f"{scenario.source}: {key}: the team cannot come to rest from its start state "
                              f"keeping the rules: {found[0].describe(with_index=False)}")

@@ -267,8 +267,19 @@ def _broke(v: dict, slacks: dict) -> str:
     return f"{v['rule']} MAVs {v['mavs']} t={v['t']}-{v['until']} s at ({v['place'][0]}, {v['place'][1]}): {v['detail']}{by}"
 
 
-def failures(records: list[dict], out: Path) -> list[str]:
-    """One line per failing map: its seed, what broke and the commands that reproduce it."""
+def start_slacks(seed: int) -> dict:
+    """The slacks of map ``seed``'s start formation (metrics.slacks_at), m: a flight that
+    breaks a rule at t = 0 began closer to it than the level's start errors."""
+    from swarmpath import metrics
+    from swarmpath.scenario.io import scenario_from_mapping
+
+    scenario = scenario_from_mapping(map_mapping(seed))
+    return dict(zip(metrics.SLACK_NAMES, map(float, metrics.slacks_at(scenario, scenario.team.start[None])[0])))
+
+
+def failures(records: list[dict], out: Path, start=start_slacks) -> list[str]:
+    """One line per failing map: its seed, what broke (the rule, the least slack flown, the
+    start's slack of that rule) and the commands that reproduce it."""
     lines = []
     for r in sorted(records, key=lambda r: r["seed"]):
         file = out / "maps" / f"{r['map']}.yaml"
@@ -285,9 +296,13 @@ def failures(records: list[dict], out: Path) -> list[str]:
                          f"--out SIM --level calm")
         for f in batch["failed"]:
             what = "; ".join(_broke(v, f["slacks"]) for v in f["first"][:1])
+            key = SLACK_OF.get(f["first"][0]["rule"]) if f["first"] else None
+            if key:
+                what += f" (the start's least {key} {1000 * start(r['seed'])[key]:.1f} mm)"
             lines.append(f"{head}: {r['level']} flight seed {f['seed']}: {f['violations']} violations "
                          f"({', '.join(f['rules'])}): {what} (predicted {r['predicted'] if r['predicted'] is None else round(r['predicted'], 4)}); "
-                         f"reproduce: swarmpath simulate {file} DIR/plan.json --out SIM --level {r['level']} --seed {f['seed']}")
+                         f"reproduce: swarmpath run {file} --out DIR && swarmpath simulate {file} DIR/plan.json --out SIM "
+                         f"--level {r['level']} --seed {f['seed']}")
     return lines
 
 
@@ -302,9 +317,9 @@ def progress_line(rec: dict, done: int, total: int) -> str:
             f"flights {rec['flights_s']:.0f} s")
 
 
-def report(records: list[dict], out: Path, level: str) -> str:
+def report(records: list[dict], out: Path, level: str, start=start_slacks) -> str:
     text = table(summarise(records), level)
-    broke = failures(records, out)
+    broke = failures(records, out, start)
     return text + ("\n\nfailing maps:\n" + "\n".join(broke) if broke else "\n\nno failing map")
 
 

@@ -66,13 +66,13 @@ def test_summary_ratios_times_and_coverage():
 
 def test_failures_name_each_failing_map_flight_and_rule(tmp_path):
     recs = [record(0), record(1, calm=False, ok=7), record(2, status="error")]
-    lines = bench.failures(recs, tmp_path)
+    lines = bench.failures(recs, tmp_path, start=lambda seed: {"separation_slack": 0.0123})
     assert len(lines) == 3  # map 1: calm air and one flight; map 2: its run
     assert "seed 1" in lines[0] and "calm air 1 violations (obstacles)" in lines[0] and "clearance -2.0 mm" in lines[0]
     assert "light flight seed 0" in lines[1] and "separation_slack -10.0 mm" in lines[1]
-    assert "--level light --seed 0" in lines[1]
+    assert "--level light --seed 0" in lines[1] and "the start's least separation_slack 12.3 mm" in lines[1]
     assert "error in run" in lines[2] and "seed 2" in lines[2]
-    text = bench.report(recs, tmp_path, "light")
+    text = bench.report(recs, tmp_path, "light", start=lambda seed: {"separation_slack": 0.0})
     assert text.count("\n- ") == 3 and "| 3 | 1 (33.3 %)" in text
 
 
@@ -88,6 +88,17 @@ def test_resume_skips_the_maps_done_and_a_torn_line(tmp_path):
     bench.append_result(file, record(26002))  # a map run again: the last record wins
     assert bench.load_results(file)[26002]["status"] == "ok"
     assert all(json.loads(line)["seed"] for line in file.read_text().splitlines()[:2])
+
+
+def test_start_slacks_are_the_start_formations():
+    from swarmpath import metrics
+    from swarmpath.scenario.io import scenario_from_mapping
+
+    got = bench.start_slacks(26001)
+    scenario = scenario_from_mapping(bench.map_mapping(26001))
+    assert got["separation_slack"] == pytest.approx(
+        metrics.slacks_at(scenario, scenario.team.start[None])[0][1])
+    assert set(got) == set(metrics.SLACK_NAMES)
 
 
 def test_maps_are_drawn_from_their_seed_every_family():

@@ -216,8 +216,11 @@ def summarise(records: list[dict]) -> dict:
     ratios = [r["snap_s"] / r["blend_s"] for r in ok if r.get("blend_s")]
     predicted = [r["predicted"] for r in ok if r.get("predicted") is not None]
     run_s = [r["run_s"] for r in records if r.get("run_s") is not None]
+    failed = [f for r in ok for f in r["batch"]["failed"]]
+    at_start = sum(f["violations"] == 1 and f["first"][0]["t"] == 0 for f in failed)
     out = {
-        "maps": maps, "planned": len(ok), "calm_clean": calm_clean,
+        "maps": maps, "planned": len(ok), "calm_clean": calm_clean, "failed_flights": len(failed),
+        "failed_at_start": at_start, "failed_maps": sum(bool(r["batch"]["failed"]) for r in ok),
         "calm_share": calm_clean / maps if maps else math.nan, "calm_interval": wilson(calm_clean, maps),
         "flights": flights, "successes": successes, "success": successes / flights if flights else math.nan,
         "interval": wilson(successes, flights),
@@ -257,7 +260,9 @@ def table(s: dict, level: str) -> str:
     fam = ", ".join(f"{f} {k}" for f, k in s["families"].items())
     rows.append(f"\nmaps: {fam}; {s['mavs'][0]}-{s['mavs'][1]} MAVs; radius {s['radius'][0]:g}-{s['radius'][1]:g} m "
                 f"({s['radius_zero']} at 0); line of sight on {s['line_of_sight'][0]}, off {s['line_of_sight'][1]}; "
-                f"planned {s['planned']} of {s['maps']}")
+                f"planned {s['planned']} of {s['maps']}; failed flights {s['failed_flights']} on "
+                f"{s['failed_maps']} maps, {s['failed_at_start']} of them broke one rule once, from t = 0 (the start "
+                f"errors)")
     return "\n".join(rows)
 
 

@@ -49,6 +49,9 @@ def test_summary_counts_a_failed_run_as_an_unclean_map_and_failed_flights():
     assert s["interval"] == pytest.approx(bench.wilson(14, 24))
     assert s["calm_interval"] == pytest.approx(bench.wilson(1, 3))
     assert s["measured_on_predicted"] == pytest.approx(14 / 16)  # over the maps that had a prediction
+    assert (s["failed_flights"], s["failed_maps"], s["failed_at_start"]) == (2, 1, 0)
+    recs[1]["batch"]["failed"][0]["first"][0]["t"] = 0.0  # broke the rule from the start only
+    assert bench.summarise(recs)["failed_at_start"] == 1
 
 
 def test_summary_ratios_times_and_coverage():

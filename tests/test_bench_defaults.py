@@ -141,5 +141,5 @@ def test_plain_run_passes_api_run_its_defaults(monkeypatch, tmp_path):
             assert value == SmoothingConfig() == defaults[key]
         else:
             assert value == defaults[key], key
-    assert seen["time"] == {"profile": "snap", "compare": RUN_COMPARED}
+    assert seen["time"] == {"profile": "snap", "compare": RUN_COMPARED, "progress": False}  # no --check: no bar
 

@@ -16,7 +16,7 @@ $(STAMP): pyproject.toml
 install: $(STAMP)
 
 demo: $(STAMP)
-	$(VENV)/bin/swarmpath run corridor --out out/corridor --profile blend
+	$(VENV)/bin/swarmpath run corridor --out out/corridor
 	$(VENV)/bin/swarmpath verify corridor out/corridor/plan.json
 
 # The whole suite over one pytest-xdist worker per core, a module's tests on one worker (so

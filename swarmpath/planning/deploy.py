@@ -118,12 +118,13 @@ def route_space(checker) -> ShortestPaths:
     return ShortestPaths(s, space=space)
 
 
-def lattices(scenario, space: shapely.Geometry) -> list[np.ndarray]:
+def lattices(scenario, checker) -> list[np.ndarray]:
     """Candidate cell centres (m, 2), one lattice per goal area and corner it is aligned with.
 
     Cells are ``max(w, min_separation)`` by ``max(h, min_separation)`` apart, so their
     footprints are disjoint and their centres keep separation; each footprint lies inside
-    the union of the goal areas and each centre in ``space``.
+    the union of the goal areas and each centre where the checker lets a MAV stand (rules
+    1 and 2).
     """
     w, h = scenario.camera.footprint
     sep = scenario.constraints.min_separation
@@ -142,7 +143,7 @@ def lattices(scenario, space: shapely.Geometry) -> list[np.ndarray]:
                 P = np.stack(np.meshgrid(xs, ys, indexing="ij"), axis=-1).reshape(-1, 2)
                 e = 1e-9  # footprints exactly on the goal's edge count as inside
                 boxes = shapely.box(P[:, 0] - w / 2 + e, P[:, 1] - h / 2 + e, P[:, 0] + w / 2 - e, P[:, 1] + h / 2 - e)
-                keep = shapely.covers(goal, boxes) & shapely.covers(space, shapely.points(P))
+                keep = shapely.covers(goal, boxes) & checker.mav_motions_valid(P, P)
                 P = P[keep][np.lexsort(P[keep].T)]
                 # A goal a whole number of cells wide gives one lattice from every corner.
                 if len(P) and not any(len(Q) == len(P) and np.allclose(Q, P) for Q in out):
@@ -183,7 +184,7 @@ def choose_end(scenario, checker, paths: ShortestPaths, power: int = 2) -> np.nd
     start = np.asarray(scenario.team.start, dtype=float)
     n = len(start)
     best, best_cost = None, np.inf
-    for cells in lattices(scenario, paths.space):
+    for cells in lattices(scenario, checker):
         D = paths.distances(start, cells)
         reach = np.isfinite(D).all(axis=0)
         cells, D = cells[reach], D[:, reach]
@@ -229,7 +230,7 @@ def best_coverage_end(scenario, checker, paths: ShortestPaths, power: int = 2) -
     goal = metrics.goal_region(scenario)
     best, best_key = None, None
     for sx, sy in dict.fromkeys([(max(w, least), max(h, least)), (least, least)]):
-        cells = _cover_lattice(goal, (w, h), (sx, sy), n, paths.space)
+        cells = _cover_lattice(goal, (w, h), (sx, sy), n, checker)
         D = paths.distances(start, cells)
         reach = np.isfinite(D).all(axis=0)
         taken = _greedy_cover(cells[reach], D[:, reach].mean(axis=0), goal, (w, h), n, checker)
@@ -242,17 +243,17 @@ def best_coverage_end(scenario, checker, paths: ShortestPaths, power: int = 2) -
     return best
 
 
-def _cover_lattice(goal, footprint, spacing, n: int, space) -> np.ndarray:
+def _cover_lattice(goal, footprint, spacing, n: int, checker) -> np.ndarray:
     """Lattice cells (m, 2) ``spacing`` apart, aligned with the goals' lower-left corner
     (a footprint's half inside it), over the goals' box and room round it for a compact
-    team of n, their centres in ``space``."""
+    team of n, their centres where the checker lets a MAV stand (rules 1 and 2)."""
     (w, h), (sx, sy) = footprint, spacing
     gx0, gy0, gx1, gy1 = goal.bounds
     pad = max(w, h) + max(sx, sy) * np.ceil(np.sqrt(n))
     xs = gx0 + w / 2 + sx * np.arange(-np.ceil(pad / sx), np.ceil((gx1 - gx0 + pad) / sx) + 1)
     ys = gy0 + h / 2 + sy * np.arange(-np.ceil(pad / sy), np.ceil((gy1 - gy0 + pad) / sy) + 1)
     cells = np.stack(np.meshgrid(xs, ys, indexing="ij"), axis=-1).reshape(-1, 2)
-    return cells[shapely.covers(space, shapely.points(cells))]
+    return cells[checker.mav_motions_valid(cells, cells)]
 
 
 def _greedy_cover(cells: np.ndarray, score: np.ndarray, goal, footprint, n: int, checker) -> np.ndarray | None:

@@ -139,7 +139,8 @@ def run_case(mapping: dict, seed: int, *, profiles=PROFILES, timeout_s: float = 
     """
     from swarmpath import metrics
     from swarmpath.geometry.feasibility import FeasibilityChecker
-    from swarmpath.pipeline import SmoothingConfig, check_start, plan_stage, run, smooth_stages
+    from swarmpath import api
+    from swarmpath.pipeline import SmoothingConfig, check_start, plan_stage, smooth_stages
     from swarmpath.plans import Plan
     from swarmpath.scenario.io import scenario_from_mapping
     from swarmpath.timing.schedule import schedule
@@ -160,7 +161,7 @@ def run_case(mapping: dict, seed: int, *, profiles=PROFILES, timeout_s: float = 
                 kind = _arrived(planned.planner, planner)
                 return [out("plan", kind, planned.message if kind == "fallback" else "", plan_s=time.perf_counter() - t0)]
             if full:
-                result = run(scenario, seed=seed, checker=checker, planner=planner)
+                result = api.run(scenario, seed=seed, planner_name=planner, margins="none")  # the bare rules
                 W, used = result.final.W, result.stage("raw").info.get("planner", planner)
             else:
                 planned = plan_stage(scenario, checker, seed=seed, planner=planner)

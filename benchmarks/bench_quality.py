@@ -36,7 +36,8 @@ import yaml
 from swarmpath import __version__, metrics
 from swarmpath.errors import SwarmpathError
 from swarmpath.geometry.feasibility import FeasibilityChecker
-from swarmpath.pipeline import SmoothingConfig, run
+from swarmpath import api
+from swarmpath.pipeline import SmoothingConfig
 from swarmpath.scenario.io import load_scenario, scenario_from_mapping
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "swarmpath" / "scenarios"
@@ -71,7 +72,8 @@ def bench(name: str, planner: str, seeds: range, routes: int) -> dict:
     for seed in seeds:
         t0, c0 = time.perf_counter(), time.process_time()
         try:
-            result = run(scn, seed=seed, planner=planner, routes=routes, smoothing=SmoothingConfig())
+            result = api.run(scn, seed=seed, planner_name=planner, routes=routes, smoothing=SmoothingConfig(),
+                                 margins="none")  # the bare rules, as the earlier tables
         except SwarmpathError as exc:
             print(f"  {name} {planner} seed {seed}: {exc}", file=sys.stderr)
             failed += 1

@@ -68,7 +68,8 @@ def fields_mapping(n: int) -> dict:
 def measure(n: int, seed: int, planner: str = "rrt") -> dict:
     """One size, in this process: the stages' times and the final path's figures."""
     from swarmpath import metrics
-    from swarmpath.pipeline import planning_checker, run
+    from swarmpath import api
+    from swarmpath.pipeline import planning_checker
     from swarmpath.plans import Plan
     from swarmpath.scenario.io import load_scenario, scenario_from_mapping
     from swarmpath.timing.schedule import RUN_COMPARED, schedule
@@ -76,7 +77,7 @@ def measure(n: int, seed: int, planner: str = "rrt") -> dict:
     scenario = load_scenario(FILES[n]) if n in FILES else scenario_from_mapping(fields_mapping(n))
     checker = planning_checker(scenario)
     t0 = time.perf_counter()
-    result = run(scenario, seed=seed, checker=checker, planner=planner)
+    result = api.run(scenario, seed=seed, planner_name=planner, margins="none")  # the bare rules
     t1 = time.perf_counter()
     plan, timing, _ = schedule(Plan(scenario=scenario.name, waypoints=result.final.W, meta={}), checker, profile="blend",
                               compare=RUN_COMPARED)

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from swarmpath.geometry.feasibility import FeasibilityChecker
-from swarmpath.pipeline import run
+from swarmpath import api
 from swarmpath.scenario.io import load_scenario
 from swarmpath.timing.parametrise import PROFILES, parametrise
 
@@ -37,7 +37,7 @@ def main():
         checker = FeasibilityChecker(scenario)
         rows = []
         for seed in range(args.seeds):
-            W = run(scenario, seed=seed, checker=checker).final.W
+            W = api.run(scenario, seed=seed, margins="none").final.W  # the bare rules' path
             res = {p: parametrise(W, checker, profile=p) for p in PROFILES}
             rows.append((W.shape[0], res))
         med = {p: float(np.median([r[p].duration for _, r in rows])) for p in PROFILES}

@@ -35,7 +35,7 @@ from scipy.interpolate import PPoly
 
 from swarmpath.scenario.io import resolve_scenario
 from swarmpath.geometry.feasibility import FeasibilityChecker
-from swarmpath.pipeline import planning_checker, run
+from swarmpath import api
 from swarmpath.scenario.io import load_scenario, with_safety
 from swarmpath.simulation import Disturbance, judge, simulate_teams
 from swarmpath.simulation.rotorpy_adapter import has_batched
@@ -109,7 +109,7 @@ def main() -> None:
     for name in args.maps.split(","):
         scenario = with_safety(load_scenario(resolve_scenario(name)),
                                {"obstacle_margin": args.margin, "separation_margin": args.margin})
-        W = run(scenario, seed=args.seed, checker=planning_checker(scenario)).final.W
+        W = api.run(scenario, seed=args.seed, margins="none").final.W  # keeps the margins given above
         checker = FeasibilityChecker(scenario)  # the rules as written
         motion = scenario.motion
         refs = {p: parametrise(W, checker, profile=p).path for p in ("blend", "snap")}

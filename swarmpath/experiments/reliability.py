@@ -63,13 +63,14 @@ def final_path_task(scenario_text: str, label: str, seed: int, planner_options: 
                     margins: dict | None = None) -> dict:
     """Worker: plan, shortcut and minimise with ``seed`` (keeping the safety ``margins``,
     default the scenario's own); a ``trajectories`` row."""
-    from swarmpath import metrics, pipeline
+    from swarmpath import api, metrics
     from swarmpath.scenario.io import scenario_from_text, with_safety
 
     scenario = scenario_from_text(scenario_text, label)
     try:
         scenario = with_safety(scenario, margins or {})
-        result = pipeline.run(scenario, seed=seed, planner_options=planner_options)
+        # the margins given (or the scenario's own), no others: the batch flies that plan
+        result = api.run(scenario, seed=seed, planner=planner_options, margins="none")
     except SwarmpathError as exc:
         return {"status": "failed", "message": str(exc)}
     raw, final = result.stages[0].W, result.final.W

@@ -178,18 +178,11 @@ def smooth_stages(W: np.ndarray, checker: FeasibilityChecker, *, seed: int, conf
     from swarmpath.optimisation import optimise_length
     from swarmpath.optimisation.fast import warm_up
     from swarmpath.optimisation.free_end import relax_end
-    from swarmpath.smoothing import shortcut
 
     if config.optimizer == "fast":
         warm_up()  # once per process: the stage's time is the method's, not the kernels' loading
-    short = shortcut(W, checker, rng=np.random.default_rng(seed), min_points=config.min_points,
-                     max_iters=config.shortcut_iterations)
-    _certify(checker, short.W, "shortcut")
-    shortcut_stage = Stage("shortcut", short.W, metrics.length(short.W), short.time_s,
-                           {"accepted": short.n_accepted, "permuted": short.n_permuted, "checks": short.n_motion_checks})
-    if progress:
-        progress(shortcut_stage)
-    best = optimise_length(short.W, checker, method=config.optimizer)
+    shortcut_stage = _shortcut_stage("shortcut", W, checker, np.random.default_rng(seed), config, progress)
+    best = optimise_length(shortcut_stage.W, checker, method=config.optimizer)
     _certify(checker, best.W, "minimise")
     spent, moves, newton = best.time_s, 0, best.n_newton
     for _ in range(0 if config.fixed_end else FREE_END_ROUNDS):
@@ -214,14 +207,22 @@ def smooth_stages(W: np.ndarray, checker: FeasibilityChecker, *, seed: int, conf
         progress(minimised)
     if trim is None:
         return shortcut_stage, minimised
-    cut = shortcut(best.W, trim, rng=np.random.default_rng([seed, 2]), min_points=config.min_points,
-                   max_iters=config.shortcut_iterations)
-    _certify(trim, cut.W, "trim")
-    trimmed = Stage("trimmed", cut.W, metrics.length(cut.W), cut.time_s,
-                    {"accepted": cut.n_accepted, "permuted": cut.n_permuted, "checks": cut.n_motion_checks})
-    if progress:
-        progress(trimmed)
+    trimmed = _shortcut_stage("trimmed", best.W, trim, np.random.default_rng([seed, 2]), config, progress, what="trim")
     return shortcut_stage, minimised, trimmed
+
+
+def _shortcut_stage(name: str, W: np.ndarray, checker: FeasibilityChecker, rng, config: SmoothingConfig,
+                    progress: Callable[[Stage], None] | None, *, what: str | None = None) -> Stage:
+    """A shortcut of W under ``checker``'s rules, certified, as the stage ``name``."""
+    from swarmpath.smoothing import shortcut
+
+    short = shortcut(W, checker, rng=rng, min_points=config.min_points, max_iters=config.shortcut_iterations)
+    _certify(checker, short.W, what or name)
+    stage = Stage(name, short.W, metrics.length(short.W), short.time_s,
+                  {"accepted": short.n_accepted, "permuted": short.n_permuted, "checks": short.n_motion_checks})
+    if progress:
+        progress(stage)
+    return stage
 
 
 def check_start(scenario: Scenario) -> Scenario:

@@ -41,6 +41,8 @@ from swarmpath.missions.replan import (CONFIRM_AFTER, KEEP_HORIZON, REUSE_AHEAD,
 from swarmpath.missions.world import Timeline
 from swarmpath.plans import Plan
 from swarmpath.scenario.model import Safety, Scenario
+from swarmpath.simulation.disturbance import DEFAULT_LEVEL
+from swarmpath.simulation.envelope import ALLOWANCE
 from swarmpath.timing.pieces import Piece, pieces_to_path
 
 #: A re-plan that found no certified brake is tried again this much later, s, up to MAX_RETRIES
@@ -69,9 +71,9 @@ class MissionOptions:
     times the first plan's duration plus a minute).
     """
 
-    level: str = "light"
+    level: str = DEFAULT_LEVEL
     margins: Safety | None = None
-    allowance: float = 0.02
+    allowance: float = ALLOWANCE
     profile: str = "snap"
     planner: str = "auto"
     vehicle: str = "crazyflie"

@@ -21,8 +21,10 @@ reference (tests/simulation/test_compiled.py: the same flights to 1e-9 m):
 
 Every constant comes from RotorPy's own objects (the adapter reads them off a
 ``Multirotor`` and an ``SE3Control``); nothing here knows a vehicle. The MAV-flights do
-not interact, so each flies its whole mission in turn (its state stays in cache), and a
-batch of B draws x n MAVs costs B n times one. Compiled on first use and cached on disk.
+not interact, so each flies the stretch asked for in turn (its state stays in cache), and a
+batch of B draws x n MAVs costs B n times one. :func:`advance` goes on from the state each
+holds, so a whole flight is one call and a mission (re-planned between chunks) one call per
+chunk, in the same loop. Compiled on first use and cached on disk.
 """
 
 from __future__ import annotations
@@ -34,7 +36,7 @@ import numpy as np
 
 _jit = numba.njit(cache=True, nogil=True)
 
-#: controller modes of :func:`fly` (swarmpath.simulation.options.CONTROLLERS, in order)
+#: controller modes of :func:`advance` (swarmpath.simulation.options.CONTROLLERS, in order)
 PLAIN, FEEDFORWARD, INTEGRAL = 0, 1, 2
 #: state vector layout, as RotorPy's ``Multirotor._pack_state``: x, v, q (i, j, k, w), w, wind, rotor speeds
 _X, _V, _Q, _W, _WIND, _ROT = 0, 3, 6, 10, 13, 16
@@ -198,20 +200,23 @@ def _control(t_k, s, ref, wff, aff, mass, cp, inertia, TM_to_f, mode, integ, las
 
 
 @_jit
-def fly(t, flat, wff, aff, mav_of, start, mass, wind, nominal_mass, vp, cp, inertia, inv_inertia, rotor_pos,
-        rotor_dir, TM_to_f, speed_range, mode, h, substeps, max_speed, max_error, X, V, lost):
-    """Fly B MAV-flights through their references; positions X and velocities V (m, B, 3)
-    and the time each lost control, lost (B,) (inf where none did), filled in place.
+def advance(t, flat, wff, aff, mav_of, state, integ, last_t, mass, wind, nominal_mass, vp, cp, inertia, inv_inertia,
+            rotor_pos, rotor_dir, TM_to_f, speed_range, mode, h, substeps, max_speed, max_error, X, V, lost):
+    """Fly B MAV-flights on from t[0] to t[-1], each from the state it holds; positions X and
+    velocities V (m - 1, B, 3) at t[1:] filled in place, and the state updated.
 
     t (m,) s; flat (5, m, n, 3): the references' x, x_dot, x_ddot, x_dddot, x_ddddot;
-    wff, aff (m, n, 3): their body rates and angular accelerations; mav_of (B,): the MAV
-    row b flies; start (B, 3) m; mass (B,) kg, true; wind (m, B, 3) m/s; nominal_mass kg,
-    what the controller believes; vp, cp: see :func:`_s_dot`, :func:`_control`; speed_range
-    (2,) rad/s, the motors'; mode: PLAIN, FEEDFORWARD or INTEGRAL; h s, the RK4 step;
-    substeps: RK4 steps per control step; a MAV-flight faster than max_speed m/s, or max_error m off its
-    reference, or non-finite, is lost (RotorPy's safety exits) and held where it was.
+    wff, aff (m, n, 3): their body rates and angular accelerations; mav_of (B,): the column
+    row b flies; state (B, 20): each MAV-flight's vehicle state (:data:`_X`, ...), integ (B, 3)
+    and last_t (B,): its controller's integral and the time of its last call (nan before the
+    first); mass (B,) kg, true; wind (m - 1, B, 3) m/s over each step; nominal_mass kg, what
+    the controller believes; vp, cp: see :func:`_s_dot`, :func:`_control`; speed_range (2,)
+    rad/s, the motors'; mode: PLAIN, FEEDFORWARD or INTEGRAL; h s, the RK4 step; substeps: RK4
+    steps per control step. A MAV-flight faster than max_speed m/s, or max_error m off its
+    reference, or non-finite, is lost (RotorPy's safety exits): lost (B,), inf while in
+    control, gets the time, and its state is held where it was (at rest) from then on.
     """
-    m, B = t.shape[0], start.shape[0]
+    m, B = t.shape[0], state.shape[0]
     lo, hi = speed_range[0], speed_range[1]
     s = np.empty(20)
     y = np.empty(20)
@@ -219,25 +224,18 @@ def fly(t, flat, wff, aff, mav_of, start, mass, wind, nominal_mass, vp, cp, iner
     cmd = np.empty(4)
     ref = np.empty((5, 3))
     R, Rd = np.empty((3, 3)), np.empty((3, 3))
-    integ = np.zeros(3)
-    last_t = np.empty(1)
+    held = np.empty(3)
     for b in range(B):
         i = mav_of[b]
-        hover = math.sqrt(mass[b] * vp[G] / (4.0 * vp[K_ETA]))
-        s[:] = 0.0
-        s[_X:_X + 3] = start[b]
-        s[_Q + 3] = 1.0
-        s[_ROT:_ROT + 4] = hover
-        integ[:] = 0.0
-        last_t[0] = np.nan
-        lost[b] = np.inf
-        X[0, b] = s[_X:_X + 3]
-        V[0, b] = s[_V:_V + 3]
-        for k in range(m - 1):
+        s[:] = state[b]
+        k = 0
+        while k < m - 1 and not math.isfinite(lost[b]):
             for d in range(5):
                 ref[d] = flat[d, k, i]
-            _control(t[k], s, ref, wff[k, i], aff[k, i], nominal_mass, cp, inertia, TM_to_f, mode, integ, last_t,
-                     R, Rd, cmd)
+            for e in range(3):
+                held[e] = s[_X + e]
+            _control(t[k], s, ref, wff[k, i], aff[k, i], nominal_mass, cp, inertia, TM_to_f, mode, integ[b],
+                     last_t[b:b + 1], R, Rd, cmd)
             for r in range(4):
                 cmd[r] = min(max(cmd[r], lo), hi)
             s[_WIND:_WIND + 3] = wind[k, b]
@@ -264,11 +262,15 @@ def fly(t, flat, wff, aff, mav_of, start, mass, wind, nominal_mass, vp, cp, iner
                 if not (math.isfinite(xe) and math.isfinite(ve) and abs(ve) <= max_speed
                         and abs(xe - flat[0, k + 1, i, e]) <= max_error):
                     ok = False
-            if not ok:
+            if not ok:  # held where it was before the step, at rest
                 lost[b] = t[k + 1]
-                for j in range(k + 1, m):
-                    X[j, b] = X[k, b]
-                    V[j, b] = 0.0
+                s[_X:_X + 3] = held
+                s[_V:_V + 3] = 0.0
                 break
-            X[k + 1, b] = s[_X:_X + 3]
-            V[k + 1, b] = s[_V:_V + 3]
+            X[k, b] = s[_X:_X + 3]
+            V[k, b] = s[_V:_V + 3]
+            k += 1
+        for j in range(k, m - 1):  # lost: held
+            X[j, b] = s[_X:_X + 3]
+            V[j, b] = 0.0
+        state[b] = s

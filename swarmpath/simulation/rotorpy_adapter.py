@@ -21,6 +21,8 @@ how the work is laid out:
   and ``SE3Control`` here; it agrees with ``per-mav`` to round-off (1e-14 m) at about
   1 us per MAV-step, some 10 to 50 times less than the batched engine's best (thousands of
   MAV-flights per batch) and 500 times less than ``per-mav`` (benchmarks/bench_robust.py).
+  Resumable as the others (:class:`CompiledStepper`, one kernel for whole flights and
+  chunks), so missions step in it too.
 
 The controller (``CONTROLLERS``: RotorPy's ``SE3Control`` as it is, ``plain``, or fed the
 whole reference, ``feedforward``, plus integral action, ``integral``; see
@@ -484,35 +486,78 @@ def feedforward_rates(flat: dict) -> tuple[np.ndarray, np.ndarray]:
 
 
 def fly_compiled(mission: Mission) -> Flown:
-    """Fly all B MAV-flights with the compiled engine (:mod:`swarmpath.simulation.kernels`):
-    RotorPy's model and controller, each constant read off RotorPy's own objects here."""
-    Multirotor, SE3Control, _, _ = require_rotorpy()
-    from swarmpath.simulation import kernels
-    from swarmpath.simulation.control import Integral
+    """Fly all B MAV-flights with the compiled engine (:mod:`swarmpath.simulation.kernels`) in one go."""
+    stepper = CompiledStepper(mission.vehicle, mission.controller, mission.start, mission.mass_factor, dt=mission.dt)
+    X, V = stepper.advance(mission.t, mission.flat, mission.wind[:-1], columns=np.arange(mission.B) % mission.n,
+                           rates=mission.rates)
+    return Flown(np.concatenate([mission.start[None], X]),
+                 np.concatenate([np.zeros_like(mission.start)[None], V]), stepper.lost_at)
 
-    nominal = vehicle_params(mission.vehicle)
-    if nominal.get("motor_noise_std", 0.0) != 0.0:  # RotorPy draws it from NumPy's global state
-        raise SwarmpathError(f"the compiled engine flies noiseless motors; {mission.vehicle} has motor noise")
-    body = Multirotor(nominal, _initial_state(nominal, np.zeros(3)), control_abstraction="cmd_motor_speeds", aero=True)
-    law = SE3Control(nominal)
-    integral = Integral()
-    vp = np.array([getattr(body, name) for name in kernels.VEHICLE], dtype=float)
-    cp = np.array([*law.kp_pos, *law.kd_pos, law.kp_att, law.kd_att, law.g, law.k_d, law.k_z, law.c_Dx, law.c_Dy,
-                   law.c_Dz, law.k_eta, *integral.ki, integral.limit, integral.window], dtype=float)
-    t, n, B = mission.t, mission.n, mission.B
-    flat = np.ascontiguousarray(np.stack([mission.flat[key] for key in FLAT_KEYS]), dtype=float)
-    wff, aff = mission.rates if mission.rates is not None else feedforward_rates(mission.flat)
-    m = t.shape[0]
-    X, V, lost = np.empty((m, B, 3)), np.empty((m, B, 3)), np.empty(B)
-    mode = {"plain": kernels.PLAIN, "feedforward": kernels.FEEDFORWARD, "integral": kernels.INTEGRAL}[mission.controller]
-    kernels.fly(t, flat, np.ascontiguousarray(wff), np.ascontiguousarray(aff), np.arange(B) % n,
-                np.ascontiguousarray(mission.start, dtype=float), nominal["mass"] * np.asarray(mission.mass_factor, float),
-                np.ascontiguousarray(mission.wind, dtype=float), float(law.mass), vp, cp, body.inertia.astype(float),
-                body.inv_inertia.astype(float), body.rotor_geometry.astype(float), np.asarray(body.rotor_dir, float),
-                law.TM_to_f.astype(float), np.array([body.rotor_speed_min, body.rotor_speed_max], dtype=float), mode,
-                mission.dt / SUBSTEPS[mission.vehicle], SUBSTEPS[mission.vehicle], MAX_SPEED, MAX_POSITION_ERROR,
-                X, V, lost)
-    return Flown(X, V, lost)
+
+class CompiledStepper:
+    """B MAV-flights in the compiled engine (:func:`swarmpath.simulation.kernels.advance`:
+    RotorPy's model and controller, each constant read off RotorPy's own objects here),
+    resumable as :class:`PerMAVStepper` (same arguments and ``advance``): every MAV-flight's
+    vehicle state (B, 20), its controller's integral and last call's time are kept between
+    calls."""
+
+    def __init__(self, vehicle: str, controller: str, start: np.ndarray, mass_factor: np.ndarray, *, dt: float):
+        Multirotor, SE3Control, _, _ = require_rotorpy()
+        from swarmpath.simulation import kernels
+        from swarmpath.simulation.control import Integral
+
+        nominal = vehicle_params(vehicle)
+        self.dt = float(dt)
+        self.substeps = SUBSTEPS[vehicle]
+        if nominal.get("motor_noise_std", 0.0) != 0.0:  # RotorPy draws it from NumPy's global state
+            raise SwarmpathError(f"the compiled engine flies noiseless motors; {vehicle} has motor noise")
+        check_controller(controller)
+        body = Multirotor(nominal, _initial_state(nominal, np.zeros(3)), control_abstraction="cmd_motor_speeds",
+                          aero=True)
+        law = SE3Control(nominal)
+        integral = Integral()
+        vp = np.array([getattr(body, name) for name in kernels.VEHICLE], dtype=float)
+        cp = np.array([*law.kp_pos, *law.kd_pos, law.kp_att, law.kd_att, law.g, law.k_d, law.k_z, law.c_Dx, law.c_Dy,
+                       law.c_Dz, law.k_eta, *integral.ki, integral.limit, integral.window], dtype=float)
+        self.mode = {"plain": kernels.PLAIN, "feedforward": kernels.FEEDFORWARD, "integral": kernels.INTEGRAL}[controller]
+        self.mass = nominal["mass"] * np.asarray(mass_factor, dtype=float)
+        #: the kernel's constants after the wind: nominal mass, vp, cp, inertia, its inverse,
+        #: rotor positions and directions, TM_to_f, the motors' speed range
+        self._constants = (float(law.mass), vp, cp, body.inertia.astype(float), body.inv_inertia.astype(float),
+                           body.rotor_geometry.astype(float), np.asarray(body.rotor_dir, float),
+                           law.TM_to_f.astype(float), np.array([body.rotor_speed_min, body.rotor_speed_max], float))
+        B = len(start)
+        # the start of every engine (_initial_state): at rest, level, the rotors at the true hover speed
+        self.state = np.zeros((B, 20))
+        self.state[:, kernels._X:kernels._X + 3] = start
+        self.state[:, kernels._Q + 3] = 1.0
+        self.state[:, kernels._ROT:kernels._ROT + 4] = np.sqrt(self.mass * vp[kernels.G] / (4.0 * vp[kernels.K_ETA]))[:, None]
+        self.integral = np.zeros((B, 3))
+        self.last_t = np.full(B, np.nan)
+        self.lost_at = np.full(B, np.inf)
+        self._kernels = kernels
+
+    @property
+    def B(self) -> int:
+        return int(self.lost_at.shape[0])
+
+    def advance(self, t: np.ndarray, flat: dict, wind: np.ndarray, columns: np.ndarray | None = None,
+                rates: tuple | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """As :meth:`PerMAVStepper.advance`; rates: :func:`feedforward_rates` of flat when
+        known (made when None and the controller feeds them forward)."""
+        columns = np.arange(self.B) if columns is None else np.asarray(columns)
+        k = t.shape[0] - 1
+        ref = np.ascontiguousarray(np.stack([flat[key] for key in FLAT_KEYS]), dtype=float)
+        if rates is None:
+            rates = feedforward_rates(flat) if self.mode != self._kernels.PLAIN else (np.zeros(ref.shape[1:]),) * 2
+        wff, aff = (np.ascontiguousarray(r, dtype=float) for r in rates)
+        X, V = np.empty((k, self.B, 3)), np.empty((k, self.B, 3))
+        nominal_mass, vp, cp, inertia, inv_inertia, rotor_pos, rotor_dir, TM_to_f, speeds = self._constants
+        self._kernels.advance(np.asarray(t, dtype=float), ref, wff, aff, columns.astype(np.int64), self.state, self.integral,
+                      self.last_t, self.mass, np.ascontiguousarray(wind[:k], dtype=float), nominal_mass, vp, cp, inertia,
+                      inv_inertia, rotor_pos, rotor_dir, TM_to_f, speeds, self.mode, self.dt / self.substeps,
+                      self.substeps, MAX_SPEED, MAX_POSITION_ERROR, X, V, self.lost_at)
+        return X, V
 
 
 def _hold_lost(X: np.ndarray, V: np.ndarray, t: np.ndarray, planned: np.ndarray,

@@ -4,8 +4,8 @@ A campaign draws each mission's map (a bundled scenario, or one of
 :func:`swarmpath.scenario.generate.random_scenario`'s), its disturbance level and its events
 (:func:`swarmpath.missions.generate.random_events`, each event drawn against a dry run of
 the mission's own re-planning, :func:`swarmpath.missions.loop.forecast`), plans each map once
-per level before take-off, and flies the missions in batches, one batched RotorPy engine
-for every MAV of a batch (:func:`swarmpath.missions.loop.fly_missions`). Every mission's
+per level before take-off, and flies the missions in batches, one engine (the compiled
+one by default) for every MAV of a batch (:func:`swarmpath.missions.loop.fly_missions`). Every mission's
 outcome is a plain row (:func:`row`) for the statistics of :func:`summary`.
 """
 

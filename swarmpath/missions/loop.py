@@ -1,8 +1,7 @@
 """The mission loop: fly the plan, watch for events and drift, re-plan, splice, go on.
 
 :class:`MissionRun` is one mission as a state machine that a flight engine drives chunk by
-chunk (:func:`fly_missions` flies many at once, one batched RotorPy engine for all their
-MAVs): between chunks it takes the events that have happened (the team learns of an event at
+chunk (:func:`fly_missions` flies many at once, one engine for all their MAVs): between chunks it takes the events that have happened (the team learns of an event at
 its time, never before), watches every flying MAV's distance from its reference, and
 re-plans (:mod:`swarmpath.missions.replan`).
 
@@ -557,8 +556,8 @@ def fly_missions(runs: Sequence[MissionRun], *, engine: str | None = None, threa
                  progress=None, judged: bool = True) -> list:
     """Fly missions together, chunk by chunk, in one engine for all their MAVs; their results.
 
-    engine: ``auto`` (batched from 8 MAV-flights where torch is installed), ``per-mav``,
-    ``batched``, or ``reference`` (no simulation: every MAV flies its reference exactly)
+    engine: ``auto`` (the compiled engine), ``compiled``, ``per-mav``, ``batched``, or
+    ``reference`` (no simulation: every MAV flies its reference exactly)
     (default: the first run's option); progress: a callable of (done, total); judged: return
     the :class:`~swarmpath.missions.verdict.MissionResult` of each (else None, the runs alone).
     """
@@ -567,16 +566,10 @@ def fly_missions(runs: Sequence[MissionRun], *, engine: str | None = None, threa
     runs = list(runs)
     first = runs[0].options
     dt = first.dt
-    B = sum(r.n for r in runs)
     start = np.concatenate([r.start for r in runs])
     masses = np.concatenate([r.mass_factor for r in runs])
     chosen = engine or first.engine
-    if chosen == "reference":
-        stepper = PerfectTracking(B)
-    elif _stepping_engine(adapter, chosen, B) == "batched":
-        stepper = adapter.BatchedStepper(first.vehicle, first.controller, start, masses, dt=dt, threads=threads)
-    else:
-        stepper = adapter.PerMAVStepper(first.vehicle, first.controller, start, masses, dt=dt)
+    stepper = stepper_for(chosen, first, start, masses, threads=threads)
     cols = np.cumsum([0] + [r.n for r in runs])
     step = max(1, int(round(first.chunk / dt)))
     k = 0
@@ -666,16 +659,16 @@ def forecast(scenario: Scenario, options: MissionOptions, *, initial: Plan, seed
     return trace
 
 
-#: MAV-flights from which ``auto`` steps a mission in RotorPy's batched (torch) engine.
-BATCH_MIN = 8
+def stepper_for(engine: str, options: MissionOptions, start: np.ndarray, masses: np.ndarray, *,
+                threads: int | None = None):
+    """The resumable engine that flies B MAV-flights from start (B, 3) m with true masses
+    masses (B,) (over nominal): ``auto`` and ``compiled``, the compiled engine; ``per-mav``,
+    ``batched`` (torch ``threads``), RotorPy's; ``reference``, :class:`PerfectTracking`."""
+    from swarmpath.simulation import rotorpy_adapter as adapter
 
-
-def _stepping_engine(adapter, engine: str, flights: int) -> str:
-    """The resumable engine a mission steps with: the compiled engine flies whole flights
-    only, so ``auto`` means batched for many MAV-flights (where torch is there), else per-MAV."""
-    chosen = adapter.choose_engine(engine)
-    if engine == "auto":
-        return "batched" if flights >= BATCH_MIN and adapter.has_batched() else "per-mav"
-    if chosen == "compiled":
-        raise SwarmpathError("engine: a mission steps in per-mav or batched; the compiled engine flies whole flights")
-    return chosen
+    if engine == "reference":
+        return PerfectTracking(len(start))
+    make = {"compiled": adapter.CompiledStepper, "per-mav": adapter.PerMAVStepper,
+            "batched": adapter.BatchedStepper}[adapter.choose_engine(engine)]
+    extra = {"threads": threads} if make is adapter.BatchedStepper else {}
+    return make(options.vehicle, options.controller, start, masses, dt=options.dt, **extra)

@@ -705,7 +705,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, metavar="DIR", help="output folder")
     p.add_argument("--level", choices=LEVEL_NAMES, default=DEFAULT_LEVEL, help=LEVEL_HELP + f" ({DEFAULT_LEVEL})")
     p.add_argument("--seed", type=int, default=0, help="seed of the disturbance draw and the planners")
-    p.add_argument("--engine", choices=("auto", "per-mav", "batched"), default="auto", help="RotorPy engine")
+    p.add_argument("--engine", choices=ENGINES, default="auto",
+                   help="compiled (RotorPy's model and controller in Numba, stepped chunk by chunk; auto), RotorPy "
+                        "per-MAV stepping, or batched (torch)")
     p.add_argument("--latency", type=float, help="expert: every re-plan takes this many seconds of mission time "
                                                  "(reproducible runs) instead of its measured wall time")
     p.add_argument("--no-figure", action="store_true", help="do not draw the figures")

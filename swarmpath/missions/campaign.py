@@ -70,6 +70,16 @@ def draw_events(spec_scenario: dict, scenario, options: MissionOptions, plan, rn
 def fly_batch(specs: list[MissionSpec], planned: Planned, *, options: MissionOptions = MissionOptions(),
               engine: str | None = None) -> list[dict]:
     """Fly a batch of missions together; one :func:`row` each."""
+    runs = mission_runs(specs, planned, options=options)
+    started = time.perf_counter()
+    results = fly_missions(runs, engine=engine)
+    wall = time.perf_counter() - started
+    return [row(spec, result, wall / len(specs)) for spec, result in zip(specs, results)]
+
+
+def mission_runs(specs: list[MissionSpec], planned: Planned, *,
+                 options: MissionOptions = MissionOptions()) -> list[MissionRun]:
+    """The missions of specs, ready to fly (each map's plan before take-off made once)."""
     from swarmpath.scenario.io import scenario_from_mapping
 
     runs = []
@@ -79,10 +89,7 @@ def fly_batch(specs: list[MissionSpec], planned: Planned, *, options: MissionOpt
         plan = planned.get(spec.label, scenario, opts)
         runs.append(MissionRun(scenario, events_from_mapping(spec.events, scenario), options=opts, seed=spec.seed,
                                initial=plan))
-    started = time.perf_counter()
-    results = fly_missions(runs, engine=engine)
-    wall = time.perf_counter() - started
-    return [row(spec, result, wall / len(specs)) for spec, result in zip(specs, results)]
+    return runs
 
 
 def row(spec: MissionSpec, result, wall_s: float) -> dict[str, Any]:

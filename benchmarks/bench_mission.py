@@ -7,7 +7,7 @@ against a dry run of the mission's own re-planning: obstacles that never appear 
 losses that leave a team that can still connect, goals the team can reach, winds), re-plans
 in flight, and is judged (FORMATS.md: the flying MAVs keep rules 1 to 4 at every sample
 and end at rest with the ideal coverage value of the remaining team). Missions fly in
-batches, one batched engine for all their MAVs.
+batches, one engine for all their MAVs (``--engine``, the compiled one by default).
 
 Prints: missions, successes, the 95 % Wilson interval, rules broken, re-plans per mission,
 the re-plan latency distribution per team size (wall time in this warm process, and the

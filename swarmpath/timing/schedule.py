@@ -17,12 +17,14 @@ RUN_COMPARED = ("stop", "blend")
 
 
 def schedule(plan: Plan, checker, *, profile: str = "snap", dt: float = MAX_SAMPLE_DT,
-             compare: tuple[str, ...] = PROFILES) -> tuple[Plan, TimingResult, dict]:
+             compare: tuple[str, ...] = PROFILES, sampled: bool = True) -> tuple[Plan, TimingResult, dict]:
     """Time ``plan`` with ``profile``; returns the new plan, the timing, and the durations of
     ``profile`` and the profiles in ``compare`` (every profile by default).
 
     The pieces are certified at every instant (``checker.is_valid_pieces``) and the
-    samples checked before they are written. A profile whose result does not pass falls
+    samples checked before they are written. ``sampled=False``: pieces only, no samples (a
+    mission splices the pieces of a re-plan; for 50 MAVs checking the samples cost eight
+    times what certifying the pieces did). A profile whose result does not pass falls
     back to ``stop``, which stays on the certified segments (``meta.timing.fallback``).
 
     Raises
@@ -36,12 +38,12 @@ def schedule(plan: Plan, checker, *, profile: str = "snap", dt: float = MAX_SAMP
                  if p in compare and p != profile}
     result = parametrise(plan.waypoints, checker, profile=profile)
     fallback = None
-    t, P = _certified(result, checker, dt)
-    if P is None and profile != "stop":
+    ok, (t, P) = _certified(result, checker, dt, sampled)
+    if not ok and profile != "stop":
         fallback = "stop"
         result = parametrise(plan.waypoints, checker, profile="stop")
-        t, P = _certified(result, checker, dt)
-    if P is None:
+        ok, (t, P) = _certified(result, checker, dt, sampled)
+    if not ok:
         found = checker.violations(plan.waypoints)
         why = f" ({found[0]})" if found else ""
         raise SwarmpathError(f"the waypoint path is infeasible{why}; nothing timed")
@@ -67,12 +69,15 @@ def schedule(plan: Plan, checker, *, profile: str = "snap", dt: float = MAX_SAMP
     return timed, result, durations
 
 
-def _certified(result: TimingResult, checker, dt: float):
-    """The samples (t, P) of a timing whose pieces and samples pass, else (None, None)."""
+def _certified(result: TimingResult, checker, dt: float, sampled: bool = True):
+    """Whether a timing's pieces (and its samples, if ``sampled``) pass, and the samples
+    ``(t, P)`` (``(None, None)`` unsampled or refused)."""
+    if not checker.is_valid_pieces(*result.path.pieces()).all():
+        return False, (None, None)
+    if not sampled:
+        return True, (None, None)
     t, P = result.path.sample(dt)
-    if checker.is_valid_pieces(*result.path.pieces()).all() and checker.is_valid_samples(P):
-        return t, P
-    return None, None
+    return (True, (t, P)) if checker.is_valid_samples(P) else (False, (None, None))
 
 
 def plan_trajectory(plan, checker, *, profile: str | None = None) -> tuple[TimedPath, str]:

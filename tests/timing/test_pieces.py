@@ -111,6 +111,23 @@ def test_schedule_falls_back_to_stop_when_a_blend_cannot_be_certified(monkeypatc
     assert report(scn, plan, checker)["feasible"]
 
 
+def test_unsampled_schedule_has_the_sampled_pieces_and_falls_back_the_same(corridor, monkeypatch):
+    scn, checker, plan = corridor
+    sampled, _, _ = schedule(plan, checker, profile="snap", compare=())
+    bare, _, _ = schedule(plan, checker, profile="snap", compare=(), sampled=False)
+    assert bare.samples_t is None and bare.samples_positions is None
+    assert len(bare.pieces) == len(sampled.pieces)
+    assert all(a == b and np.array_equal(c, d) for (a, c), (b, d) in zip(bare.pieces, sampled.pieces))
+    # the certificate still decides: a blend left unchecked at its corners falls back to stop
+    scn = make_scenario(team={"start": [[1, 6.05], [1, 7]]})
+    checker = FeasibilityChecker(scn)
+    W = seg([[1, 6.05], [1, 7]], [[6.05, 6.05], [7, 7]], [[6.05, 1.0], [7, 1.0]])
+    monkeypatch.setattr(B, "_window_offenders", lambda pieces, owner, checker: {})
+    plan, _, _ = schedule(Plan(scenario=scn.name, waypoints=W), checker, profile="blend", sampled=False)
+    assert plan.meta["timing"]["fallback"] == "stop"
+    assert checker.is_valid_pieces([t for t, _ in plan.pieces], [c for _, c in plan.pieces]).all()
+
+
 def test_schedule_of_an_infeasible_path_is_a_one_line_error():
     scn = make_scenario()
     checker = FeasibilityChecker(scn)

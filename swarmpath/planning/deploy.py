@@ -708,9 +708,13 @@ def _shrunk(paths: ShortestPaths, checker, clearance: float) -> ShortestPaths:
     return ShortestPaths(checker.scenario, space=shapely.normalize(space))
 
 
-def deploy(scenario, checker, *, rng: np.random.Generator | None = None) -> PlanResult:
+def deploy(scenario, checker, *, rng: np.random.Generator | None = None,
+           paths: ShortestPaths | None = None) -> PlanResult:
     """Plan a feasible path to a formation of ideal coverage value, or where the goals are
     too small for n footprints of the best coverage value it finds (see module).
+
+    ``paths``: the checker's :func:`route_space`, if made already (a mission re-plans in one
+    world many times; the visibility graph is the world's, not the start's).
 
     Raises
     ------
@@ -725,7 +729,7 @@ def deploy(scenario, checker, *, rng: np.random.Generator | None = None) -> Plan
     if not checker.is_valid_config(start):
         v = checker.config_violations(start)[0]
         raise SwarmpathError(f"{scenario.source}: team.start is infeasible: {v.describe(with_index=False)}")
-    paths = route_space(checker)
+    paths = paths if paths is not None else route_space(checker)
     failure = None
     for attempt in _attempts(scenario, checker, paths, start, rng):
         try:

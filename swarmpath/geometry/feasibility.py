@@ -138,6 +138,7 @@ class FeasibilityChecker:
                 shapely.prepare(self._blocking)
         self._sight_block = None
         self._sight_vertices = np.zeros((0, 2))
+        self._sight_boxes = np.zeros((0, 4))
         if self.line_of_sight and self.union is not None:
             # A sight segment may touch an obstacle, not enter it (deeper than the slack); with
             # a sight margin it keeps that far from it. The mitred buffer holds the round one,
@@ -148,6 +149,7 @@ class FeasibilityChecker:
                 self._sight_block = sight
                 self._sight_boundary = sight.boundary
                 self._sight_vertices = np.unique(shapely.get_coordinates(sight), axis=0)
+                self._sight_boxes = shapely.bounds(shapely.get_parts(sight))  # (M, 4): each part's box
         self.n_motion_checks = 0
         self.n_config_checks = 0
 
@@ -298,6 +300,29 @@ class FeasibilityChecker:
         if not self.line_of_sight or self._sight_block is None or geoms.size == 0:
             return np.ones(geoms.size, dtype=bool)
         return ~shapely.intersects(geoms, self._sight_block)
+
+    def hulls_sight_clear(self, points: np.ndarray) -> np.ndarray:
+        """:meth:`sight_clear` of the convex hulls of K point sets (K, m, 2): (K,) bool.
+
+        A set whose box misses every part's box of the sight obstacles is clear without its
+        hull (the hull lies in the box); only the others build hulls. The verdict is the
+        hulls' own: most sets (pairs far from every obstacle) need no geometry at all."""
+        points = np.asarray(points, dtype=float)
+        clear = np.ones(points.shape[0], dtype=bool)
+        if not self.line_of_sight or self._sight_block is None or points.shape[0] == 0:
+            return clear
+        lo, hi = points.min(axis=1), points.max(axis=1)  # (K, 2)
+        boxes = self._sight_boxes
+        near = np.zeros(points.shape[0], dtype=bool)
+        step = max(1, CHUNK_PAIRS // max(1, len(boxes)))
+        for k in range(0, points.shape[0], step):
+            a, b = lo[k:k + step, None], hi[k:k + step, None]  # (k, 1, 2) against boxes (M, 4)
+            near[k:k + step] = ((a[..., 0] <= boxes[:, 2] + SLACK) & (b[..., 0] >= boxes[:, 0] - SLACK)
+                                & (a[..., 1] <= boxes[:, 3] + SLACK) & (b[..., 1] >= boxes[:, 1] - SLACK)).any(axis=1)
+        rest = np.flatnonzero(near)
+        if rest.size:
+            clear[rest] = self.sight_clear(curves.hulls(points[rest]))
+        return clear
 
     # ------------------------------------------------------------------ timed pieces
 
@@ -541,7 +566,7 @@ class FeasibilityChecker:
         k, p = np.nonzero(candidates)
         if k.size:
             corners = np.stack([Q0[k, I[p]], Q1[k, I[p]], Q0[k, J[p]], Q1[k, J[p]]], axis=1)
-            clear[k, p] = self.sight_clear(shapely.convex_hull(shapely.multipoints(corners)))
+            clear[k, p] = self.hulls_sight_clear(corners)
         return clear
 
     def _sight_events(self, Q0, Q1, exposed) -> tuple[np.ndarray, np.ndarray]:
@@ -783,7 +808,7 @@ class FeasibilityChecker:
             if test.size:
                 I, J = pair_indices(self.n)
                 both = np.concatenate([B[k[test], :, I[p[test]]], B[k[test], :, J[p[test]]]], axis=1)
-                certain[test] = self.sight_clear(curves.hulls(both))
+                certain[test] = self.hulls_sight_clear(both)
             certain &= hopeful
         return certain
 

@@ -20,7 +20,8 @@ at the commit instant ``t_c``:
      planner's (:func:`swarmpath.planning.deploy.coordinate`), from the last
      configuration before the stretch to the first after it;
    - **full**: the planner from ``q`` (:func:`swarmpath.pipeline.plan_stage`, ``auto``:
-     the RRT for small teams, deploy for large), as before take-off;
+     the RRT for small teams, deploy for large), as before take-off; after a goal move
+     the deployment planner first, on the world's route space made once;
 
    each path shortcut (:func:`swarmpath.smoothing.shortcut`) and timed with ``snap``
    (:func:`swarmpath.timing.schedule.schedule`), certified at every instant with the
@@ -76,6 +77,12 @@ PULLS = (0.0, 0.25, 0.5, 0.75)
 #: (most of the gain, a fraction of the cost); a path along the old plan or along shortest
 #: routes a few, for the corner where it leaves the brake's stop.
 SHORTCUT_ITERATIONS = {"reuse": 20, "detour": 20, "full": 200}
+#: Triggers whose plan from scratch tries the deployment planner first (with the ``auto``
+#: planner): a team at rest far from a moved goal flies shortest routes to a formation there
+#: (measured: 0.01-0.10 s CPU against the RRT's 0.02-0.24 s for 3-10 MAVs, fewer waypoints).
+#: After a loss the rest re-arranges round the gap, which the RRT does faster (16 MAVs: 0.87 s
+#: against deploy's 3.9 s; 9 MAVs: deploy refused the goal after 0.42 s).
+DEPLOY_FIRST = ("goal",)
 
 
 @dataclass(frozen=True)
@@ -295,7 +302,7 @@ class Replanner:
         for name in STRATEGIES[trigger]:
             tried.append(name)
             try:
-                W = getattr(self, f"_{name}")(q, scenario, checker, route, rng)
+                W = getattr(self, f"_{name}")(q, scenario, checker, route, rng, trigger)
             except SwarmpathError as exc:
                 error = exc
                 continue
@@ -375,7 +382,7 @@ class Replanner:
                               profile=self.policy.profile, compare=(), sampled=False)
         return plan
 
-    def _reuse(self, q, scenario, checker, route, rng):
+    def _reuse(self, q, scenario, checker, route, rng, trigger):
         """q, then the first of the routes ahead (``MissionRun._routes_ahead``: the old plan's
         waypoints from one of its next few, or from a point of its reference a little behind or
         ahead of the stop) whose straight segment from q the checker passes, nearest first,
@@ -393,7 +400,7 @@ class Replanner:
                     return W
         return None
 
-    def _detour(self, q, scenario, checker, route, rng):
+    def _detour(self, q, scenario, checker, route, rng, trigger):
         from swarmpath.planning.deploy import coordinate
 
         if isinstance(route, list):
@@ -420,17 +427,17 @@ class Replanner:
         out = np.concatenate([W[:a], around, W[b + 1:]])
         return out if checker.is_valid_path(out) else None
 
-    def _full(self, q, scenario, checker, route, rng):
-        """A path from scratch: with the ``auto`` planner the deployment planner's first, on
-        the world's cached route space (a formation of ideal coverage along shortest routes:
-        measured 2-7 times faster than the RRT from rest, and shorter), then the planner of
-        the team's size (:func:`~swarmpath.pipeline.choose_planner`) where it refuses."""
+    def _full(self, q, scenario, checker, route, rng, trigger):
+        """A path from scratch: the planner of the team's size
+        (:func:`~swarmpath.pipeline.choose_planner`), after a goal move with the ``auto``
+        planner the deployment planner first (:data:`DEPLOY_FIRST`), on the world's cached
+        route space, the other where it refuses."""
         from swarmpath.pipeline import SmoothingConfig, choose_planner, plan_stage, smooth_stages
         from swarmpath.planning.deploy import deploy
 
         seed = int(rng.integers(2**31))
         W = None
-        if self.policy.planner == "auto":
+        if self.policy.planner == "auto" and trigger in DEPLOY_FIRST:
             try:
                 W = deploy(scenario, checker, rng=np.random.default_rng(seed), paths=self.route_space(checker)).W
             except SwarmpathError:

@@ -2,22 +2,26 @@
 
 Each mission flies its map's plan in the ``reference`` engine (every MAV on its reference
 exactly, no simulation), meets one to three random events
-(:func:`swarmpath.missions.generate.random_events`, drawn against the mission's own dry run)
-and re-plans as in flight; the benchmark records every re-plan's wall time, its thread's CPU
-time, its trigger, outcome and strategy. Maps: the bundled ones and generated ones, in three
-bands of team size (3-10, 11-20 and 40-60 MAVs). The process is warmed up first (a mission
-per event kind on a small map: Numba's kernels compiled, caches filled), so no compilation
-is counted.
+(:func:`swarmpath.missions.generate.random_events`, drawn against the map's undisturbed plan:
+drawing needs no dry runs) and re-plans as in flight, commit instants following the CPU
+time; the benchmark records every re-plan's wall time, its thread's CPU time, its trigger,
+outcome and strategy. Maps: the bundled ones and generated ones, in three bands of team
+size (3-10, 11-20 and 40-60 MAVs). Each worker process is warmed up first (a mission per
+event kind on a small map: Numba's kernels compiled, caches filled), so no compilation is
+counted.
 
-The missions (maps, levels, events) are drawn once and written to ``--specs`` (JSON lines);
-``--compare OTHER_TREE`` then flies the same missions with this tree's code and another
+The missions (maps, levels, events, the plans before take-off) are drawn once and written
+to ``--specs`` (JSON lines); ``--redraw FILE --kinds goal,obstacle`` draws new events on
+another file's maps and plans (the kinds that make the team plan new paths).
+``--compare OTHER_TREE`` flies the same missions with this tree's code and another
 checkout's (e.g. ``git worktree add /tmp/old main``) in two worker processes that take turns
-mission by mission, so both see the same load, and prints the two tables side by side.
-``--profile`` runs the missions under cProfile and prints where the re-plans' time goes.
+mission by mission, so both see the same load, and prints the two tables.
+``--profile`` flies them in this process under cProfile (CPU time) and prints the slowest
+re-plans and where the re-plans' time goes.
 
     .venv/bin/python benchmarks/bench_replan.py [--maps corridor,forest,rooms,forest-10,plaza-20,fields-50]
-        [--generated 4,4,2] [--missions 3] [--levels light] [--seed 0] [--specs replan-specs.jsonl]
-        [--compare OTHER_TREE] [--profile]
+        [--generated 3,2,1] [--missions 3] [--levels light] [--seed 0] [--kinds K,...] [--redraw FILE]
+        [--specs replan-specs.jsonl] [--out replan-rows.jsonl] [--compare OTHER_TREE] [--profile] [--only MAPS]
 """
 
 from __future__ import annotations
@@ -47,6 +51,7 @@ def draw(args) -> list[dict]:
     from swarmpath.missions.campaign import Planned, _h
     from swarmpath.missions.generate import random_events
     from swarmpath.missions.loop import MissionOptions
+    from swarmpath.plans import plan_to_mapping
     from swarmpath.scenario.generate import random_scenario
     from swarmpath.scenario.io import load_scenario, resolve_scenario, scenario_from_mapping
 
@@ -63,6 +68,7 @@ def draw(args) -> list[dict]:
             mapping = random_scenario(np.random.default_rng([args.seed, 7, _band_seed(band), k]), mavs=mavs,
                                       size=SIZES[band], name=label)
             k += 1
+            print(f"  planning {label} ({len(mapping['team']['start'])} MAVs)", file=sys.stderr, flush=True)
             scenario = scenario_from_mapping(mapping, label=label)
             try:
                 for level in levels:
@@ -78,16 +84,69 @@ def draw(args) -> list[dict]:
         for level in levels:
             options = MissionOptions(level=level)
             plan = planned.get(label, scenario, options)
+            stored = plan_to_mapping(replace(plan, samples_t=None, samples_positions=None))
             margin = min(options.safety.margins.values())
             t = np.linspace(0.0, float(plan.times[-1]), int(np.ceil(plan.times[-1] / 0.1)) + 1)
             trace = (t, _path(plan).evaluate(t))
             for j in range(args.missions):
                 rng = np.random.default_rng([args.seed, _h(label), _h(level), j])
                 seed = int(rng.integers(2**31))
-                events = random_events(rng, mapping, trace, margin=margin)
-                specs.append({"label": label, "scenario": mapping, "level": level, "seed": seed, "events": events})
+                events = random_events(rng, mapping, trace, margin=margin, kinds=kinds(args))
+                specs.append({"label": label, "scenario": mapping, "level": level, "seed": seed, "events": events,
+                              "plan": stored})
                 print(f"  {label} ({scenario.n} MAVs) {level}: {', '.join(e['kind'] for e in events['events'])} "
                       f"({time.perf_counter() - started:.0f} s)", flush=True, file=sys.stderr)
+    return specs
+
+
+def with_plans(specs: list[dict]) -> None:
+    """Each mission's plan before take-off (its map's at its level, made once), in the mission's ``plan``."""
+    from swarmpath.missions.campaign import Planned
+    from swarmpath.missions.loop import MissionOptions
+    from swarmpath.plans import plan_to_mapping
+    from swarmpath.scenario.io import scenario_from_mapping
+
+    planned = Planned()
+    for spec in specs:
+        if "plan" not in spec:
+            scenario = scenario_from_mapping(spec["scenario"], label=spec["label"])
+            plan = planned.get(spec["label"], scenario, MissionOptions(level=spec["level"]))
+            spec["plan"] = plan_to_mapping(replace(plan, samples_t=None, samples_positions=None))
+
+
+def kinds(args) -> tuple[str, ...]:
+    from swarmpath.missions.generate import EVENT_KINDS
+
+    return tuple(x for x in args.kinds.split(",") if x) or EVENT_KINDS
+
+
+def redraw(args) -> list[dict]:
+    """New events (``--kinds``, ``--missions`` per map and level) on the maps and plans of
+    the missions in ``args.redraw`` (their plans made already)."""
+    from swarmpath.missions.campaign import _h
+    from swarmpath.missions.generate import random_events
+    from swarmpath.missions.loop import MissionOptions
+    from swarmpath.plans import plan_from_mapping
+    from swarmpath.scenario.io import scenario_from_mapping
+
+    maps = {}
+    for line in Path(args.redraw).read_text().splitlines():
+        spec = json.loads(line)
+        maps.setdefault((spec["label"], spec["level"]), spec)
+    specs = []
+    for (label, level), spec in maps.items():
+        scenario = scenario_from_mapping(spec["scenario"], label=label)
+        plan = plan_from_mapping(spec["plan"], scenario)
+        margin = min(MissionOptions(level=level).safety.margins.values())
+        t = np.linspace(0.0, float(plan.times[-1]), int(np.ceil(plan.times[-1] / 0.1)) + 1)
+        trace = (t, _path(plan).evaluate(t))
+        for j in range(args.missions):
+            rng = np.random.default_rng([args.seed, _h(label), _h(level), j, 1])
+            seed = int(rng.integers(2**31))
+            events = random_events(rng, spec["scenario"], trace, margin=margin, kinds=kinds(args))
+            specs.append({**spec, "seed": seed, "events": events})
+            print(f"  {label} ({scenario.n} MAVs) {level}: {', '.join(e['kind'] for e in events['events'])}",
+                  flush=True, file=sys.stderr)
     return specs
 
 
@@ -124,35 +183,31 @@ def warm_up() -> None:
         fly_missions([run], engine="reference", judged=False)
 
 
-def fly(spec: dict, planned) -> dict:
+def fly(spec: dict) -> dict:
     """One mission dry; its re-plans (trigger, outcome, strategy, wall s, cpu s) and whether it held."""
     from swarmpath.missions.events import events_from_mapping
     from swarmpath.missions.loop import MissionOptions, MissionRun, fly_missions
+    from swarmpath.plans import plan_from_mapping
     from swarmpath.scenario.io import scenario_from_mapping
 
     scenario = scenario_from_mapping(spec["scenario"], label=spec["label"])
     options = MissionOptions(level=spec["level"], clock="cpu", engine="reference")
-    plan = planned.get(spec["label"], scenario, options)
+    plan = plan_from_mapping(spec["plan"], scenario)
     run = MissionRun(scenario, events_from_mapping(spec["events"], scenario), options=options, seed=spec["seed"],
                      initial=plan)
     fly_missions([run], engine="reference", judged=False)
     return {"label": spec["label"], "mavs": scenario.n, "level": spec["level"], "seed": spec["seed"],
             "events": [e["kind"] for e in spec["events"]["events"]], "held": run.holding is not None,
-            "replans": [{"trigger": r.trigger, "outcome": r.outcome, "strategy": r.strategy, "wall": r.wall,
-                         "cpu": r.cpu, "steps": r.steps} for r in run.replans]}
+            "replans": [{"trigger": r.trigger, "t": r.t, "outcome": r.outcome, "strategy": r.strategy, "wall": r.wall,
+                         "cpu": r.cpu, "steps": r.steps, "detail": r.detail} for r in run.replans]}
 
 
 def worker() -> int:
     """Read missions (JSON lines) on stdin, one at a time; write each one's row on stdout."""
-    from swarmpath.missions.campaign import Planned
-
     warm_up()
-    planned = Planned()
     print(json.dumps({"ready": True}), flush=True)
     for line in sys.stdin:
-        spec = json.loads(line)
-        # A map's plan before take-off is made in this process once; it is not a re-plan.
-        print(json.dumps(fly(spec, planned)), flush=True)
+        print(json.dumps(fly(json.loads(line))), flush=True)
     return 0
 
 
@@ -180,13 +235,21 @@ def by_strategy(rows: list[dict]) -> list[str]:
     for (t, o, s), c in sorted(groups.items()):
         c = np.array(c)
         out.append(f"| {t} | {o} | {s} | {c.size} | {np.median(c):.3f} | {np.percentile(c, 95):.3f} | {c.max():.3f} |")
+    steps: dict = {}
+    for r in rows:
+        for p in r["replans"]:
+            for k, v in (p["steps"] or {}).items():
+                steps.setdefault(k, []).append(v)
+    if steps:
+        out += ["", "the new paths' wall s per step (total; median, max): " + ", ".join(
+            f"{k} {np.sum(v):.2f} ({np.median(v):.3f}, {np.max(v):.3f})" for k, v in steps.items())]
     return out
 
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--maps", default="corridor,forest,rooms,forest-10,plaza-20,fields-50", help="bundled maps")
-    p.add_argument("--generated", default="4,4,2", help="generated maps per band (3-10, 11-20, 40-60 MAVs)")
+    p.add_argument("--generated", default="3,2,1", help="generated maps per band (3-10, 11-20, 40-60 MAVs)")
     p.add_argument("--missions", type=int, default=3, help="missions per map and level")
     p.add_argument("--levels", default="light")
     p.add_argument("--seed", type=int, default=0)
@@ -194,17 +257,27 @@ def main(argv=None) -> int:
     p.add_argument("--out", default="replan-rows.jsonl", help="each mission's re-plans (JSON lines)")
     p.add_argument("--compare", default=None, help="another checkout whose code flies the same missions")
     p.add_argument("--profile", action="store_true", help="fly in this process under cProfile, print the re-plans' profile")
+    p.add_argument("--kinds", default="", help="event kinds drawn (default all: obstacle, lose, goal, wind)")
+    p.add_argument("--redraw", default=None, help="draw new events on the maps and plans of this missions file")
+    p.add_argument("--only", default="", help="fly only the missions of these maps (comma-separated labels)")
     p.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
     args = p.parse_args(argv)
     if args.worker:
         return worker()
     specs_path = Path(args.specs)
     if not specs_path.exists():
-        specs = draw(args)
+        specs = redraw(args) if args.redraw else draw(args)
         tmp = specs_path.with_suffix(".tmp")
         tmp.write_text("".join(json.dumps(s) + "\n" for s in specs))
         tmp.replace(specs_path)
     specs = [json.loads(x) for x in specs_path.read_text().splitlines()]
+    if not all("plan" in s for s in specs):  # the plans before take-off, made once, flown by both trees
+        with_plans(specs)
+        tmp = specs_path.with_suffix(".tmp")
+        tmp.write_text("".join(json.dumps(s) + "\n" for s in specs))
+        tmp.replace(specs_path)
+    if args.only:
+        specs = [s for s in specs if s["label"] in args.only.split(",")]
     print(f"{len(specs)} missions; load {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores at the start", flush=True)
     if args.profile:
         return profile(specs)
@@ -254,18 +327,10 @@ def profile(specs: list[dict]) -> int:
     import cProfile
     import pstats
 
-    from swarmpath.missions.campaign import Planned
     from swarmpath.missions.loop import MissionRun
 
     warm_up()
-    planned = Planned()
-    for spec in specs:  # the plans before take-off are not profiled
-        from swarmpath.missions.loop import MissionOptions
-        from swarmpath.scenario.io import scenario_from_mapping
-
-        planned.get(spec["label"], scenario_from_mapping(spec["scenario"], label=spec["label"]),
-                    MissionOptions(level=spec["level"]))
-    prof = cProfile.Profile()
+    prof = cProfile.Profile(time.process_time)  # CPU time: the machine is shared
     original = MissionRun._replan
 
     def profiled(self, *a, **k):
@@ -276,7 +341,11 @@ def profile(specs: list[dict]) -> int:
             prof.disable()
 
     MissionRun._replan = profiled
-    rows = [fly(spec, planned) for spec in specs]
+    rows = [fly(spec) for spec in specs]
+    slowest = sorted(((p["cpu"], r["label"], r["seed"], p) for r in rows for p in r["replans"]), key=lambda x: -x[0])
+    for cpu, label, seed, p in slowest[:8]:
+        print(f"{cpu:.3f} s CPU: {label} seed {seed}, {p['trigger']} at t={p['t']:.2f} s, {p['outcome']} "
+              f"{p['strategy']}: {p['detail'][:160]}")
     print("\n".join(table(rows)))
     print()
     print("\n".join(by_strategy(rows)))

@@ -42,7 +42,7 @@ wrapped at zero clearance cannot be averaged at any width and stays a stop.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from math import comb
 
 import numpy as np
@@ -87,6 +87,7 @@ def snap(W: np.ndarray, checker, *, v: float, a: float, width: float = WIDTH_S,
     stops: set[int] = set()
     narrow = np.zeros(W.shape[0], dtype=int)  # halvings of the kernel width asked by each corner
     blended: dict[frozenset[int], BlendResult] = {}  # per set of stops; narrowing keeps the set
+    judged: dict = {}  # (stops, part, width) -> the part's refused pieces' records (index in the part)
     while True:
         key = frozenset(stops)
         if key not in blended:
@@ -97,7 +98,7 @@ def snap(W: np.ndarray, checker, *, v: float, a: float, width: float = WIDTH_S,
         parts, times = _mollified_parts(out, widths)
         pieces = [p for part in parts for p in part]
         owners = [k for k, part in zip(corners, parts) for _ in part]
-        found = checker.piece_violations([p.duration for p in pieces], [p.coef for p in pieces])
+        found = _judged(checker, parts, [(key, j, w) for j, w in enumerate(widths)], judged)
         failing = _corners_to_stop(found, pieces, owners, times, stops)
         # Without a new corner to stop at, a refusal is the waypoint path's own: the result
         # is returned as it is and the caller's certificate refuses it (schedule falls back).
@@ -109,6 +110,27 @@ def snap(W: np.ndarray, checker, *, v: float, a: float, width: float = WIDTH_S,
                 narrow[k] += 1
             else:
                 stops.add(k)
+
+
+def _judged(checker, parts: list[list[Piece]], keys: list, judged: dict) -> list:
+    """The checker's records of the refused pieces of every part (index among all the parts'
+    pieces); parts judged in an earlier round (the same stops and width: the same pieces)
+    are not judged again, the others in one call. A piece's verdict is its own."""
+    new = [j for j, k in enumerate(keys) if k not in judged]
+    if new:
+        batch = [p for j in new for p in parts[j]]
+        records = checker.piece_violations([p.duration for p in batch], [p.coef for p in batch])
+        ends = np.cumsum([len(parts[j]) for j in new])
+        for j in new:
+            judged[keys[j]] = []
+        for rec in records:
+            m = int(np.searchsorted(ends, rec.index, side="right"))
+            judged[keys[new[m]]].append(replace(rec, index=rec.index - (ends[m - 1] if m else 0)))
+    found, offset = [], 0
+    for part, k in zip(parts, keys):
+        found += [replace(rec, index=rec.index + offset) for rec in judged[k]]
+        offset += len(part)
+    return found
 
 
 def _stop_corners(out) -> np.ndarray:

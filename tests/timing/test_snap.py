@@ -115,3 +115,26 @@ def test_a_corner_wrapped_closely_narrows_its_kernel_instead_of_stopping():
     assert np.linalg.norm(out.path.evaluate(t, 3), axis=-1).max() <= 1.5 * 1.0 / narrowest * (1 + 1e-6)
     stopped = S.snap(W, checker, v=2.0, a=1.0, width=S.WIDTH_S, max_narrow=0)
     assert stopped.n_forced == 1 and out.path.duration < stopped.path.duration - 1.0
+
+
+def test_parts_judged_once_give_the_snap_of_judging_every_piece_each_round(monkeypatch):
+    # oracle: every round judges all the pieces again (the per-part memo left out)
+    def everything(checker, parts, keys, judged):
+        pieces = [p for part in parts for p in part]
+        return checker.piece_violations([p.duration for p in pieces], [p.coef for p in pieces])
+
+    calls = []
+    scn = make_scenario(team={"start": [[1, 6.0], [1, 7]]})
+    checker = FeasibilityChecker(scn)
+    for c in (0.0, 0.003, 0.02):  # a stop, a narrowed kernel, neither
+        W = seg([[1, 6 + c], [1, 7]], [[6 + c, 6 + c], [7, 7]], [[6 + c, 1.0], [7, 1.0]], [[9, 1.0], [9.5, 1.5]])
+        counting = checker.piece_violations
+        monkeypatch.setattr(checker, "piece_violations", lambda T, C: calls.append(len(T)) or counting(T, C))
+        memo = S.snap(W, checker, v=2.0, a=1.0)
+        monkeypatch.setattr(S, "_judged", everything)
+        whole = S.snap(W, checker, v=2.0, a=1.0)
+        monkeypatch.undo()
+        (Tm, Cm), (Tw, Cw) = memo.path.pieces(), whole.path.pieces()
+        assert np.array_equal(Tm, Tw) and np.array_equal(Cm, Cw) and np.array_equal(memo.times, whole.times)
+        assert (memo.n_forced, memo.certified) == (whole.n_forced, whole.certified)
+    assert calls  # the memo judged pieces

@@ -349,6 +349,8 @@ def profile(specs: list[dict]) -> int:
     print("\n".join(table(rows)))
     print()
     print("\n".join(by_strategy(rows)))
+    if not any(r["replans"] for r in rows):
+        return 0
     stats = pstats.Stats(prof)
     stats.sort_stats("cumulative").print_stats(45)
     stats.sort_stats("tottime").print_stats(25)

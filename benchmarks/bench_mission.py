@@ -1,7 +1,8 @@
 """Missions that adapt: a campaign over bundled and generated maps, random events, each level.
 
 Every mission flies its map's plan (planned once per map and level before take-off, with the
-level's margins) in RotorPy (crazyflie, integral controller, a random draw of the level),
+margins the plain run chooses for the level: the tracking envelope's, capped at the start's
+slack) in RotorPy (crazyflie, integral controller, a random draw of the level),
 meets one to three random events (swarmpath.missions.generate.random_events, each drawn
 against a dry run of the mission's own re-planning: obstacles that never appear on a MAV,
 losses that leave a team that can still connect, goals the team can reach, winds), re-plans

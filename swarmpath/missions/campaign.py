@@ -19,7 +19,7 @@ from typing import Any, Iterator
 import numpy as np
 
 from swarmpath.missions.events import events_from_mapping
-from swarmpath.missions.loop import MissionOptions, MissionRun, fly_missions, forecast, initial_plan
+from swarmpath.missions.loop import MissionOptions, MissionRun, fly_missions, forecast, initial_plan, mission_margins
 
 
 @dataclass(frozen=True)
@@ -49,6 +49,7 @@ class Planned:
         return float("inf")
 
     def get(self, label: str, scenario, options: MissionOptions):
+        options = mission_margins(scenario, options)[0]
         key = (label, options.level, options.safety)
         if key not in self._plans:
             started = time.perf_counter()
@@ -62,6 +63,7 @@ def draw_events(spec_scenario: dict, scenario, options: MissionOptions, plan, rn
     """Random events for one mission, drawn against its own dry run."""
     from swarmpath.missions.generate import random_events
 
+    options = mission_margins(scenario, options)[0]
     margin = min(options.safety.obstacle_margin, options.safety.separation_margin, options.safety.range_margin)
     trace = forecast(scenario, options, initial=plan, seed=0)
     return random_events(rng, spec_scenario, trace, count=count, margin=margin)
@@ -138,8 +140,8 @@ def generated_specs(maps: int, levels, missions: int, *, seed: int = 0, mavs=(3,
                     options: MissionOptions = MissionOptions(), planned: Planned | None = None,
                     size=(15.0, 30.0)) -> Iterator[MissionSpec]:
     """``missions`` missions on each of ``maps`` random maps (families at random), the maps'
-    levels taking turns (one plan before take-off per map). A map whose start does not keep
-    the margins, or that the planner cannot plan, is drawn again (it is counted in ``skipped``)."""
+    levels taking turns (one plan before take-off per map). A map that the planner cannot
+    plan (or whose events cannot be drawn) is drawn again (it is counted in ``skipped``)."""
     from swarmpath.errors import SwarmpathError
     from swarmpath.scenario.generate import random_scenario
     from swarmpath.scenario.io import scenario_from_mapping
@@ -164,7 +166,7 @@ def generated_specs(maps: int, levels, missions: int, *, seed: int = 0, mavs=(3,
                                          draw_events(mapping, scenario, opts, plan, r, count=count)))
         except SwarmpathError as exc:
             planned.skipped.append(f"{label}: {exc}")
-            continue  # the map does not fit the margins (or no plan): another map
+            continue  # no plan (or no events): another map
         made += 1
         yield from specs
 

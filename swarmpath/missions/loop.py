@@ -48,9 +48,6 @@ from swarmpath.timing.pieces import Piece, pieces_to_path
 #: times (the old plan flies on meanwhile: a brake from a state a little further on may pass).
 RETRY_S = 0.3
 MAX_RETRIES = 10
-#: Safety margins (obstacle, separation, range, m) a mission plans with at each disturbance
-#: level unless told otherwise: what the flights of that level need, measured (README, Missions).
-MARGINS = {"calm": 0.03, "light": 0.12, "moderate": 0.15, "strong": 0.3}
 #: A mission's report says how far it has flown every this many seconds of mission time.
 REPORT_S = 5.0
 
@@ -60,8 +57,8 @@ class MissionOptions:
     """How a mission flies and re-plans.
 
     level: the disturbance level drawn for the flight (``calm``, ``light``, ``moderate``,
-    ``strong``); margins: planning margins (default :data:`MARGINS` of the level, all three
-    rules); allowance, profile, planner: the plans' (:class:`~swarmpath.missions.replan.Policy`);
+    ``strong``); margins: planning margins (default: chosen per scenario as the plain run
+    chooses them, :func:`mission_margins`); allowance, profile, planner: the plans' (:class:`~swarmpath.missions.replan.Policy`);
     vehicle, controller, engine: the simulator's; dt s, the control step; chunk s, the time
     between decisions; commit_allowance s, added to the latency estimate at a commit;
     latency s, a fixed mission time per re-plan instead of the measured one (None);
@@ -102,14 +99,35 @@ class MissionOptions:
 
     @property
     def safety(self) -> Safety:
-        if self.margins is not None:
-            return self.margins
-        m = MARGINS[self.level]
-        return Safety(m, m, m)
+        """The planning margins (once chosen for a scenario: :func:`mission_margins`)."""
+        if self.margins is None:
+            raise SwarmpathError("a mission's margins are chosen for its scenario first (mission_margins)",
+                                 key="margins")
+        return self.margins
 
     @property
     def policy(self) -> Policy:
         return Policy(margins=self.safety, allowance=self.allowance, profile=self.profile, planner=self.planner)
+
+
+def mission_margins(scenario: Scenario, options: MissionOptions) -> tuple[MissionOptions, dict]:
+    """The options with the planning margins chosen for ``scenario``, and the choice.
+
+    Margins the options give are kept (source ``options``); otherwise each is chosen as the
+    plain run chooses it (:func:`swarmpath.simulation.envelope.flight_margins`): the
+    scenario's own where it gives one, else the tracking envelope's for the options' level,
+    vehicle and controller, at most the start configuration's slack of that rule. The
+    choice: ``{"margins" (m), "source" (per margin: options, scenario, envelope, start),
+    "level", "vehicle", "controller"}``."""
+    from swarmpath.scenario.model import SAFETY_KEYS
+    from swarmpath.simulation.envelope import flight_margins
+
+    choice = {"level": options.level, "vehicle": options.vehicle, "controller": options.controller}
+    if options.margins is not None:
+        return options, {"margins": options.margins.margins, "source": {k: "options" for k in SAFETY_KEYS}, **choice}
+    _, flight = flight_margins(scenario, level=options.level, vehicle=options.vehicle, controller=options.controller)
+    chosen = Safety(**flight["margins"])
+    return replace(options, margins=chosen), {"margins": chosen.margins, "source": flight["source"], **choice}
 
 
 @dataclass(frozen=True)
@@ -160,6 +178,7 @@ class MissionRun:
                  seed: int = 0, initial: Plan | None = None, report=None):
         from swarmpath.simulation.disturbance import Disturbance
 
+        options, self.margins = mission_margins(scenario, options)
         self.scenario, self.options, self.seed = scenario, options, seed
         self.report = report or (lambda text: None)
         self.events = tuple(sorted(events, key=lambda e: e.t))
@@ -525,7 +544,7 @@ class MissionRun:
         return MissionResult(scenario=self.scenario, events=self.events, options=self.options, seed=self.seed,
                              plans=tuple(self.plans), plan_scenarios=tuple(self.plan_scenarios),
                              replans=tuple(self.replans), flight=flight, verdict=verdict,
-                             undisturbed_duration=float(self.initial.times[-1]),
+                             undisturbed_duration=float(self.initial.times[-1]), margins=self.margins,
                              wall={**self.wall, "flight": flight_wall_s})
 
 
@@ -539,7 +558,7 @@ def initial_plan(scenario: Scenario, options: MissionOptions, *, seed: int = 0) 
     from swarmpath.geometry.feasibility import FeasibilityChecker
     from swarmpath.missions.replan import guarded
 
-    policy = options.policy
+    policy = mission_margins(scenario, options)[0].policy
     planned = replace(scenario, safety=policy.margins)
     checker = planning_checker(planned)
     if scenario.constraints.line_of_sight:  # sight kept at the obstacle margin too (replan.guarded)

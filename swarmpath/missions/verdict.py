@@ -65,7 +65,8 @@ class MissionResult:
     every plan flown (the first, then each re-plan's: plan files of the sub-team's moving start,
     ``meta.mission`` saying when and for which MAVs) and each plan's scenario (that start, the
     world known at its commit, the margins its timing kept), the re-plans, the flight, the verdict,
-    the undisturbed plan's duration s and wall times s."""
+    the undisturbed plan's duration s, wall times s and the margins' choice
+    (:func:`~swarmpath.missions.loop.mission_margins`)."""
 
     scenario: Any
     events: tuple
@@ -78,6 +79,7 @@ class MissionResult:
     verdict: MissionVerdict
     undisturbed_duration: float
     wall: dict
+    margins: dict | None = None
 
     @property
     def success(self) -> bool:
@@ -103,6 +105,7 @@ class MissionResult:
             "seed": self.seed,
             "options": {k: _plain(v) for k, v in o.__dict__.items()},
             "margins": o.safety.margins,
+            "margins_source": (self.margins or {}).get("source"),
             "events": [e.to_dict() for e in self.events],
             "replans": [r.to_dict() for r in self.replans],
             "plans": [{"file": f"plans/plan-{k:02d}.json", **dict(p.meta.get("mission", {}))}

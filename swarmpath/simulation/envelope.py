@@ -60,6 +60,7 @@ import numpy as np
 
 from swarmpath.errors import SwarmpathError
 from swarmpath.scenario.model import SAFETY_KEYS
+from swarmpath.simulation.disturbance import DEFAULT_LEVEL
 
 #: The shipped calibration.
 CALIBRATION = Path(__file__).resolve().parent / "calibration" / "envelope.json"
@@ -553,6 +554,56 @@ def margins_for(scenario, *, level: str, vehicle: str = "crazyflie", controller:
                                  f"at level {level!r}")
         out[key] = round(float(grid[ok[0]]) + allowance, 6)
     return out
+
+
+def flight_margins(scenario, *, level: str = DEFAULT_LEVEL, margins: str = "auto",
+                   vehicle: str = "crazyflie", controller: str = "integral") -> tuple:
+    """The scenario with the safety margins it leaves out chosen for a flight at ``level``
+    (docs/formats.md: "a margin left out is chosen by run"), and what was chosen.
+
+    ``auto`` takes each missing margin from the tracking envelope
+    (:func:`swarmpath.simulation.envelope.margins_for`: the margin at which the predicted
+    success per flight reaches 0.99), at most the start configuration's own slack of that
+    rule (the plan cannot keep more than its start does; the predicted success says what
+    that costs); ``none`` sets them to 0. The timing may use ``allowance`` m of each chosen
+    margin (``timing_margins``), so ``snap`` rounds the corners the margins wrap instead of
+    stopping at them.
+
+    Returns
+    -------
+    (Scenario, dict)
+        the scenario to plan; ``{"level", "vehicle", "controller", "margins" (m),
+        "source" (per margin: scenario, envelope, start or none), "timing_margins" (m),
+        "allowance" (m)}``.
+    """
+    from swarmpath import metrics
+    from swarmpath.scenario.io import with_safety
+    from swarmpath.scenario.model import MARGIN_CHOICES
+    from swarmpath.simulation.disturbance import LEVELS
+
+    if level not in LEVELS:
+        raise SwarmpathError(f"level must be one of {', '.join(LEVELS)} (got {level!r})", key="level")
+    if margins not in MARGIN_CHOICES:
+        raise SwarmpathError(f"margins must be one of {', '.join(MARGIN_CHOICES)} (got {margins!r})", key="margins")
+    missing = [key for key in SAFETY_KEYS if key not in scenario.safety.given]
+    source = {key: "scenario" for key in SAFETY_KEYS if key not in missing}
+    chosen, allowance = {}, 0.0
+    if missing and margins == "auto":
+        allowance = ALLOWANCE
+        wanted = margins_for(scenario, level=level, vehicle=vehicle, controller=controller, allowance=allowance)
+        start = dict(zip(SAFETY_KEYS, metrics.slacks_at(scenario, scenario.team.start[None])[0]))
+        for key in missing:
+            room = np.floor(max(float(start[key]) - 1e-5, 0.0) * 1e4) / 1e4  # what the start keeps, to 0.1 mm
+            chosen[key], source[key] = (wanted[key], "envelope") if wanted[key] <= room else (room, "start")
+    elif missing:
+        chosen, source = {key: 0.0 for key in missing}, source | {key: "none" for key in missing}
+    solved = with_safety(scenario, chosen)
+    kept = solved.safety.margins
+    timing = {key: max(0.0, kept[key] - allowance) if source[key] in ("envelope", "start") else kept[key]
+              for key in SAFETY_KEYS}
+    return solved, {"level": level, "vehicle": vehicle, "controller": controller, "margins": kept,
+                    "source": {key: source[key] for key in SAFETY_KEYS}, "timing_margins": timing,
+                    "allowance": allowance}
 
 
 def timing_margins(margins: Mapping, allowance: float = ALLOWANCE) -> dict:

@@ -27,7 +27,7 @@ import numpy as np
 from swarmpath.errors import SwarmpathError
 from swarmpath.pipeline import Progress, RunResult, SmoothingConfig, check_start, planning_checker
 from swarmpath.plans import MAX_SAMPLE_DT, Plan, load_plan, save_plan
-from swarmpath.scenario.model import MARGIN_CHOICES, Scenario
+from swarmpath.scenario.model import Scenario
 from swarmpath.simulation.disturbance import DEFAULT_LEVEL
 from swarmpath.timing.parametrise import TimingResult
 from swarmpath.timing.profiles import PROFILES
@@ -185,53 +185,12 @@ def _from_moving_start(scenario: Scenario, result: RunResult) -> RunResult:
 def flight_margins(scenario: Scenario, *, level: str = DEFAULT_LEVEL, margins: str = "auto",
                    vehicle: str = "crazyflie", controller: str = "integral") -> tuple[Scenario, dict]:
     """The scenario with the safety margins it leaves out chosen for a flight at ``level``
-    (docs/formats.md: "a margin left out is chosen by run"), and what was chosen.
+    (docs/formats.md: "a margin left out is chosen by run"), and what was chosen: ``auto``
+    from the tracking envelope, at most the start's own slack; ``none``, 0
+    (:func:`swarmpath.simulation.envelope.flight_margins`, which missions share)."""
+    from swarmpath.simulation.envelope import flight_margins as choose
 
-    ``auto`` takes each missing margin from the tracking envelope
-    (:func:`swarmpath.simulation.envelope.margins_for`: the margin at which the predicted
-    success per flight reaches 0.99), at most the start configuration's own slack of that
-    rule (the plan cannot keep more than its start does; the predicted success says what
-    that costs); ``none`` sets them to 0. The timing may use ``allowance`` m of each chosen
-    margin (``timing_margins``), so ``snap`` rounds the corners the margins wrap instead of
-    stopping at them.
-
-    Returns
-    -------
-    (Scenario, dict)
-        the scenario to plan; ``{"level", "vehicle", "controller", "margins" (m),
-        "source" (per margin: scenario, envelope, start or none), "timing_margins" (m),
-        "allowance" (m)}``.
-    """
-    from swarmpath import metrics
-    from swarmpath.scenario.io import with_safety
-    from swarmpath.scenario.model import SAFETY_KEYS
-    from swarmpath.simulation.disturbance import LEVELS
-
-    if level not in LEVELS:
-        raise SwarmpathError(f"level must be one of {', '.join(LEVELS)} (got {level!r})", key="level")
-    if margins not in MARGIN_CHOICES:
-        raise SwarmpathError(f"margins must be one of {', '.join(MARGIN_CHOICES)} (got {margins!r})", key="margins")
-    missing = [key for key in SAFETY_KEYS if key not in scenario.safety.given]
-    source = {key: "scenario" for key in SAFETY_KEYS if key not in missing}
-    chosen, allowance = {}, 0.0
-    if missing and margins == "auto":
-        from swarmpath.simulation.envelope import ALLOWANCE, margins_for
-
-        allowance = ALLOWANCE
-        wanted = margins_for(scenario, level=level, vehicle=vehicle, controller=controller, allowance=allowance)
-        start = dict(zip(SAFETY_KEYS, metrics.slacks_at(scenario, scenario.team.start[None])[0]))
-        for key in missing:
-            room = np.floor(max(float(start[key]) - 1e-5, 0.0) * 1e4) / 1e4  # what the start keeps, to 0.1 mm
-            chosen[key], source[key] = (wanted[key], "envelope") if wanted[key] <= room else (room, "start")
-    elif missing:
-        chosen, source = {key: 0.0 for key in missing}, source | {key: "none" for key in missing}
-    solved = with_safety(scenario, chosen)
-    kept = solved.safety.margins
-    timing = {key: max(0.0, kept[key] - allowance) if source[key] in ("envelope", "start") else kept[key]
-              for key in SAFETY_KEYS}
-    return solved, {"level": level, "vehicle": vehicle, "controller": controller, "margins": kept,
-                    "source": {key: source[key] for key in SAFETY_KEYS}, "timing_margins": timing,
-                    "allowance": allowance}
+    return choose(scenario, level=level, margins=margins, vehicle=vehicle, controller=controller)
 
 
 def plan(scenario: Scenario, *, seed: int = 0, planner: Mapping | None = None, planner_name: str = "rrt"):
@@ -467,7 +426,7 @@ def mission(scenario: Scenario, events, *, level: str = DEFAULT_LEVEL, seed: int
             out: str | os.PathLike | None = None, figures: bool = True, progress: Callable[[str], None] | None = None,
             **options):
     """Fly a mission that re-plans in flight, as ``swarmpath mission``: the scenario's plan (made
-    with the level's margins) in RotorPy, the events met as they happen, re-plans spliced in.
+    with the margins ``run`` chooses for the level, :func:`flight_margins`) in RotorPy, the events met as they happen, re-plans spliced in.
 
     Parameters
     ----------

@@ -98,7 +98,8 @@ class Policy:
 @dataclass(frozen=True)
 class Repair:
     """A path from rest at ``q``: W (r, k, 2) m, its timed plan, how it was made and what it
-    cost (time_s, and ``steps``: seconds per step, path, shortcut, end, timing)."""
+    cost (time_s, and ``steps``: seconds per step, path, shortcut, end, timing); ``short``,
+    why its end falls short of the ideal coverage value (None: it does not)."""
 
     W: np.ndarray
     plan: Plan
@@ -106,6 +107,7 @@ class Repair:
     tried: tuple[str, ...]
     time_s: float
     steps: dict | None = None
+    short: str | None = None
 
 
 class Replanner:
@@ -144,6 +146,21 @@ class Replanner:
     def planning_checker(self, scenario: Scenario) -> FeasibilityChecker:
         return self.checker(scenario, self.policy.margins)
 
+    def stop_checker(self, scenario: Scenario) -> FeasibilityChecker:
+        """The planning checker for a path from the stop ``scenario.team.start``: the brake
+        keeps the timing's rules (the margins less the allowance), so each margin is capped at
+        the stop's own slack of that rule (to the mm below; as ``run`` caps margins at the
+        start's), never below the timing's; the timing's rules where the stop's sight needs it."""
+        q = np.asarray(scenario.team.start, dtype=float)
+        slack = metrics.slacks_at(scenario, q[None])[0]
+        m, floor = self.policy.margins, self.policy.timing_margins()
+        capped = Safety(*(max(low, min(want, np.floor((float(room) - 1e-6) * 1e3) / 1e3))
+                          for want, low, room in zip((m.obstacle_margin, m.separation_margin, m.range_margin),
+                                                     (floor.obstacle_margin, floor.separation_margin,
+                                                      floor.range_margin), slack)))
+        checker = self.checker(scenario, capped)
+        return checker if checker.is_valid_config(q) else self.timing_checker(scenario)
+
     # ------------------------------------------------------------------ certificates in time
 
     def violations(self, durations, coefs, t0: float, mavs, known: Timeline, *, first_only: bool = True,
@@ -177,25 +194,33 @@ class Replanner:
             found += checker.piece_violations(PT, PC)
         return found
 
-    def end_ok(self, end: np.ndarray, mavs, known: Timeline, t: float) -> str | None:
+    def end_ok(self, end: np.ndarray, mavs, known: Timeline, t: float, *, short: float = 0.0) -> str | None:
         """Why the team cannot hold ``end`` (k, 2) for ever in the world known at t, or None:
         a rule broken there with every known obstacle solid, or a coverage value below the
-        flying team's ideal in the goal areas in force."""
-        scenario = known.scenario_at(t, known=True, mavs=tuple(mavs))
-        found = self.timing_checker(scenario).config_violations(end)
-        if found:
-            return f"its end breaks a rule: {found[0].describe(with_index=False)}"
-        ideal = ideal_value(scenario)
-        value = metrics.coverage_value(scenario, end)
-        if value < ideal * (1 - 1e-6):
+        flying team's ideal in the goal areas in force (less ``short`` m^2)."""
+        broken, value, ideal = self.end_value(end, mavs, known, t)
+        if broken:
+            return broken
+        if value < ideal * (1 - 1e-6) - short:
             return f"its end's coverage value is {value:.3f} of the ideal {ideal:.3f} m^2"
         return None
+
+    def end_value(self, end: np.ndarray, mavs, known: Timeline, t: float) -> tuple[str | None, float, float]:
+        """``(why end breaks a rule or None, its coverage value, the ideal)`` in the world known at t."""
+        scenario = known.scenario_at(t, known=True, mavs=tuple(mavs))
+        found = self.timing_checker(scenario).config_violations(end)
+        broken = f"its end breaks a rule: {found[0].describe(with_index=False)}" if found else None
+        return broken, metrics.coverage_value(scenario, end), ideal_value(scenario)
 
     # ------------------------------------------------------------------ the strategies
 
     def keep(self, reference: Reference, t_c: float, mavs, t_now: float, *, change: Event | None = None,
-             certified: bool = True, until: float | None = None) -> str | None:
+             certified: bool = True, until: float | None = None, short: float = 0.0) -> str | None:
         """Why the rest of the reference from t_c cannot be kept for ``mavs``, or None (keep it).
+
+        ``short``: m^2 of the ideal coverage value the reference's end fell short of when it
+        was planned (the best its planner found): its end is kept if it falls no further
+        short (a loss never makes it: n - 1 footprints lose at most the lost one's share).
 
         ``until``: judge the pieces up to that time only (and not the end): a quick answer that
         the mission confirms for the rest soon after (:data:`KEEP_HORIZON`).
@@ -229,7 +254,7 @@ class Replanner:
         found = self.violations(T, C, t_c, mavs, known, rules=rules)
         if found:
             return f"the rest of the plan breaks a rule: {found[0].describe(with_index=False)}"
-        return None if partial else self.end_ok(reference.end_configuration(mavs), mavs, known, t_now)
+        return None if partial else self.end_ok(reference.end_configuration(mavs), mavs, known, t_now, short=short)
 
     def brake(self, reference: Reference, t_c: float, mavs, t_now: float, *,
               relaxed: bool = False) -> tuple[tuple[Piece, ...], np.ndarray]:
@@ -266,14 +291,19 @@ class Replanner:
         """A timed path from rest at q (k, 2) for ``mavs``, flown from mission time t on, by the
         first of the trigger's strategies that succeeds (see the module docstring).
 
+        Where no strategy's path ends at the ideal coverage value, the path whose end keeps the
+        rules with the best value is flown if that beats holding at q (``Repair.short`` says
+        so): a stop short of the goal is never preferred to a way most of the way in.
+
         Raises SwarmpathError when none does (the last strategy's reason)."""
         started = time.perf_counter()
         known = self.known(t_now)
         scenario = known.scenario_at(max(t, t_now), known=True, start=q, mavs=tuple(mavs))
-        checker = self.planning_checker(scenario)
+        checker = self.stop_checker(scenario)
         rng = np.random.default_rng([self.seed, self._count])
         self._count += 1
         tried, error = [], None
+        short = None  # (value, W, strategy): the best end short of the ideal that keeps the rules
         steps = {"path": 0.0, "shortcut": 0.0, "end": 0.0, "timing": 0.0}
         clock = time.perf_counter()
 
@@ -296,10 +326,13 @@ class Replanner:
                 continue
             W = _shortened(W, checker, rng, SHORTCUT_ITERATIONS[name])
             lap("shortcut")
-            reason = self.end_ok(W[-1], mavs, known, t_now)
+            broken, value, ideal = self.end_value(W[-1], mavs, known, t_now)
             lap("end")
-            if reason is not None:
-                error = SwarmpathError(f"{name}: {reason}")
+            if broken or value < ideal * (1 - 1e-6):
+                why = broken or f"its end's coverage value is {value:.3f} of the ideal {ideal:.3f} m^2"
+                error = SwarmpathError(f"{name}: {why}")
+                if not broken and (short is None or value > short[0]):
+                    short = (value, W, name)
                 continue
             try:
                 plan = self.timed(W, scenario)
@@ -309,6 +342,16 @@ class Replanner:
             finally:
                 lap("timing")
             return Repair(W, plan, name, tuple(tried), time.perf_counter() - started, steps)
+        if short is not None and short[0] > self.end_value(q, mavs, known, t_now)[1] + 1e-9:
+            value, W, name = short
+            try:
+                plan = self.timed(W, scenario)
+            except SwarmpathError as exc:
+                error = exc
+            else:
+                lap("timing")
+                return Repair(W, plan, name, tuple(tried), time.perf_counter() - started, steps,
+                              short=f"the best end found: coverage value {value:.3f} of the ideal {ideal_value(scenario):.3f} m^2")
         raise error or SwarmpathError(f"no strategy of {', '.join(tried)} found a path")
 
     def reconnect(self, q: np.ndarray, t: float, mavs, t_now: float) -> Repair:
@@ -327,10 +370,10 @@ class Replanner:
         known = self.known(t_now)
         scenario = known.scenario_at(max(t, t_now), known=True, start=q, mavs=tuple(mavs))
         checker = self.planning_checker(scenario)
-        if checker.is_valid_config(q):  # the brake, pulled together, joined the team
+        if self.stop_checker(scenario).is_valid_config(q):  # the brake, pulled together, joined the team
             rest = self.from_rest(q, t, mavs, "split", t_now, None)
             return replace(rest, strategy="reconnect", tried=("reconnect",) + rest.tried)
-        loose = self.planning_checker(relax(scenario))
+        loose = self.stop_checker(relax(scenario))
         if id(loose) not in self._routes:
             self._routes[id(loose)] = route_space(loose)
         paths = self._routes[id(loose)]
@@ -416,14 +459,27 @@ class Replanner:
         return out if checker.is_valid_path(out) else None
 
     def _full(self, q, scenario, checker, route, rng):
-        from swarmpath.pipeline import SmoothingConfig, choose_planner, plan_stage, smooth_stages
+        """The planner's path from q; where its end falls short of the ideal coverage value
+        (the RRT's greedy steps stall a few cm from a tight goal), the other planner's too
+        (deploy assigns a formation of ideal value where the goals hold one), the better end
+        kept."""
+        from swarmpath.pipeline import PLANNERS, SmoothingConfig, choose_planner, plan_stage, smooth_stages
 
         planner, _ = choose_planner(self.policy.planner, 1, scenario.n)
-        result = plan_stage(scenario, checker, seed=int(rng.integers(2**31)), planner=planner)
+        ideal = ideal_value(scenario)
+        best = None
+        for name in (planner,) + tuple(p for p in PLANNERS if p != planner and self.policy.planner == "auto"):
+            W = plan_stage(scenario, checker, seed=int(rng.integers(2**31)), planner=name).W
+            value = metrics.coverage_value(scenario, W[-1])
+            if best is None or value > best[0] + 1e-9:
+                best = (value, W)
+            if value >= ideal * (1 - 1e-6):
+                break
+        W = best[1]
         if not self.policy.minimise:
-            return result.W
-        _, best = smooth_stages(result.W, checker, seed=int(rng.integers(2**31)), config=SmoothingConfig())
-        return best.W
+            return W
+        _, smoothed = smooth_stages(W, checker, seed=int(rng.integers(2**31)), config=SmoothingConfig())
+        return smoothed.W
 
 
 def guarded(scenario: Scenario, margins: Safety) -> Scenario:

@@ -215,6 +215,9 @@ class MissionRun:
         #: the reference is certified in the world known so far (false after a re-plan found
         #: no certified brake and the old plan flew on): keep tests then judge everything
         self.certified = True
+        #: m^2 the reference's end fell short of the ideal coverage value when it was planned
+        #: (its planner's best; 0 for a hold: a hold is never kept as the goal)
+        self.short = _shortfall(scenario, np.asarray(self.initial.waypoints[-1]))
         self.estimate = 0.05  # s, the first stage's latency expected at the next commit
         self._started = _now()
         self._t: list[np.ndarray] = [np.zeros(1)]
@@ -355,7 +358,8 @@ class MissionRun:
         # team reacts in the time a few seconds of plan take to judge, whatever its length.
         until = t_c + KEEP_HORIZON if trigger == "lose" else None
         why = "the team is split" if trigger == "split" else \
-            self.replanner.keep(self.reference, t_c, mavs, t, change=change, certified=self.certified, until=until)
+            self.replanner.keep(self.reference, t_c, mavs, t, change=change, certified=self.certified, until=until,
+                                short=self.short)
         if why is None:
             reaction = self._clock(started)
             partial = until is not None and until < self.reference.end
@@ -408,7 +412,7 @@ class MissionRun:
         self.holding = None
         self.certified = True
         self._record(trigger, t, event, "replanned", repair.strategy, t_c, t_start, reaction, latency, missed, index,
-                     why or trigger, repair.steps)
+                     "; ".join(x for x in (why or trigger, repair.short) if x), repair.steps)
 
     def _routes_ahead(self, t_c: float, t_q: float, mavs) -> list[np.ndarray] | None:
         """Ways back onto the plan the brake at t_c leaves (stopping at t_q), for the ``reuse``
@@ -471,7 +475,7 @@ class MissionRun:
         index = self._splice(t_start, mavs, h["q"], (), repair, "settled", repair.strategy, t_start=t_start)
         self.holding = None
         self._record("settled", t, None, "replanned", repair.strategy, t_start, t_start, 0.0, latency, 0, index,
-                     "every MAV back near its reference", repair.steps)
+                     "; ".join(x for x in ("every MAV back near its reference", repair.short) if x), repair.steps)
 
     def _splice(self, t_c: float, mavs, q, brake, repair, trigger: str, strategy: str, *,
                 t_start: float | None = None) -> int:
@@ -502,6 +506,7 @@ class MissionRun:
                     pieces=tuple(zip(durations.tolist(), coefs)),
                     meta={"timing": {"profile": self.options.profile, "duration": path.duration}})
         index = len(self.plans)
+        self.short = 0.0 if repair is None else _shortfall(sub, W[-1])
         self.plan_scenarios.append(replace(sub, safety=self.options.policy.timing_margins()))
         self.plans.append(_with_mission_meta(plan, t0=t_c, mavs=mavs, trigger=trigger, strategy=strategy,
                                              obstacles=sub.world.obstacles, goal_areas=sub.world.goal_areas))
@@ -634,6 +639,13 @@ def _hold(run: MissionRun, t: np.ndarray) -> dict:
     """A finished mission's MAVs hold their last reference (still simulated, no longer recorded)."""
     last = run.flat(np.array([run.t]))
     return {k: np.repeat(v, t.size, axis=0) for k, v in last.items()}
+
+
+def _shortfall(scenario: Scenario, end: np.ndarray) -> float:
+    """How far ``end``'s coverage value falls short of the team's ideal in ``scenario``'s goals, m^2 (>= 0)."""
+    from swarmpath import metrics
+
+    return max(0.0, ideal_value(scenario) - metrics.coverage_value(scenario, end))
 
 
 def _now() -> tuple[float, float]:

@@ -64,7 +64,7 @@ def draw_events(spec_scenario: dict, scenario, options: MissionOptions, plan, rn
     from swarmpath.missions.generate import random_events
 
     options = mission_margins(scenario, options)[0]
-    margin = min(options.safety.obstacle_margin, options.safety.separation_margin, options.safety.range_margin)
+    margin = max(options.safety.obstacle_margin, options.safety.range_margin)  # new obstacles and links keep it
     trace = forecast(scenario, options, initial=plan, seed=0)
     return random_events(rng, spec_scenario, trace, count=count, margin=margin)
 

@@ -21,7 +21,8 @@ import shapely.affinity
 from swarmpath.geometry.feasibility import FeasibilityChecker
 from swarmpath.scenario.generate import DECIMALS, SPARE, _ring, _rounded, is_passable, required_width
 from swarmpath.scenario.io import scenario_from_mapping
-from swarmpath.scenario.model import Team, frozen_array
+from swarmpath.missions.replan import guarded
+from swarmpath.scenario.model import Safety, Team, frozen_array
 
 EVENT_KINDS = ("obstacle", "lose", "goal", "wind")
 #: Events of one mission are at least this far apart, s.
@@ -80,9 +81,11 @@ def random_events(
       can still reach a goal area (:func:`is_passable` from where they are, at the width that
       was passable before);
     - ``lose``: leaves at least two MAVs (and enough for ``min_neighbors``) whose forecast
-      positions keep rule 4 from ``SHIFT_S`` before to ``SHIFT_S`` after that instant, with the
-      range shortened by the margin (the one checker decides), so a mission that runs late or
-      early on its forecast still keeps it at the instant;
+      positions keep rule 4 from ``SHIFT_S`` before to ``SHIFT_S`` after that instant with
+      every link holding with the margin (the range shortened by it, lines of sight kept it
+      off the obstacles' corners: :func:`~swarmpath.missions.replan.guarded`; the one checker
+      decides), so a mission that runs late or early on its forecast, its MAVs within their
+      tracking error of it, still keeps it at the instant;
     - ``goal``: one or two rectangles that hold the flying team's footprints apart, inside
       the bounds, clear of every obstacle known by then, reachable from where the team is;
     - ``wind``: a direction, a speed and a duration.
@@ -126,9 +129,10 @@ def random_events(
                 mav = flying[int(rng.integers(len(flying)))]
                 rest = [i for i in flying if i != mav]
                 sub = replace(base, team=Team(start=frozen_array(_at(t, P, te)[rest]), mav_radius=radius),
-                              world=replace(base.world, obstacles=tuple(frozen_array(_ring(o)) for o in obstacles)),
-                              constraints=replace(base.constraints, max_range=base.constraints.max_range - margin))
-                checker = FeasibilityChecker(sub)
+                              world=replace(base.world, obstacles=tuple(frozen_array(_ring(o)) for o in obstacles)))
+                # every link kept with the margin (range, and sight the margin off the corners): the
+                # flown team is within its tracking error of these positions, not on them
+                checker = FeasibilityChecker(guarded(sub, Safety(margin, 0.0, margin)))
                 span = np.linspace(te - SHIFT_S, te + SHIFT_S, 61)
                 Q = np.stack([_at(t, P, s)[rest] for s in span])
                 if checker.localization_valid(Q, Q).all():

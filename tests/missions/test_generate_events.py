@@ -96,3 +96,18 @@ def test_each_kind_can_be_drawn_alone(kinds):
     t, P = chain_trace()
     events = random_events(np.random.default_rng(5), CHAIN, (t, P), kinds=kinds, count=(2, 2))["events"]
     assert events and {e["kind"] for e in events} == set(kinds)
+
+
+@pytest.mark.parametrize("spacing, drawn", [(1.85, True), (1.95, False)])
+def test_a_loss_is_drawn_only_where_every_link_of_the_rest_holds_with_the_margin(spacing, drawn):
+    # MAVs 0 and 1 `spacing` apart, MAV 2 between them 0.5 m aside (range 2 m): losing MAV 2
+    # leaves the link 0-1, which holds with a 0.1 m margin at 1.85 m, not at 1.95 m (as written
+    # it does); losing 0 or 1 leaves a 1.1 m link
+    start = [[5, 6], [5 + spacing, 6], [5 + spacing / 2, 6.5]]
+    trio = {**CHAIN, "team": {"start": start}}
+    t = np.arange(0, 20.01, 0.1)
+    P = np.array(start, dtype=float)[None] + np.stack([0.5 * t, 0 * t], -1)[:, None]
+    lost = [e["mav"] for seed in range(12)
+            for e in random_events(np.random.default_rng(seed), trio, (t, P), kinds=("lose",), count=(1, 1),
+                                   margin=0.1)["events"]]
+    assert len(lost) == 12 and (2 in lost) == drawn

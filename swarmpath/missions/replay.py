@@ -5,7 +5,9 @@ The reference is rebuilt from the mission's plans (each from its commit instant,
 sub-team; a lost MAV landing where it was); at every frame the edges, rule 4 and the pair
 distances are those of the MAVs still flying, judged by the checker of the world then in
 force (:class:`~swarmpath.missions.world.Timeline`), so a lost MAV draws no edge and a new
-obstacle blocks sight from when it is solid.
+obstacle blocks sight from when it is solid. The verdict's episodes of rules the flying MAVs
+broke are the replay's marks (the flight's), as on a single flight's page; the page draws the
+goal areas in force at each instant, those a goal event replaced faded.
 """
 
 from __future__ import annotations
@@ -19,15 +21,19 @@ from swarmpath.geometry.primitives import pair_indices
 from swarmpath.missions.reference import Reference, Segment
 from swarmpath.missions.world import Timeline
 from swarmpath.replay.frames import DEFAULT_DT, Replay, Track, track
+from swarmpath.replay.marks import Mark
 from swarmpath.timing.pieces import Piece, pieces_to_path
 
 
-def mission_replay(scenario, events, plans, flight, *, dt: float = DEFAULT_DT, meta: dict | None = None) -> Replay:
+def mission_replay(scenario, events, plans, flight, *, dt: float = DEFAULT_DT, meta: dict | None = None,
+                   violations=()) -> Replay:
     """The :class:`~swarmpath.replay.frames.Replay` of a mission.
 
     scenario: the mission's; events: its :class:`~swarmpath.missions.events.Event` tuple;
     plans: its plans in order (``meta.mission``: t0, mavs, trigger, strategy); flight: the
-    :class:`~swarmpath.simulation.Flight` (all n MAVs); dt s, frame spacing.
+    :class:`~swarmpath.simulation.Flight` (all n MAVs); dt s, frame spacing; violations, the
+    verdict's episodes of rules the flying MAVs broke (``FlightViolation`` or their
+    ``mission.json`` mappings), marked as the flight's.
     """
     timeline = Timeline(scenario, tuple(events))
     reference = Reference(scenario.n, scenario.motion.altitude)
@@ -57,7 +63,16 @@ def mission_replay(scenario, events, plans, flight, *, dt: float = DEFAULT_DT, m
     switches = [{"t": float(p.meta["mission"]["t0"]),
                  "label": f"{p.meta['mission'].get('trigger')}: {p.meta['mission'].get('strategy')}"} for p in plans[1:]]
     return Replay(scenario=scenario, plan=plan, flight=flown, meta={"profile": "mission", **(meta or {})},
+                  marks=tuple(sorted((_flight_mark(v) for v in violations), key=lambda k: k.t)),
                   events=tuple(marks), switches=tuple(switches))
+
+
+def _flight_mark(v) -> Mark:
+    """A verdict's episode (a ``FlightViolation`` or its mapping in ``mission.json``) as a mark."""
+    get = v.get if isinstance(v, dict) else (lambda key: getattr(v, key))
+    text = get("text") if isinstance(v, dict) else str(v)
+    return Mark(str(get("rule")), tuple(int(i) for i in get("mavs")), float(get("time")), float(get("until")),
+                tuple(float(x) for x in get("place")), "flight", str(text))
 
 
 def replay_of_folder(scenario, folder, *, dt: float = DEFAULT_DT) -> Replay:
@@ -75,7 +90,8 @@ def replay_of_folder(scenario, folder, *, dt: float = DEFAULT_DT) -> Replay:
         plans.append(load_plan(file, load_scenario(file.with_name(file.stem + ".scenario.json"))))
     flight = load_flight(root)
     return mission_replay(scenario, doc["events"], plans, flight, dt=dt,
-                          meta={"vehicle": flight.meta.get("vehicle"), "level": flight.meta.get("level")})
+                          meta={"vehicle": flight.meta.get("vehicle"), "level": flight.meta.get("level")},
+                          violations=doc.get("verdict", {}).get("violations", ()))
 
 
 def _track(label: str, t: np.ndarray, positions: np.ndarray, timeline: Timeline) -> Track:

@@ -169,6 +169,9 @@
         ["border-top: 0; font-weight: bold", "MAV id", true, "7"],
         ["border-top: 0; color: #1565c0; font-weight: bold", "flown MAV's id (where it strayed)", this.tracks.length > 1, "7"],
         ["border-top: 0; color: crimson; font-weight: bold", "violation", this.marks.length > 0, "\u2715"],
+        ["width: 12px; height: 8px; background: rgba(127,201,127,0.45); border: 1.5px solid #2e7d32", "goal areas in force",
+         this.hasGoalEvents()],
+        ["width: 12px; height: 8px; border: 1px dashed rgba(46,125,50,0.5)", "goal areas replaced", this.hasGoalEvents()],
       ];
       for (const [style, text, show, glyph] of items) {
         if (show === false) continue;
@@ -521,21 +524,45 @@
       ctx.restore();
     }
 
+    // The goal areas in force at the slider's time: the scenario's, or the last goal event's by
+    // then (0, or that event's place among the goal events), and those they replaced.
+    goalsAt() {
+      let areas = this.data.goal_areas, index = 0;
+      const replaced = [];
+      (this.data.events || []).filter((e) => e.kind === "goal").forEach((e, j) => {
+        if (e.t > this.time + 1e-9) return;
+        replaced.push(...areas);
+        areas = e.goal_areas;
+        index = j + 1;
+      });
+      return { areas, index, replaced };
+    }
+
+    hasGoalEvents() {
+      return (this.data.events || []).some((e) => e.kind === "goal");
+    }
+
     // A mission's events from when the team knows them: an obstacle outlined, filled once solid;
-    // a new goal area outlined once in force (drawn each frame: they change with time).
+    // the goal areas in force filled, those replaced faded (drawn each frame: they change with time).
     drawEvents(ctx) {
-      for (const e of this.data.events || []) {
-        if (e.t > this.time + 1e-9) continue;
-        if (e.kind === "obstacle") {
-          this.polygon(ctx, e.polygon);
-          if (e.solid_from <= this.time + 1e-9) { ctx.fillStyle = "#6a1b9a"; ctx.fill(); }
-          ctx.strokeStyle = "#6a1b9a"; ctx.lineWidth = 2; ctx.setLineDash([4, 3]); ctx.stroke(); ctx.setLineDash([]);
-        } else if (e.kind === "goal") {
-          for (const g of e.goal_areas) {
-            this.polygon(ctx, g);
-            ctx.strokeStyle = "#2e7d32"; ctx.lineWidth = 2.5; ctx.setLineDash([6, 3]); ctx.stroke(); ctx.setLineDash([]);
-          }
+      if (this.hasGoalEvents()) {
+        const goals = this.goalsAt();
+        for (const g of goals.replaced) {
+          this.polygon(ctx, g);
+          ctx.strokeStyle = "rgba(46, 125, 50, 0.35)"; ctx.lineWidth = 1; ctx.setLineDash([3, 3]); ctx.stroke(); ctx.setLineDash([]);
         }
+        for (const g of goals.areas) {
+          this.polygon(ctx, g);
+          ctx.fillStyle = "rgba(127, 201, 127, 0.45)"; ctx.fill();
+          ctx.strokeStyle = "#2e7d32"; ctx.lineWidth = goals.index ? 2.5 : 1.2; ctx.stroke();
+        }
+        this.root.dataset.goal = String(goals.index);
+      }
+      for (const e of this.data.events || []) {
+        if (e.t > this.time + 1e-9 || e.kind !== "obstacle") continue;
+        this.polygon(ctx, e.polygon);
+        if (e.solid_from <= this.time + 1e-9) { ctx.fillStyle = "#6a1b9a"; ctx.fill(); }
+        ctx.strokeStyle = "#6a1b9a"; ctx.lineWidth = 2; ctx.setLineDash([4, 3]); ctx.stroke(); ctx.setLineDash([]);
       }
     }
 
@@ -555,7 +582,7 @@
       const [xmin, ymin, xmax, ymax] = d.bounds;
       this.polygon(ctx, [[xmin, ymin], [xmax, ymin], [xmax, ymax], [xmin, ymax]]);
       ctx.strokeStyle = "#000"; ctx.lineWidth = 1.5; ctx.stroke();
-      for (const g of d.goal_areas) {
+      for (const g of this.hasGoalEvents() ? [] : d.goal_areas) {  // a mission's goals change: drawn per frame
         this.polygon(ctx, g);
         ctx.fillStyle = "rgba(127, 201, 127, 0.45)"; ctx.fill();
         ctx.strokeStyle = "#2e7d32"; ctx.lineWidth = 1.2; ctx.stroke();

@@ -12,8 +12,9 @@ import pytest
 from swarmpath.cli import main
 from swarmpath.missions.events import events_from_mapping
 from swarmpath.missions.files import write_mission
-from swarmpath.missions.loop import MissionRun, fly_missions
+from swarmpath.missions.loop import MissionRun, fly_missions, initial_plan
 from swarmpath.missions.replay import replay_of_folder
+from swarmpath.scenario.io import scenario_from_mapping
 
 from test_mission import OPTIONS, STRIP, events_of, strip  # noqa: F401 (the fixture)
 
@@ -97,6 +98,61 @@ def test_the_page_marks_what_has_happened_by_the_sliders_time(folder):
         assert counts[0] == ("0", "0") and counts[1] == ("1", "0") and counts[2][1] == "1"
         assert counts[3][0] == "2"
         assert "event: MAV 2 lost" in browser.evaluate("document.querySelector('.sp-status').textContent")
+        assert browser.problems() == []
+    finally:
+        browser.close()
+
+
+@pytest.fixture(scope="module")
+def split_and_goal(strip, tmp_path_factory):  # noqa: F811
+    """A mission whose loss splits the team (rule 4 broken until joined) and whose goal moves."""
+    line = {**STRIP, "team": {"start": [[1, 4], [2.8, 4], [4.6, 4]]}}
+    scenario = scenario_from_mapping(line, label="line.json")
+    d = tmp_path_factory.mktemp("split")
+    (d / "line.json").write_text(json.dumps(line))
+    events = [{"t": 0.5, "kind": "lose", "mav": 1},
+              {"t": 6.0, "kind": "goal", "goal_areas": [[[10, 5], [13, 5], [13, 7.5], [10, 7.5]]]}]
+    run = MissionRun(scenario, events_from_mapping({"events": events}, scenario), options=OPTIONS,
+                     initial=initial_plan(scenario, OPTIONS))
+    (result,) = fly_missions([run], engine="reference")
+    write_mission(result, d / "out", figures=False)
+    return d, scenario, result
+
+
+def test_the_flights_own_violations_are_marked(split_and_goal):
+    d, scenario, result = split_and_goal
+    broken = result.verdict.violations
+    assert broken and all(v.rule == "localization" for v in broken)  # the split's, until joined
+    replay = replay_of_folder(scenario, d / "out")
+    assert [(m.rule, m.source, m.t, m.until) for m in replay.marks] == \
+        [("localization", "flight", pytest.approx(v.time), pytest.approx(v.until)) for v in broken]
+    page = d / "page.html"
+    assert main(["view", str(d / "line.json"), str(d / "out"), "--out", str(page)]) == 0
+    data = json.loads(re.search(r'id="replay-0">(.*?)</script>', page.read_text(), re.S).group(1))
+    assert data["marks_total"] == len(broken) and {m["source"] for m in data["marks"]} == {"flight"}
+    assert data["marks"][0]["text"] == str(broken[0])
+
+
+def test_the_page_draws_the_goal_areas_in_force(split_and_goal):
+    from browser import Browser, find_chromium
+
+    exe = find_chromium()
+    if exe is None:
+        pytest.skip("headless chromium is not installed (apt-get install chromium)")
+    d, scenario, result = split_and_goal
+    page = d / "page-goal.html"
+    assert main(["view", str(d / "line.json"), str(d / "out"), "--out", str(page)]) == 0
+    browser = Browser(exe)
+    try:
+        browser.open(page.as_uri())
+        goals = []
+        for t in (1.0, 5.9, 6.1, 20.0):
+            browser.evaluate(f"window.swarmpath.viewers[0].setTime({t})")
+            goals.append(browser.evaluate("document.querySelector('.sp-viewer').dataset.goal"))
+            goals.append(browser.evaluate("window.swarmpath.viewers[0].goalsAt().replaced.length"))
+        # the scenario's goal until the event, then the new one alone in force, the old one replaced
+        assert goals == ["0", 0, "0", 0, "1", 1, "1", 1]
+        assert "goal areas replaced" in browser.evaluate("document.querySelector('.sp-viewer').textContent")
         assert browser.problems() == []
     finally:
         browser.close()

@@ -202,6 +202,7 @@ class MissionRun:
         self.retries: dict = {}
         self.confirms: list[tuple[float, int, str]] = []  # (when, event, trigger): keep tests to finish, retries
         self.splits: list[dict] = []
+        self.joining = False  # a split team flying to join again (the drift watch leaves rule 4 to it)
         rng = np.random.default_rng(seed)
         self.disturbance = Disturbance.draw_level(np.random.default_rng([seed, 1]), options.level)
         x0 = self.reference.flat(np.zeros(1))["x"][0]
@@ -303,6 +304,7 @@ class MissionRun:
             checker = FeasibilityChecker(self.timeline.scenario_at(t, known=False, mavs=mavs))
             if not checker.localization_valid(p[None], p[None])[0]:
                 self.splits.append({"event": k, "t": t, "mav": e.mav, "instant": True})
+                self.joining = True
                 self._replan("split", t, k)
                 return
         self._replan(e.kind, t, k)
@@ -326,6 +328,9 @@ class MissionRun:
         m = self.options.safety
         shares = [s / g if g > 0 else np.inf for s, g in zip(slacks, (m.obstacle_margin, m.separation_margin,
                                                                        m.range_margin))]
+        if self.joining:  # a split team flies to join again: rule 4 is what it is mending, not a drift
+            self.joining = slacks[2] < 0
+            shares[2] = np.inf if self.joining else shares[2]
         k = int(np.argmin(shares))
         return float(shares[k]), metrics.SLACK_NAMES[k]
 
@@ -378,6 +383,7 @@ class MissionRun:
             except SwarmpathError as exc:
                 if trigger == "lose":  # the rest cannot brake keeping rule 4: a split in all but the instant
                     self.splits.append({"event": event, "t": t, "mav": self.events[event].mav, "instant": False})
+                    self.joining = True
                     trigger, why = "split", f"the rest cannot stay joined ({exc})"
                     continue
                 self.certified = False

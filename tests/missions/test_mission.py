@@ -132,6 +132,8 @@ def test_a_loss_that_splits_the_team_is_the_events_and_the_team_joins_again(stri
     assert v.splits and v.splits[0]["mav"] == 1 and v.splits[0]["instant"]
     assert v.splits[0]["until"] is not None  # joined again
     assert any(r.startswith("split by the event: the loss of MAV 1") and "joined again" in r for r in v.reasons)
+    # the split is the only reason: while the team joins, rule 4 is not a drift to hold for
+    assert len(v.reasons) == 1 and not [r for r in result.replans if r.outcome == "failed"], v.reasons
     assert all(x.rule == "localization" for x in v.violations)  # only the split's rule, only till joined
     assert all(x.until <= v.splits[0]["until"] for x in v.violations)
     assert result.replans[0].strategy == "reconnect"

@@ -381,7 +381,9 @@ class MissionRun:
             try:
                 brake, q = self.replanner.brake(self.reference, t_c, mavs, t, relaxed=trigger == "split")
             except SwarmpathError as exc:
-                if trigger == "lose":  # the rest cannot brake keeping rule 4: a split in all but the instant
+                # the rest, whose plan breaks rule 4, cannot brake keeping it: a split in all but the
+                # instant (a plan kept but for its end's coverage flies on and is re-planned later)
+                if trigger == "lose" and "coverage value" not in why:
                     self.splits.append({"event": event, "t": t, "mav": self.events[event].mav, "instant": False})
                     self.joining = True
                     trigger, why = "split", f"the rest cannot stay joined ({exc})"

@@ -17,18 +17,20 @@ from swarmpath.scenario.io import load_scenario, resolve_scenario, scenario_from
 from swarmpath.scenario.model import Safety
 from test_mission import OPTIONS, STRIP
 
-#: The goal's middle and two ends of the strip's goal area (x 12.5-15.5, y 2-6), 3 MAVs 1 m^2 each.
-INSIDE = np.array([[13.0, 3.0], [14.0, 4.5], [15.0, 3.0]])
-HALF_IN = INSIDE - [2.0, 0.0]  # partly outside the goal area
+#: The strip without its wall: straight flights from the start to these ends keep the rules.
+OPEN = {**STRIP, "world": {**STRIP["world"], "obstacles": []}}
+#: Three 1 m^2 footprints inside the goal area (x 12.5-15.5, y 2-6), the start's order kept.
+INSIDE = np.array([[13.0, 3.0], [15.0, 3.0], [14.0, 4.5]])
+HALF_IN = INSIDE - [2.0, 0.0]  # MAV 1's footprint in the goal area, the others' outside
 
 
 def replanner():
-    scenario = scenario_from_mapping(STRIP, label="strip.yaml")
+    scenario = scenario_from_mapping(OPEN, label="open.yaml")
     return scenario, Replanner(Timeline(scenario, ()), OPTIONS.policy, seed=0)
 
 
 def straight(q, end):
-    return np.stack([q + (end - q) * s for s in np.linspace(0, 1, 12)])
+    return np.stack([q, end])
 
 
 def test_the_other_planner_is_asked_where_the_first_falls_short(monkeypatch):
@@ -93,7 +95,7 @@ def test_after_a_loss_a_plan_short_of_the_ideal_is_kept_if_it_falls_no_further_s
     from swarmpath.missions.loop import _path
     from swarmpath.missions.reference import Reference, Segment
 
-    open_strip = scenario_from_mapping({**STRIP, "world": {**STRIP["world"], "obstacles": []}}, label="open.yaml")
+    open_strip = scenario_from_mapping(OPEN, label="open.yaml")
     q = np.asarray(open_strip.team.start, dtype=float)
     lose = Event(1.0, "lose", mav=0)
     rp = Replanner(Timeline(open_strip, (lose,)), OPTIONS.policy, seed=0)
@@ -104,3 +106,24 @@ def test_after_a_loss_a_plan_short_of_the_ideal_is_kept_if_it_falls_no_further_s
     assert short > 0.5
     assert rp.keep(reference, 1.2, (1, 2), 1.0, change=lose, short=short) is None
     assert "coverage value" in rp.keep(reference, 1.2, (1, 2), 1.0, change=lose, short=0.0)
+
+
+@pytest.mark.parametrize("why, split", [
+    ("its end's coverage value is 1.000 of the ideal 2.000 m^2", False),
+    ("the rest of the plan breaks a rule: localization: graph splits into 2 components", True)])
+def test_a_failed_brake_after_a_loss_is_a_split_only_where_the_rest_breaks_rule_4(monkeypatch, why, split):
+    from swarmpath.missions.loop import initial_plan
+
+    scenario = scenario_from_mapping(STRIP, label="strip.yaml")
+    run = MissionRun(scenario, events_from_mapping({"events": [{"t": 0.0, "kind": "lose", "mav": 2}]}, scenario),
+                     options=OPTIONS, initial=initial_plan(scenario, OPTIONS))
+
+    def no_brake(self, *args, **kwargs):
+        raise SwarmpathError("the team cannot brake")
+
+    monkeypatch.setattr(Replanner, "keep", lambda self, *args, **kwargs: why)
+    monkeypatch.setattr(Replanner, "brake", no_brake)
+    run.decide(0.0)
+    assert bool(run.splits) == split
+    assert run.replans[-1].outcome == "failed"
+    assert any(c[2] == "retry" for c in run.confirms) != split  # a plan that misses the goal is tried again

@@ -48,9 +48,6 @@ from swarmpath.timing.pieces import Piece, pieces_to_path
 #: times (the old plan flies on meanwhile: a brake from a state a little further on may pass).
 RETRY_S = 0.3
 MAX_RETRIES = 10
-#: Safety margins (obstacle, separation, range, m) a mission plans with at each disturbance
-#: level unless told otherwise: what the flights of that level need, measured (README, Missions).
-MARGINS = {"calm": 0.03, "light": 0.12, "moderate": 0.15, "strong": 0.3}
 #: A mission's report says how far it has flown every this many seconds of mission time.
 REPORT_S = 5.0
 
@@ -60,8 +57,8 @@ class MissionOptions:
     """How a mission flies and re-plans.
 
     level: the disturbance level drawn for the flight (``calm``, ``light``, ``moderate``,
-    ``strong``); margins: planning margins (default :data:`MARGINS` of the level, all three
-    rules); allowance, profile, planner: the plans' (:class:`~swarmpath.missions.replan.Policy`);
+    ``strong``); margins: planning margins (default: chosen per scenario as the plain run
+    chooses them, :func:`mission_margins`); allowance, profile, planner: the plans' (:class:`~swarmpath.missions.replan.Policy`);
     vehicle, controller, engine: the simulator's; dt s, the control step; chunk s, the time
     between decisions; commit_allowance s, added to the latency estimate at a commit;
     latency s, a fixed mission time per re-plan instead of the measured one (None);
@@ -102,14 +99,35 @@ class MissionOptions:
 
     @property
     def safety(self) -> Safety:
-        if self.margins is not None:
-            return self.margins
-        m = MARGINS[self.level]
-        return Safety(m, m, m)
+        """The planning margins (once chosen for a scenario: :func:`mission_margins`)."""
+        if self.margins is None:
+            raise SwarmpathError("a mission's margins are chosen for its scenario first (mission_margins)",
+                                 key="margins")
+        return self.margins
 
     @property
     def policy(self) -> Policy:
         return Policy(margins=self.safety, allowance=self.allowance, profile=self.profile, planner=self.planner)
+
+
+def mission_margins(scenario: Scenario, options: MissionOptions) -> tuple[MissionOptions, dict]:
+    """The options with the planning margins chosen for ``scenario``, and the choice.
+
+    Margins the options give are kept (source ``options``); otherwise each is chosen as the
+    plain run chooses it (:func:`swarmpath.simulation.envelope.flight_margins`): the
+    scenario's own where it gives one, else the tracking envelope's for the options' level,
+    vehicle and controller, at most the start configuration's slack of that rule. The
+    choice: ``{"margins" (m), "source" (per margin: options, scenario, envelope, start),
+    "level", "vehicle", "controller"}``."""
+    from swarmpath.scenario.model import SAFETY_KEYS
+    from swarmpath.simulation.envelope import flight_margins
+
+    choice = {"level": options.level, "vehicle": options.vehicle, "controller": options.controller}
+    if options.margins is not None:
+        return options, {"margins": options.margins.margins, "source": {k: "options" for k in SAFETY_KEYS}, **choice}
+    _, flight = flight_margins(scenario, level=options.level, vehicle=options.vehicle, controller=options.controller)
+    chosen = Safety(**flight["margins"])
+    return replace(options, margins=chosen), {"margins": chosen.margins, "source": flight["source"], **choice}
 
 
 @dataclass(frozen=True)
@@ -160,6 +178,7 @@ class MissionRun:
                  seed: int = 0, initial: Plan | None = None, report=None):
         from swarmpath.simulation.disturbance import Disturbance
 
+        options, self.margins = mission_margins(scenario, options)
         self.scenario, self.options, self.seed = scenario, options, seed
         self.report = report or (lambda text: None)
         self.events = tuple(sorted(events, key=lambda e: e.t))
@@ -183,6 +202,7 @@ class MissionRun:
         self.retries: dict = {}
         self.confirms: list[tuple[float, int, str]] = []  # (when, event, trigger): keep tests to finish, retries
         self.splits: list[dict] = []
+        self.joining = False  # a split team flying to join again (the drift watch leaves rule 4 to it)
         rng = np.random.default_rng(seed)
         self.disturbance = Disturbance.draw_level(np.random.default_rng([seed, 1]), options.level)
         x0 = self.reference.flat(np.zeros(1))["x"][0]
@@ -196,6 +216,9 @@ class MissionRun:
         #: the reference is certified in the world known so far (false after a re-plan found
         #: no certified brake and the old plan flew on): keep tests then judge everything
         self.certified = True
+        #: m^2 the reference's end fell short of the ideal coverage value when it was planned
+        #: (its planner's best; 0 for a hold: a hold is never kept as the goal)
+        self.short = _shortfall(scenario, np.asarray(self.initial.waypoints[-1]))
         self.estimate = 0.05  # s, the first stage's latency expected at the next commit
         self._started = _now()
         self._t: list[np.ndarray] = [np.zeros(1)]
@@ -281,6 +304,7 @@ class MissionRun:
             checker = FeasibilityChecker(self.timeline.scenario_at(t, known=False, mavs=mavs))
             if not checker.localization_valid(p[None], p[None])[0]:
                 self.splits.append({"event": k, "t": t, "mav": e.mav, "instant": True})
+                self.joining = True
                 self._replan("split", t, k)
                 return
         self._replan(e.kind, t, k)
@@ -304,6 +328,9 @@ class MissionRun:
         m = self.options.safety
         shares = [s / g if g > 0 else np.inf for s, g in zip(slacks, (m.obstacle_margin, m.separation_margin,
                                                                        m.range_margin))]
+        if self.joining:  # a split team flies to join again: rule 4 is what it is mending, not a drift
+            self.joining = slacks[2] < 0
+            shares[2] = np.inf if self.joining else shares[2]
         k = int(np.argmin(shares))
         return float(shares[k]), metrics.SLACK_NAMES[k]
 
@@ -336,7 +363,8 @@ class MissionRun:
         # team reacts in the time a few seconds of plan take to judge, whatever its length.
         until = t_c + KEEP_HORIZON if trigger == "lose" else None
         why = "the team is split" if trigger == "split" else \
-            self.replanner.keep(self.reference, t_c, mavs, t, change=change, certified=self.certified, until=until)
+            self.replanner.keep(self.reference, t_c, mavs, t, change=change, certified=self.certified, until=until,
+                                short=self.short)
         if why is None:
             reaction = self._clock(started)
             partial = until is not None and until < self.reference.end
@@ -353,8 +381,11 @@ class MissionRun:
             try:
                 brake, q = self.replanner.brake(self.reference, t_c, mavs, t, relaxed=trigger == "split")
             except SwarmpathError as exc:
-                if trigger == "lose":  # the rest cannot brake keeping rule 4: a split in all but the instant
+                # the rest, whose plan breaks rule 4, cannot brake keeping it: a split in all but the
+                # instant (a plan kept but for its end's coverage flies on and is re-planned later)
+                if trigger == "lose" and "coverage value" not in why:
                     self.splits.append({"event": event, "t": t, "mav": self.events[event].mav, "instant": False})
+                    self.joining = True
                     trigger, why = "split", f"the rest cannot stay joined ({exc})"
                     continue
                 self.certified = False
@@ -389,7 +420,7 @@ class MissionRun:
         self.holding = None
         self.certified = True
         self._record(trigger, t, event, "replanned", repair.strategy, t_c, t_start, reaction, latency, missed, index,
-                     why or trigger, repair.steps)
+                     "; ".join(x for x in (why or trigger, repair.short) if x), repair.steps)
 
     def _routes_ahead(self, t_c: float, t_q: float, mavs) -> list[np.ndarray] | None:
         """Ways back onto the plan the brake at t_c leaves (stopping at t_q), for the ``reuse``
@@ -452,7 +483,7 @@ class MissionRun:
         index = self._splice(t_start, mavs, h["q"], (), repair, "settled", repair.strategy, t_start=t_start)
         self.holding = None
         self._record("settled", t, None, "replanned", repair.strategy, t_start, t_start, 0.0, latency, 0, index,
-                     "every MAV back near its reference", repair.steps)
+                     "; ".join(x for x in ("every MAV back near its reference", repair.short) if x), repair.steps)
 
     def _splice(self, t_c: float, mavs, q, brake, repair, trigger: str, strategy: str, *,
                 t_start: float | None = None) -> int:
@@ -483,6 +514,7 @@ class MissionRun:
                     pieces=tuple(zip(durations.tolist(), coefs)),
                     meta={"timing": {"profile": self.options.profile, "duration": path.duration}})
         index = len(self.plans)
+        self.short = 0.0 if repair is None else _shortfall(sub, W[-1])
         self.plan_scenarios.append(replace(sub, safety=self.options.policy.timing_margins()))
         self.plans.append(_with_mission_meta(plan, t0=t_c, mavs=mavs, trigger=trigger, strategy=strategy,
                                              obstacles=sub.world.obstacles, goal_areas=sub.world.goal_areas))
@@ -525,7 +557,7 @@ class MissionRun:
         return MissionResult(scenario=self.scenario, events=self.events, options=self.options, seed=self.seed,
                              plans=tuple(self.plans), plan_scenarios=tuple(self.plan_scenarios),
                              replans=tuple(self.replans), flight=flight, verdict=verdict,
-                             undisturbed_duration=float(self.initial.times[-1]),
+                             undisturbed_duration=float(self.initial.times[-1]), margins=self.margins,
                              wall={**self.wall, "flight": flight_wall_s})
 
 
@@ -539,7 +571,7 @@ def initial_plan(scenario: Scenario, options: MissionOptions, *, seed: int = 0) 
     from swarmpath.geometry.feasibility import FeasibilityChecker
     from swarmpath.missions.replan import guarded
 
-    policy = options.policy
+    policy = mission_margins(scenario, options)[0].policy
     planned = replace(scenario, safety=policy.margins)
     checker = planning_checker(planned)
     if scenario.constraints.line_of_sight:  # sight kept at the obstacle margin too (replan.guarded)
@@ -615,6 +647,13 @@ def _hold(run: MissionRun, t: np.ndarray) -> dict:
     """A finished mission's MAVs hold their last reference (still simulated, no longer recorded)."""
     last = run.flat(np.array([run.t]))
     return {k: np.repeat(v, t.size, axis=0) for k, v in last.items()}
+
+
+def _shortfall(scenario: Scenario, end: np.ndarray) -> float:
+    """How far ``end``'s coverage value falls short of the team's ideal in ``scenario``'s goals, m^2 (>= 0)."""
+    from swarmpath import metrics
+
+    return max(0.0, ideal_value(scenario) - metrics.coverage_value(scenario, end))
 
 
 def _now() -> tuple[float, float]:

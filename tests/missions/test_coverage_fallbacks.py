@@ -33,7 +33,12 @@ def straight(q, end):
     return np.stack([q, end])
 
 
-def test_the_other_planner_is_asked_where_the_first_falls_short(monkeypatch):
+@pytest.mark.parametrize("trigger, order", [("lose", ["rrt", "deploy"]), ("goal", ["deploy"])])
+def test_the_other_planner_is_asked_where_the_first_falls_short(monkeypatch, trigger, order):
+    # after a loss the RRT first, short of the goal, then deploy; after a goal move deploy first,
+    # at the ideal: the RRT is not asked
+    from swarmpath.planning import deploy
+
     scenario, rp = replanner()
     q = np.asarray(scenario.team.start, dtype=float)
     asked = []
@@ -43,8 +48,9 @@ def test_the_other_planner_is_asked_where_the_first_falls_short(monkeypatch):
         return SimpleNamespace(W=straight(q, HALF_IN if planner == "rrt" else INSIDE))
 
     monkeypatch.setattr(pipeline, "plan_stage", fake)
-    W = rp._full(q, scenario, rp.planning_checker(scenario), None, np.random.default_rng(0))
-    assert asked == ["rrt", "deploy"]
+    monkeypatch.setattr(deploy, "deploy", lambda sc, checker, **kw: fake(sc, checker, seed=0, planner="deploy"))
+    W = rp._full(q, scenario, rp.planning_checker(scenario), None, np.random.default_rng(0), trigger)
+    assert asked == order
     assert metrics.coverage_value(scenario, W[-1]) == pytest.approx(ideal_value(scenario))
 
 

@@ -76,7 +76,7 @@ def newton_matrix(model: LengthModel, mu: float = 1e-3):
     x = model.x0.copy()
     g, coef, curv = np.empty(m), np.zeros((m, 4, 2)), np.zeros((m, 4, 2))
     grad_f, blocks = np.zeros(nv), np.zeros((model._hess_cols.shape[0], 2, 2))
-    kernels._evaluate(P, x, model.n, model.r, model.eps, model.scale, model._cons, model._guard, g, coef, curv, grad_f, blocks, True)
+    kernels._evaluate(P, x, model._vmap, model._vpts, model.n, model.r, model.eps, model.scale, model._cons, model._guard, g, coef, curv, grad_f, blocks, True)
     z, zl, zu = mu / g, mu / (x - model.lower), mu / (model.upper - x)
     H, grad = np.zeros((nv, u + 1)), np.zeros(nv)
     none = (np.zeros(0, dtype=np.int64),) * 6 + (np.zeros((0, 8, 8), dtype=np.int64), np.zeros((0, 4, 4), dtype=np.int64))

@@ -91,11 +91,11 @@ def solve_barrier(
         how the Newton systems are factorised: banded Cholesky, block-tridiagonal
         Cholesky or sparse LDL^T; default: banded while the band's work ``nv u^2`` is at
         most :data:`SPARSE_FROM`, else blocks for teams of :data:`BLOCKS_FROM_TEAM` MAVs
-        or more, sparse for smaller ones. All give the same steps up to rounding.
+        or more, sparse for smaller ones (counting the free MAVs). All give the same steps up to rounding.
     """
     P = np.ascontiguousarray(model.W.reshape(-1, 2), dtype=float)
     if solver is None:
-        solver = "banded" if model.nv * model.band**2 <= SPARSE_FROM else "blocks" if model.n >= BLOCKS_FROM_TEAM else "sparse"
+        solver = "banded" if model.nv * model.band**2 <= SPARSE_FROM else "blocks" if model.m >= BLOCKS_FROM_TEAM else "sparse"
     if solver not in SOLVERS:
         raise ValueError(f"unknown solver {solver!r}; known: {', '.join(SOLVERS)}")
     system = newton_system(model) if solver == "sparse" else _BANDED
@@ -105,7 +105,7 @@ def solve_barrier(
     one_thread = threadpool_limits(limits=1, user_api="blas") if solver == "blocks" else contextlib.nullcontext()
     with one_thread:
         x, steps, mu, converged, guarded, z = kernels.solve(
-            P, model.x0, model.lower, model.upper, model.n, model.r, model.eps, model.scale,
+            P, model.x0, model.lower, model.upper, model._vmap, model._vpts, model.n, model.r, model.eps, model.scale,
             model._cons, model._guard, model._jac_cols, model._hess_cols, model.band, system,
             solver == "blocks", float(mu0), float(mu_final), float(mu_factor), int(max_newton), float(step_cap),
         )

@@ -62,6 +62,12 @@ _BEND_ROOM = 0.5
 #: (fields-200's shortcut path: after round 7 gained 0.07 %, rounds 8 to 12 gained 0.05 to
 #: 0.02 % each, 132 of its 251 Newton steps for 24 m of 15113 m).
 _STOP_GAIN = 1e-3
+#: Most MAVs one barrier solve moves (:func:`minimise_fast`'s ``group``). A Newton system
+#: of m free MAVs over r configurations costs r (2 m)^3 / 3 flops and more (its 2m x 2m
+#: blocks fill in: the Schur complement of one configuration on the next is dense), so
+#: a larger team's round solves spatial groups of at most this many in turn, the others
+#: held where they are (their lengths do not couple: only the rules of nearby pairs do).
+_GROUP = 128
 
 
 def minimise_fast(
@@ -81,6 +87,7 @@ def minimise_fast(
     room: float | None = None,
     prune_rounds: bool | None = None,
     stop_gain: float | None = None,
+    group: int | None = None,
 ) -> OptimisationResult:
     """Minimise the team's length, start and end fixed, every rule kept exactly.
 
@@ -118,6 +125,10 @@ def minimise_fast(
         of its length, even one the guard cut short (the next might gain more); default
         ``_STOP_GAIN`` for teams of :data:`~.barrier.BLOCKS_FROM_TEAM` MAVs or more, else
         none (0).
+    group : int, optional
+        most MAVs whose positions one barrier solve moves (default ``_GROUP``): a larger
+        team's round solves spatial groups of them in turn, the others held where they
+        are (:func:`spatial_groups`).
     max_configs : int, optional
         most configurations the path may grow to; default ``2 r + 8``.
     contact : float
@@ -178,39 +189,56 @@ def minimise_fast(
     cert = W
     status, message, rounds = Status.MAX_ITERATIONS, f"stopped after {max_rounds} rounds", 0
     idle = 0  # rounds in a row that gained at most tol
+    trusts = np.full(checker.n, float(trust))  # each MAV's trust radius, halved where the checker refuses
+    group = group or _GROUP
     for rounds in range(1, max_rounds + 1):
-        # The first round also inserts where the input already presses (shortcuts
-        # tend to graze obstacle corners); later ones insert where the solve pressed.
-        cert, model = _round_model(
-            cert, checker, pieces, trust=trust, margin=margin,
-            contact=contact if insert and rounds == 1 else None, max_configs=max_configs, room=room,
-        )
-        if model is None:
+        gain = 0.0  # the solves' gains (inserting keeps the motion, and the length)
+        lost = False  # no localization graph to keep
+        passed = settled = True  # every solve's candidate passed as it was / settled its problem
+        guarded = False
+        new = np.zeros(cert.shape[0], dtype=bool)  # configurations this round inserted after a solve
+        for free in spatial_groups(cert, group, rounds):
+            # The first round also inserts where the input already presses (shortcuts
+            # tend to graze obstacle corners); later ones insert where the solve pressed.
+            before_split = cert
+            cert, model = _round_model(
+                cert, checker, pieces, trust=float(trusts[free].min()), margin=margin,
+                contact=contact if insert and rounds == 1 else None, max_configs=max_configs, room=room, free=free,
+            )
+            if model is None:
+                lost = True
+                break
+            new = _carry(new, before_split, cert, False)
+            solved = solve_barrier(
+                model, mu0=mu_first if rounds == 1 else _MU_LATER, max_newton=max_newton, step_cap=step_cap
+            )
+            newton += solved.n_newton
+            candidate = model.path(solved.x)
+            kept = back_off(cert, candidate, checker)
+            if kept is not candidate:
+                trusts[free] *= 0.5
+            if metrics.length(kept) < metrics.length(cert):
+                gain += metrics.length(cert) - metrics.length(kept)
+                cert = kept
+            if insert and cert.shape[0] < max_configs:
+                found = model.contacts(solved.x, within=contact, z=solved.z, min_force=_MIN_FORCE, room=room)
+                finer = _subdivided(cert, checker, found, max_configs)
+                new = _carry(new, cert, finer, True)
+                cert = finer
+            # A solve settles its problem when its model's optimum passed the checker as
+            # it was, inside the trust box: the next round's model would pose the same
+            # problem (but for its choice of localization edges) and find the same optimum.
+            passed &= kept is candidate
+            settled &= solved.converged and kept is candidate and not model.at_trust_edge(solved.x)
+            guarded |= solved.guarded
+        if lost:
             status, message = Status.CONVERGED, f"no localization graph to keep after {rounds - 1} rounds"
             break
-        solved = solve_barrier(
-            model, mu0=mu_first if rounds == 1 else _MU_LATER, max_newton=max_newton, step_cap=step_cap
-        )
-        newton += solved.n_newton
-        candidate = model.path(solved.x)
-        kept = back_off(cert, candidate, checker)
-        if kept is not candidate:
-            trust *= 0.5
-        gain = metrics.length(cert) - metrics.length(kept)
-        if gain > 0:
-            cert = kept
-        finer = cert
-        if insert and cert.shape[0] < max_configs:
-            found = model.contacts(solved.x, within=contact, z=solved.z, min_force=_MIN_FORCE, room=room)
-            finer = _subdivided(cert, checker, found, max_configs)
-        # A round settles the problem when its model's optimum passed the checker as it
-        # was, inside the trust box: the next round's model would pose the same problem
-        # (but for its choice of localization edges) and find the same optimum.
-        settled = solved.converged and kept is candidate and not model.at_trust_edge(solved.x)
+        inserted = bool(new.any())
         idle = idle + 1 if gain <= tol * metrics.length(cert) else 0
         # A round that gained nothing because the checker refused its candidate is not
         # the end: the trust radius has halved, and the next round may be certified.
-        if (settled or (idle and kept is candidate)) and finer is cert and not solved.guarded:
+        if (settled or (idle and passed)) and not inserted and not guarded:
             status, message = Status.CONVERGED, f"converged in {rounds} rounds"
             break
         # Two rounds in a row that gained nothing, configurations inserted or not: the
@@ -218,16 +246,15 @@ def minimise_fast(
         if idle >= 2:
             status, message = Status.CONVERGED, f"no gain in rounds {rounds - 1} and {rounds}"
             break
-        # The early stop, where the checker passed the round's candidate as it was (one it
-        # refused is not the end: the trust radius has halved).
-        if kept is candidate and gain < stop_gain * metrics.length(cert):
+        # The early stop, where the checker passed the round's candidates as they were
+        # (one it refused is not the end: the trust radius has halved).
+        if passed and gain < stop_gain * metrics.length(cert):
             status, message = Status.CONVERGED, f"round {rounds} gained less than {stop_gain:g} of the length"
             break
         if prune_rounds and insert and gain > 0:
             # Configurations the round has made redundant cost the next rounds' systems;
             # those just inserted stay for the next round to bend at.
-            finer = prune(finer, checker, keep=_inserted(cert, finer))
-        cert = finer
+            cert = prune(cert, checker, keep=new)
         if time_limit_s is not None and time.perf_counter() - t0 > time_limit_s:
             status, message = Status.TIME_LIMIT, f"time limit after {rounds} rounds"
             break
@@ -250,6 +277,7 @@ def _round_model(
     contact: float | None,
     max_configs: int,
     room: float = 0.0,
+    free: np.ndarray | None = None,
 ) -> tuple[np.ndarray, LengthModel | None]:
     """The path and model of the next round, after the splits (and insertions) it needs.
 
@@ -265,14 +293,14 @@ def _round_model(
         if graph is None:
             return cert, None
         cert = finer
-    model = LengthModel(cert, checker, pieces, graph, trust=trust, margin=margin)
+    model = LengthModel(cert, checker, pieces, graph, trust=trust, margin=margin, free=free)
     if contact is None:
         return cert, model
     finer = _subdivided(cert, checker, model.contacts(model.x0, within=contact, room=room), max_configs)
     graph = localization_edges(finer, checker) if finer is not cert else None
     if graph is None:
         return cert, model
-    return finer, LengthModel(finer, checker, pieces, graph, trust=trust, margin=margin)
+    return finer, LengthModel(finer, checker, pieces, graph, trust=trust, margin=margin, free=free)
 
 
 def _subdivided(cert: np.ndarray, checker: FeasibilityChecker, found, max_configs: int) -> np.ndarray:
@@ -291,6 +319,34 @@ def _subdivided(cert: np.ndarray, checker: FeasibilityChecker, found, max_config
     finer = subdivide(cert, cuts)
     # Subdividing keeps the motion, but rounding must not make it fail the checker.
     return finer if finer.shape[0] > cert.shape[0] and checker.is_valid_path(finer) else cert
+
+
+def spatial_groups(W: np.ndarray, size: int, turn: int = 0) -> list[np.ndarray]:
+    """The team split into 2^d groups of at most ``size`` MAVs each (d as small as that
+    allows; one group of all when the team fits), by halving at the median of the MAVs'
+    mean positions along ``W``, across x and y in turn. ``turn`` picks the axis of the
+    first cut (x when even), so that MAVs on one round's border are inside a group in the
+    next. Each group sorted; together they are every MAV once.
+    """
+    n = W.shape[1]
+    groups = [np.arange(n)]
+    centre = W.mean(axis=0)
+    axis = turn % 2
+    while max(len(g) for g in groups) > size:
+        groups = [half for g in groups for half in np.array_split(g[np.argsort(centre[g, axis], kind="stable")], 2)]
+        axis = 1 - axis
+    return [np.sort(g) for g in groups]
+
+
+def _carry(mask: np.ndarray, W: np.ndarray, finer: np.ndarray, mark: bool) -> np.ndarray:
+    """``mask`` over the configurations of W, carried to ``finer`` (W subdivided): the
+    configurations ``finer`` adds get ``mark``."""
+    if finer is W:
+        return mask
+    added = _inserted(W, finer)
+    out = np.full(finer.shape[0], mark)
+    out[~added] = mask
+    return out
 
 
 def _inserted(W: np.ndarray, finer: np.ndarray) -> np.ndarray:

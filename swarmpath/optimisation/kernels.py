@@ -243,11 +243,12 @@ def constraints(P, cons, g, coef, curv, jac):
 
 
 @_jit
-def objective(P, r, n, eps, scale, grad, blocks, derive):
+def objective(P, r, n, eps, scale, grad, blocks, derive, vmap):
     """The scaled team length ``scale sum sqrt(|d|^2 + eps^2)`` over the segments.
 
-    With ``derive``: ``grad`` (interior variables) and ``blocks`` ((r - 1) n, 2, 2), each
-    segment's Hessian ``scale (I - u u^T) / ell`` on the difference of its ends.
+    With ``derive``: ``grad`` (the variables; ``vmap[p]`` is the first of point p's two,
+    -1 for a fixed point) and ``blocks`` ((r - 1) n, 2, 2), each segment's Hessian
+    ``scale (I - u u^T) / ell`` on the difference of its ends.
     """
     f = 0.0
     if derive:
@@ -260,12 +261,13 @@ def objective(P, r, n, eps, scale, grad, blocks, derive):
             f += ell
             if derive:
                 ux, uy = dx / ell, dy / ell
-                if k > 0:  # p0 is a variable: the segment pulls it forward
-                    grad[2 * (p0 - n)] -= scale * ux
-                    grad[2 * (p0 - n) + 1] -= scale * uy
-                if k < r - 2:
-                    grad[2 * (p1 - n)] += scale * ux
-                    grad[2 * (p1 - n) + 1] += scale * uy
+                v0, v1 = vmap[p0], vmap[p1]
+                if v0 >= 0:  # p0 is a variable: the segment pulls it forward
+                    grad[v0] -= scale * ux
+                    grad[v0 + 1] -= scale * uy
+                if v1 >= 0:
+                    grad[v1] += scale * ux
+                    grad[v1 + 1] += scale * uy
                 s = k * n + i
                 blocks[s, 0, 0] = scale * (1.0 - ux * ux) / ell
                 blocks[s, 1, 1] = scale * (1.0 - uy * uy) / ell
@@ -719,11 +721,12 @@ def _dual_step(z, dz):
 
 
 @_jit
-def _evaluate(P, y, n, r, eps, scale, cons, guard, g, coef, curv, grad_f, blocks, derive):
-    """Objective at the interior points y; constraints into g; with ``derive`` their
-    derivatives (and True), else the guard's verdict."""
-    P[n:(r - 1) * n] = y.reshape(-1, 2)
-    f = objective(P, r, n, eps, scale, grad_f, blocks, derive)
+def _evaluate(P, y, vmap, vpts, n, r, eps, scale, cons, guard, g, coef, curv, grad_f, blocks, derive):
+    """Objective at the variables y (of the points ``vpts``, two each); constraints into
+    g; with ``derive`` their derivatives (and True), else the guard's verdict."""
+    for j in range(vpts.shape[0]):
+        P[vpts[j], 0], P[vpts[j], 1] = y[2 * j], y[2 * j + 1]
+    f = objective(P, r, n, eps, scale, grad_f, blocks, derive, vmap)
     constraints(P, cons, g, coef, curv, derive)
     return f, True if derive else guard_ok(P, guard)
 
@@ -827,11 +830,14 @@ def _step_limit(x, dx, lo, hi, step_cap, g, change):
 
 
 @_jit
-def solve(P, x0, lo, hi, n, r, eps, scale, cons, guard, cols, hess_cols, u, system, blocked, mu0, mu_final, mu_factor, max_newton, step_cap):
+def solve(P, x0, lo, hi, vmap, vpts, n, r, eps, scale, cons, guard, cols, hess_cols, u, system, blocked, mu0, mu_final,
+          mu_factor, max_newton, step_cap):
     """The barrier loop of :func:`swarmpath.optimisation.barrier.solve_barrier`.
 
     Returns ``(x, n_newton, mu, converged, guarded, z)``. ``P`` (r n, 2) holds the fixed
-    ends and is used as the work buffer of the interior points. Newton systems are
+    points and is used as the work buffer of the variables' points ``vpts`` (``vmap``:
+    each point's first variable, -1 if fixed; configuration by configuration, the same
+    MAVs free in each). Newton systems are
     block tridiagonal with ``blocked``, else banded (half-bandwidth ``u``) unless
     ``system`` holds a sparse pattern (:func:`swarmpath.optimisation.barrier.newton_system`).
     """
@@ -841,7 +847,7 @@ def solve(P, x0, lo, hi, n, r, eps, scale, cons, guard, cols, hess_cols, u, syst
     coef8, curv8 = coef.reshape(m, 8), curv.reshape(m, 8)  # views: rows on cols
     grad_f, blocks = np.zeros(nv), np.zeros((hess_cols.shape[0], 2, 2))
     sparse = system[0].shape[0] > 0
-    b = 2 * n  # the variables of one configuration
+    b = nv // (r - 2) if r > 2 else 2 * n  # the variables of one configuration
     H = np.zeros((0, 1)) if sparse or blocked else np.zeros((nv, u + 1))
     Hx = np.zeros(system[1].shape[0] if sparse else 0)
     Hb = np.zeros((2 * (nv // b) - 1, b, b)) if blocked and nv else np.zeros((0, 1, 1))
@@ -849,7 +855,7 @@ def solve(P, x0, lo, hi, n, r, eps, scale, cons, guard, cols, hess_cols, u, syst
     grad = np.zeros(nv)
     x = x0.copy()
     mu = mu0
-    f, _ = _evaluate(P, x, n, r, eps, scale, cons, guard, gt, coef, curv, grad_f, blocks, False)
+    f, _ = _evaluate(P, x, vmap, vpts, n, r, eps, scale, cons, guard, gt, coef, curv, grad_f, blocks, False)
     phi = _phi(f, gt, x, lo, hi, mu)
     z = mu / gt
     zl, zu = mu / (x - lo), mu / (hi - x)
@@ -859,7 +865,7 @@ def solve(P, x0, lo, hi, n, r, eps, scale, cons, guard, cols, hess_cols, u, syst
     steps = 0
     while steps < max_newton:
         if not have_d:
-            f_d, _ = _evaluate(P, x, n, r, eps, scale, cons, guard, g, coef, curv, grad_f, blocks, True)
+            f_d, _ = _evaluate(P, x, vmap, vpts, n, r, eps, scale, cons, guard, g, coef, curv, grad_f, blocks, True)
             have_d, have_H = True, False
         if not have_H:
             kappa = _assemble(H, Hx, Hb, system, grad, u, x, lo, hi, mu, z, zl, zu, g, coef8, curv8, cols, grad_f, blocks, hess_cols)
@@ -893,7 +899,7 @@ def solve(P, x0, lo, hi, n, r, eps, scale, cons, guard, cols, hess_cols, u, syst
         phit = pred = 0.0
         for _ in range(8):
             trial = x + alpha * dx
-            ft, ok = _evaluate(P, trial, n, r, eps, scale, cons, guard, gt, coef, curv, grad_f, blocks, False)
+            ft, ok = _evaluate(P, trial, vmap, vpts, n, r, eps, scale, cons, guard, gt, coef, curv, grad_f, blocks, False)
             if m and gt.min() <= 0:
                 alpha *= 0.5
                 continue

@@ -64,6 +64,8 @@ _SCREEN = 1e-3
 _INSIDE = 1e-8
 #: Pair-segments up to which every pair within the trust radius's reach is modelled.
 _MANY_PAIRS = 4000
+#: ... beyond them, pairs within this of the limit, m.
+_SEP_REACH = 1.0
 
 
 @dataclass(frozen=True)
@@ -104,6 +106,10 @@ class LengthModel:
         (``2 sqrt(2) trust``) for up to ``_MANY_PAIRS`` pair-segments, else 1 m.
     eps : float
         smoothing of zero-length segments in the objective, m (see the module docstring).
+    free : int array, optional
+        the MAVs whose positions are the variables (sorted); the others stay where ``W``
+        has them, and only the rows and guards that involve a free MAV are kept. Default:
+        every MAV.
     """
 
     def __init__(
@@ -117,16 +123,26 @@ class LengthModel:
         margin: float,
         sep_reach: float | None = None,
         eps: float = 1e-2,
+        free: np.ndarray | None = None,
     ):
         self.W = np.array(W, dtype=float)
         r, n, _ = self.W.shape
         self.r, self.n = r, n
-        self.nv = (r - 2) * n * 2
+        self.free = np.arange(n) if free is None else np.asarray(free, dtype=int)
+        self.is_free = np.zeros(n, dtype=bool)
+        self.is_free[self.free] = True
+        self.m = m = len(self.free)
+        self.nv = (r - 2) * m * 2
+        # Variables configuration by configuration: point k n + free[a] of configuration
+        # k (0 < k < r - 1) has variables 2 ((k - 1) m + a) and the next.
+        self._vmap = np.full(r * n, -1, dtype=np.int64)
+        self._vpts = (np.arange(1, r - 1)[:, None] * n + self.free[None, :]).ravel().astype(np.int64)
+        self._vmap[self._vpts] = 2 * np.arange(len(self._vpts))
         self.eps = eps
         self.scale = 1.0 / max(float(np.linalg.norm(np.diff(self.W, axis=0), axis=-1).sum()), 1e-9)
-        self.x0 = self.W[1:-1].ravel().copy()
-        lo = np.broadcast_to(checker.lower, self.W[1:-1].shape).ravel()
-        hi = np.broadcast_to(checker.upper, self.W[1:-1].shape).ravel()
+        self.x0 = self.W[1:-1, self.free].ravel().copy()
+        lo = np.broadcast_to(checker.lower, self.W[1:-1, self.free].shape).ravel()
+        hi = np.broadcast_to(checker.upper, self.W[1:-1, self.free].shape).ravel()
         # An interior method needs room: the certified path may sit on (or within the
         # slack outside) the box, which then never cuts it off.
         self.lower = np.maximum(np.minimum(lo, self.x0 - _INSIDE), self.x0 - trust)
@@ -135,7 +151,8 @@ class LengthModel:
         self.trust = trust
         reach = np.sqrt(2.0) * trust + _SCREEN
         if sep_reach is None:
-            sep_reach = 2.0 * reach if (r - 1) * n * (n - 1) // 2 <= _MANY_PAIRS else 1.0
+            sep_reach = 2.0 * reach if (r - 1) * n * (n - 1) // 2 <= _MANY_PAIRS else _SEP_REACH
+        self.reach = reach
         self._screen_separation(checker.min_separation, margin, min(2.0 * reach, sep_reach))
         self._set_range_edges(graph, checker.max_range - margin)
         self._screen_obstacles(checker.scenario.team.mav_radius, margin, reach)
@@ -155,14 +172,19 @@ class LengthModel:
     def _screen_separation(self, min_separation: float, margin: float, reach: float) -> None:
         W = self.W
         I, J = pair_indices(self.n)
+        mine = self.is_free[I] | self.is_free[J]  # pairs of fixed MAVs do not change
+        I, J = I[mine], J[mine]
         D0 = W[:-1, I] - W[:-1, J]
         d = np.sqrt(min_sq_distance(D0, (W[1:, I] - W[1:, J]) - D0)[0])
         self.sep_limit = min_separation + margin
         model = d < self.sep_limit + reach
         k, p = np.nonzero(model)
         self.sep = (k, I[p], J[p])
-        # Pairs left out are guarded: never closer than the checker allows.
-        k, p = np.nonzero(~model)
+        # Pairs left out are guarded: never closer than the checker allows. Within the
+        # trust box a pair's offset moves by at most 2 sqrt(2) trust at each end of a
+        # segment, and so does its least distance along it: pairs farther than that
+        # from the limit cannot reach it in this round, and need no guard.
+        k, p = np.nonzero(~model & (d < min_separation + 2.0 * self.reach))
         self.sep_guard = (k, I[p], J[p])
         self.sep_guard_limit = min_separation - 1e-7
 
@@ -171,6 +193,7 @@ class LengthModel:
         rows = [np.column_stack([np.full(len(e), k + d), e]) for k, e in enumerate(graph) for d in (0, 1) if len(e)]
         kij = _unique_rows(np.concatenate(rows)) if rows else np.zeros((0, 3), dtype=int)
         kij = kij[(kij[:, 0] > 0) & (kij[:, 0] < self.r - 1)]
+        kij = kij[self.is_free[kij[:, 1]] | self.is_free[kij[:, 2]]]
         self.rng = (kij[:, 0], kij[:, 1], kij[:, 2])
         self.range_limit = limit
 
@@ -183,14 +206,15 @@ class LengthModel:
         self.guard_limit = np.zeros(0)
         if P == 0:
             return
-        S = (self.r - 1) * n
-        A = np.repeat(self.W[:-1].reshape(-1, 2), P, axis=0)
-        B = np.repeat(self.W[1:].reshape(-1, 2), P, axis=0)
+        m = self.m
+        S = (self.r - 1) * m  # the free MAVs' segments
+        A = np.repeat(self.W[:-1, self.free].reshape(-1, 2), P, axis=0)
+        B = np.repeat(self.W[1:, self.free].reshape(-1, 2), P, axis=0)
         piece = np.tile(np.arange(P), S)
         sd = self._segment_piece(A, B, piece)
         keep = np.flatnonzero(sd < self.clear_limit + reach)
         seg, piece = keep // P, piece[keep]
-        k, i = seg // n, seg % n
+        k, i = seg // m, self.free[seg % m]
         self.guard = (k, i, piece)
         # Inside the checker's slack, and never above what the certified path has.
         self.guard_limit = np.minimum(mav_radius - 1e-7, sd[keep] - 1e-9)
@@ -251,7 +275,7 @@ class LengthModel:
     def path(self, x: np.ndarray) -> np.ndarray:
         """The joint path (r, n, 2) of variables x."""
         X = self.W.copy()
-        X[1:-1] = x.reshape(X[1:-1].shape)
+        X[1:-1, self.free] = x.reshape(self.r - 2, self.m, 2)
         return X
 
     def _index(self) -> None:
@@ -309,22 +333,21 @@ class LengthModel:
 
     def _cols(self, pts: np.ndarray) -> np.ndarray:
         """Variable columns (2 per point) of point indices ``k n + i``; -1 where fixed."""
-        var = pts - self.n
-        free = (pts >= 0) & (var >= 0) & (var < (self.r - 2) * self.n)
-        cols = 2 * var[..., None] + np.arange(2)
-        return np.where(free[..., None], cols, -1).reshape(pts.shape[:-1] + (2 * pts.shape[-1],))
+        first = np.where(pts >= 0, self._vmap[np.maximum(pts, 0)], -1)
+        cols = first[..., None] + np.arange(2)
+        return np.where(first[..., None] >= 0, cols, -1).reshape(pts.shape[:-1] + (2 * pts.shape[-1],))
 
     def trial(self, x: np.ndarray) -> tuple[float, np.ndarray, bool]:
         """Objective, constraint values and the guard at x (for line searches)."""
         P = self.path(x).reshape(-1, 2)
-        f = kernels.objective(P, self.r, self.n, self.eps, self.scale, np.zeros(0), np.zeros((0, 2, 2)), False)
+        f = kernels.objective(P, self.r, self.n, self.eps, self.scale, np.zeros(0), np.zeros((0, 2, 2)), False, self._vmap)
         return f, self._evaluate(P), kernels.guard_ok(P, self._guard)
 
     def derivatives(self, x: np.ndarray) -> Derivatives:
         """Objective, constraints and their first derivatives at x."""
         P = self.path(x).reshape(-1, 2)
         grad, blocks = np.zeros(self.nv), np.zeros((self._hess_cols.shape[0], 2, 2))
-        f = kernels.objective(P, self.r, self.n, self.eps, self.scale, grad, blocks, True)
+        f = kernels.objective(P, self.r, self.n, self.eps, self.scale, grad, blocks, True, self._vmap)
         m = self.n_constraints
         g, coef, curv = np.empty(m), np.empty((m, 4, 2)), np.empty((m, 4, 2))
         kernels.constraints(P, self._cons, g, coef, curv, True)

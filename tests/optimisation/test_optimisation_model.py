@@ -6,6 +6,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 import shapely
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "smoothing"))
 
@@ -104,3 +106,62 @@ def test_contacts_with_room_are_those_far_from_the_pressing_mavs_configurations(
         for _, k, s in kept:
             assert (min(s, 1 - s) * seg_len[k] > room).any()
     assert model.contacts(model.x0, within=0.5, room=float(seg_len.max())) == []
+
+
+def _corridor_model(free=None, trust=2.0, seed=1, sep_reach=None):
+    scenario, checker = bundled("corridor")
+    W = detour_path(checker, ROUTES["corridor"], rng=np.random.default_rng(seed), step=3.0)
+    return W, checker, LengthModel(W, checker, convex_pieces(checker), localization_edges(W, checker), trust=trust,
+                                   margin=1e-4, free=free, sep_reach=sep_reach)
+
+
+@pytest.mark.parametrize("free", [[0], [1, 2], [0, 2]])
+def test_a_model_of_some_mavs_moves_only_those_and_keeps_every_row_they_take_part_in(free):
+    W, checker, part = _corridor_model(np.array(free))
+    _, _, whole = _corridor_model()
+    fixed = np.setdiff1d(np.arange(W.shape[1]), free)
+    x = part.x0 + np.random.default_rng(4).normal(scale=0.05, size=part.x0.shape)
+    X = part.path(x)
+    np.testing.assert_array_equal(X[:, fixed], W[:, fixed])
+    np.testing.assert_array_equal(X[[0, -1]], W[[0, -1]])
+    # The rows of the part are the whole model's rows that involve a free MAV.
+    mine = lambda *mavs: np.isin(mavs, free).any(axis=0)  # noqa: E731
+    k, i, j = whole.sep
+    assert sorted(zip(*part.sep)) == sorted(zip(k[mine(i, j)], i[mine(i, j)], j[mine(i, j)]))
+    k, i, j = whole.rng
+    assert sorted(zip(*part.rng)) == sorted(zip(k[mine(i, j)], i[mine(i, j)], j[mine(i, j)]))
+    k, i, v = whole.vtx
+    assert sorted(zip(*part.vtx)) == sorted(zip(k[mine(i)], i[mine(i)], v[mine(i)]))
+    # The same objective and, for every row the part keeps, the same values as the whole
+    # model at the same path.
+    y = whole.x0.reshape(W.shape[0] - 2, W.shape[1], 2).copy()
+    y[:, free] = x.reshape(W.shape[0] - 2, len(free), 2)
+    f_part, _, _ = part.trial(x)
+    f_whole, _, _ = whole.trial(y.ravel())
+    assert f_part == pytest.approx(f_whole, rel=1e-12)
+    # Gradients: the whole model's, restricted to the free variables.
+    d_part, d_whole = part.derivatives(x), whole.derivatives(y.ravel())
+    np.testing.assert_allclose(d_part.grad, d_whole.grad.reshape(y.shape)[:, free].ravel(), atol=1e-12)
+
+
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), trust=st.sampled_from([0.5, 1.0, 2.0]),
+       free=st.sampled_from([None, [0], [1, 2]]), sep_reach=st.sampled_from([None, 0.0, 0.3]))
+def test_pairs_left_out_of_the_guard_cannot_reach_the_limit_within_the_trust_box(seed, trust, free, sep_reach):
+    """Pairs neither modelled nor guarded stay apart for every path in the trust box: the
+    guard's pruning drops only what cannot happen (brute force over drawn paths)."""
+    from swarmpath.geometry.primitives import min_sq_distance, pair_indices
+
+    W, checker, model = _corridor_model(None if free is None else np.array(free), trust=trust, sep_reach=sep_reach)
+    n = W.shape[1]
+    I, J = pair_indices(n)
+    kept = set(zip(*model.sep)) | set(zip(*model.sep_guard))
+    rng = np.random.default_rng(seed)
+    for _ in range(20):
+        # Corners of the box are the farthest moves.
+        x = np.where(rng.random(model.x0.shape) < 0.5, model.lower, model.upper)
+        X = model.path(x)
+        D0 = X[:-1, I] - X[:-1, J]
+        d = np.sqrt(min_sq_distance(D0, (X[1:, I] - X[1:, J]) - D0)[0])
+        for k, p in zip(*np.nonzero(d < checker.min_separation)):
+            assert (k, I[p], J[p]) in kept

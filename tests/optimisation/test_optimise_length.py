@@ -274,3 +274,35 @@ def test_an_early_stop_ends_after_the_round_that_gains_too_little(shortcut_paths
     assert_sound(scenario, W, res)
     assert res.n_iter == 1 and "round 1 gained less than 0.9" in res.message
     assert res.n_newton > 0
+
+
+@settings(max_examples=30, deadline=None)
+@given(n=st.integers(1, 300), size=st.integers(1, 130), turn=st.integers(0, 3), seed=st.integers(0, 2**32 - 1))
+def test_spatial_groups_split_the_team_once_into_groups_of_at_most_size(n, size, turn, seed):
+    from swarmpath.optimisation.fast import spatial_groups
+
+    W = np.random.default_rng(seed).uniform(0, 50, size=(4, n, 2))
+    groups = spatial_groups(W, size, turn)
+    assert np.array_equal(np.sort(np.concatenate(groups)), np.arange(n))
+    assert all(len(g) <= size and np.array_equal(g, np.sort(g)) for g in groups)
+    assert (len(groups) == 1) == (n <= size)
+    assert len(groups) & (len(groups) - 1) == 0  # halvings: a power of two
+    if len(groups) == 2:  # the first cut is across the axis the turn names, at the median
+        axis = turn % 2
+        centre = W.mean(axis=0)[:, axis]
+        assert centre[groups[0]].max() <= centre[groups[1]].min()
+
+
+def test_a_team_minimised_in_groups_stays_certified_and_close_to_the_whole_solve():
+    scenario, checker = bundled("fields-50")
+    start = np.asarray(scenario.team.start)
+    W = np.stack([start + np.array(p) for p in [[0.0, 0.0], [4.0, 1.0], [8.0, 2.0], [11.0, 5.0], [14.0, 9.0], [22.0, 10.0]]])
+    whole = optimise_length(W, checker, max_rounds=3)
+    assert whole.n_newton > 0
+    for size in (50, 13):
+        res = optimise_length(W, checker, max_rounds=3, group=size)
+        assert_sound(scenario, W, res)
+        if size == 50:  # the team fits in one group: the same solve
+            np.testing.assert_array_equal(res.W, whole.W)
+        # in four groups, held MAVs in turn: no more than 1 % longer than the whole solve
+        assert res.length_after <= 1.01 * whole.length_after

@@ -17,6 +17,11 @@ penalty. Here each round
    another MAV mid-segment, so that the path can bend there in the next round.
 
 At the end, configurations whose neighbours the checker joins directly are pruned.
+
+A team of more than ``_GROUP`` MAVs solves each round in spatial groups, one after the
+other, the others held where they are (steps 1 to 4 per group): a Newton system's cost
+grows with the cube of the MAVs it moves, the team's length is a sum over its MAVs, and
+only the rules of nearby pairs couple them.
 """
 
 from __future__ import annotations
@@ -345,7 +350,8 @@ def _carry(mask: np.ndarray, W: np.ndarray, finer: np.ndarray, mark: bool) -> np
         return mask
     added = _inserted(W, finer)
     out = np.full(finer.shape[0], mark)
-    out[~added] = mask
+    if (~added).sum() == len(mask):  # else (an inserted copy of a configuration) the marks go
+        out[~added] = mask
     return out
 
 

@@ -110,6 +110,7 @@ def summary(rows: list[dict]) -> dict[str, Any]:
     ok = sum(r["success"] for r in rows)
     low, high = wilson(ok, n)
     out: dict[str, Any] = {"missions": n, "successes": ok, "rate": ok / n if n else 0.0, "wilson": (low, high),
+                           "best_reported": sum(bool(r.get("best_reported")) and r["success"] for r in rows),
                            "rules_broken": sum(r["rules_broken"] for r in rows),
                            "replans_per_mission": float(np.mean([len(r["replans"]) for r in rows])) if rows else 0.0}
     classes = {"3-10": (3, 10), "11-20": (11, 20), "21+": (21, 10**9)}
@@ -133,8 +134,9 @@ def summary(rows: list[dict]) -> dict[str, Any]:
 
 
 def table(s: dict, rows: list[dict]) -> str:
-    lines = ["| missions | maps | successes | rate | 95 % Wilson | rules broken | re-plans / mission | worst deviation m |",
-             "|---|---:|---:|---:|---|---:|---:|---:|"]
+    lines = ["| missions | maps | successes | of them at the best reported | rate | 95 % Wilson | rules broken | "
+             "re-plans / mission | worst deviation m |",
+             "|---|---:|---:|---:|---:|---|---:|---:|---:|"]
     groups = [("all", rows)] + [(lvl, [r for r in rows if r["level"] == lvl]) for lvl in sorted({r["level"] for r in rows})]
     groups += [(kind, [r for r in rows if (r["label"].startswith("generated")) == (kind == "generated")])
                for kind in ("bundled", "generated")]
@@ -143,7 +145,7 @@ def table(s: dict, rows: list[dict]) -> str:
             continue
         g = summary(part)
         low, high = g["wilson"]
-        lines.append(f"| {name} ({g['missions']}) | {len({r['label'] for r in part})} | {g['successes']} | "
+        lines.append(f"| {name} ({g['missions']}) | {len({r['label'] for r in part})} | {g['successes']} | {g['best_reported']} | "
                      f"{100 * g['rate']:.1f} % | {100 * low:.1f}-{100 * high:.1f} % | {g['rules_broken']} | "
                      f"{g['replans_per_mission']:.2f} | {max(r.get('worst_deviation', 0.0) for r in part):.3f} |")
     lines.append("")

@@ -100,7 +100,8 @@ def row(spec: MissionSpec, result, wall_s: float) -> dict[str, Any]:
     return {
         "label": spec.label, "level": spec.level, "seed": spec.seed, "mavs": result.scenario.n,
         "events": [e["kind"] for e in spec.events["events"]], "events_file": spec.events,
-        "success": v.success, "reasons": list(v.reasons), "rules_broken": v.rules_broken,
+        "success": v.success, "best_reported": v.best_reported, "reasons": list(v.reasons),
+        "rules_broken": v.rules_broken,
         "violations": [str(x) for x in v.violations[:5]],
         "splits": len(v.splits),
         "replans": [{"trigger": r.trigger, "outcome": r.outcome, "strategy": r.strategy, "latency": r.latency,
@@ -141,7 +142,10 @@ def generated_specs(maps: int, levels, missions: int, *, seed: int = 0, mavs=(3,
                     size=(15.0, 30.0)) -> Iterator[MissionSpec]:
     """``missions`` missions on each of ``maps`` random maps (families at random), the maps'
     levels taking turns (one plan before take-off per map). A map that the planner cannot
-    plan (or whose events cannot be drawn) is drawn again (it is counted in ``skipped``)."""
+    plan (or whose events cannot be drawn), or whose start keeps less than the level's margins
+    (:func:`~swarmpath.missions.loop.mission_margins` capped at the start's slack: the level's
+    own start errors would break a rule at take-off, before any plan acts), is drawn again (it
+    is counted in ``skipped``)."""
     from swarmpath.errors import SwarmpathError
     from swarmpath.scenario.generate import random_scenario
     from swarmpath.scenario.io import scenario_from_mapping
@@ -159,6 +163,10 @@ def generated_specs(maps: int, levels, missions: int, *, seed: int = 0, mavs=(3,
         level = levels[made % len(levels)]
         try:
             opts = replace(options, level=level)
+            _, choice = mission_margins(scenario, opts)
+            tight = sorted(k for k, src in choice["source"].items() if src == "start")
+            if tight:  # the level's start errors alone can break a rule at take-off: no mission to fly
+                raise SwarmpathError(f"its start keeps less than the {level} level's {', '.join(tight)}")
             plan = planned.get(label, scenario, opts)
             for j in range(missions):
                 r = np.random.default_rng([seed, 7, k, _h(level), j])

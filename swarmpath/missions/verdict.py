@@ -34,7 +34,10 @@ class MissionVerdict:
     end in the goal areas in force at the end; at_rest; end_time s, when the last plan comes
     to rest (None if the mission did not get there); splits, losses that split the team
     (event, t, MAV, until: rule 4 joined again or None); min_separation m, min_clearance m,
-    least over the flying MAVs and the flight (None without obstacles)."""
+    least over the flying MAVs and the flight (None without obstacles); best_reported, the end
+    falls short of the ideal coverage value by no more than its plan reported as the planners'
+    best (FORMATS.md: where the ideal is not reachable, the best value the run reports, flagged
+    as such)."""
 
     success: bool
     reasons: tuple[str, ...]
@@ -46,6 +49,7 @@ class MissionVerdict:
     splits: tuple[dict, ...]
     min_separation: float
     min_clearance: float | None
+    best_reported: bool = False
 
     @property
     def rules_broken(self) -> bool:
@@ -181,7 +185,11 @@ def judge_mission(run, flight: Flight) -> MissionVerdict:
     final = timeline.scenario_at(end, known=True, mavs=tuple(mavs))
     last = run.reference.end_configuration(mavs)
     value, ideal = metrics.coverage_value(final, last), ideal_value(final)
-    if value < ideal * (1 - 1e-6):
+    # Short of the ideal by no more than the last plan reported as its planners' best (the
+    # plan before take-off: the run's routes; a re-plan: both planners asked): the contract's
+    # "best value the run reports", flagged. A hold reports no shortfall.
+    best_reported = bool(value < ideal * (1 - 1e-6) and value >= ideal * (1 - 1e-6) - run.short - 1e-9)
+    if value < ideal * (1 - 1e-6) and not best_reported:
         reasons.append(f"the last plan ends with coverage value {value:.3f} of the ideal {ideal:.3f} m^2")
     speed = np.linalg.norm(flight.velocities[-1, mavs, :2], axis=-1).max()
     off = np.linalg.norm(flight.positions[-1, mavs, :2] - last, axis=-1).max()
@@ -199,7 +207,7 @@ def judge_mission(run, flight: Flight) -> MissionVerdict:
     return MissionVerdict(success=not reasons, reasons=tuple(reasons), violations=tuple(violations),
                           coverage_value=float(value), ideal_value=float(ideal), at_rest=at_rest,
                           end_time=float(run.reference.end) if finished else None, splits=tuple(splits),
-                          min_separation=float(least_sep), min_clearance=least_clear)
+                          min_separation=float(least_sep), min_clearance=least_clear, best_reported=best_reported)
 
 
 def _broken(timeline, flight: Flight, t0: float) -> tuple[float | None, float | None]:

@@ -192,3 +192,23 @@ def test_keep_judges_what_a_change_can_break_as_the_whole_check_does(strip):
         assert (fast is None) == (whole is None), (t, box, fast, whole)
         agree["obstacle"][fast is None] += 1
     assert all(a > 0 and b > 0 for a, b in agree.values()), agree  # both outcomes were met
+
+
+def test_an_end_short_of_the_ideal_succeeds_only_as_the_best_the_plan_reported(strip):
+    # the plan before take-off ends 2 m short of the goal area (planned for one shifted so):
+    # its end is what it reported, so the mission succeeds, flagged; judged as if the plan
+    # had claimed the ideal, the same end fails and says why
+    from swarmpath.missions.verdict import judge_mission
+
+    scenario, _ = strip
+    shifted = {**STRIP, "world": {**STRIP["world"], "goal_areas": [[[10.5, 2], [13.5, 2], [13.5, 6], [10.5, 6]]]}}
+    plan = initial_plan(scenario_from_mapping(shifted, label="shifted.yaml"), OPTIONS)
+    run = MissionRun(scenario, (), options=OPTIONS, initial=plan)
+    assert 0 < run.short
+    (result,) = fly_missions([run], engine="reference")
+    assert result.success and result.verdict.best_reported, result.verdict.reasons
+    assert result.verdict.coverage_value < result.verdict.ideal_value
+    run.short = 0.0
+    verdict = judge_mission(run, result.flight)
+    assert not verdict.success and not verdict.best_reported
+    assert any("coverage value" in r for r in verdict.reasons)

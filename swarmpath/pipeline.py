@@ -16,7 +16,7 @@ import numpy as np
 from swarmpath import metrics
 from swarmpath.errors import SwarmpathError
 from swarmpath.geometry.feasibility import FeasibilityChecker
-from swarmpath.geometry.visibility import shortest_paths
+from swarmpath.geometry.visibility import ShortestPaths, shortest_paths
 from swarmpath.scenario.model import SAFETY_KEYS, Scenario
 
 
@@ -115,25 +115,30 @@ class RunResult:
 
 
 PLANNERS = ("rrt", "deploy")
-#: ``auto`` (the command line's default) plans teams of this many MAVs or more with
-#: ``deploy`` and one route, smaller teams with the thesis's ``rrt`` and two. The RRT's joint
-#: steps move most of a large team at once and break its links: on fields-100 it stalled at
-#: 28 % of the ideal coverage value after 2 CPU min, and an RRT candidate beside deploy's
-#: route costs more than the rest of the run (fields-50: plan 21.7 s of 69.6 s).
-LARGE_TEAM = 32
+#: ``auto`` (the command line's default) plans the deploy planner's route first and a further
+#: one (an RRT path) only while the best so far can still lose by much: it ends short of the
+#: ideal coverage value, or its length exceeds this multiple of the ideal-end bound (issue
+#: 13's plan-quality target for teams of 10 and more). No plan that ends at the ideal value
+#: is shorter than the bound; an RRT route costs most of a run from about 16 MAVs on (26
+#: MAVs among scattered boxes: 89.7 s, where deploy's stages took 1.8 s and came within
+#: 1.093 of the bound, the RRT's within 1.098) and breaks a large team's links (fields-100:
+#: 28 % of the ideal coverage value).
+ROUTE_WORTH = 1.10
+#: Candidate routes ``auto`` may plan (each after the first only where it can still win).
+AUTO_ROUTES = 2
 
 
 def choose_planner(planner: str, routes: int | None, n: int) -> tuple[str, int]:
-    """``(planner, routes)`` with ``auto`` and ``routes=None`` decided by the team size ``n``
-    (:data:`LARGE_TEAM`); a planner or a number given is kept."""
+    """``(first planner, routes)``: ``auto`` plans ``deploy`` first (its later routes only where
+    they can still win, :data:`ROUTE_WORTH`), up to :data:`AUTO_ROUTES` routes when
+    ``routes=None``; a planner named plans its ``routes`` (default 1) every one. ``n``, the
+    team's size, decides nothing: what the planners measure does (:func:`run`)."""
     if planner == "auto":
-        planner = "deploy" if n >= LARGE_TEAM else "rrt"
+        return "deploy", AUTO_ROUTES if routes is None else routes
     if planner not in PLANNERS:
         raise SwarmpathError(f"planner_name must be auto or one of {', '.join(PLANNERS)} (got {planner!r})",
                              key="planner_name")
-    if routes is None:
-        routes = 1 if n >= LARGE_TEAM else 2
-    return planner, routes
+    return planner, 1 if routes is None else routes
 
 
 def plan_stage(scenario: Scenario, checker: FeasibilityChecker, *, seed: int, planner_options: dict | None = None,
@@ -252,17 +257,20 @@ def run(scenario: Scenario, *, seed: int = 0, planner_options: dict | None = Non
         trim: FeasibilityChecker | None = None) -> RunResult:
     """Plan, shortcut and minimise ``routes`` candidate routes; keep the best certified one.
 
-    ``planner="auto"`` and ``routes=None`` are decided by the team's size
-    (:func:`choose_planner`). Candidate 0 is ``planner`` with ``seed`` (the shortcut stage draws from ``seed + 1``);
+    Candidate 0 is ``planner`` with ``seed`` (the shortcut stage draws from ``seed + 1``);
     the others are RRT paths from the seeds :func:`candidates` derives, so they may
     take other ways round the obstacles (homotopies) than the first. The kept route has
     the highest coverage value, then the least length (each candidate certified as every
-    run is). A candidate whose planner fails is skipped; if all fail, the first error is
-    raised. Every stage keeps the rules tightened by the safety margins
-    (:func:`planning_checker`, unless a checker is given); the lower bounds are of the
-    rules as written. ``progress`` is called with each stage as it ends and its route's index;
-    ``trim`` adds the ``trimmed`` stage (:func:`smooth_stages`).
+    run is). ``planner="auto"`` (:func:`choose_planner`) plans the deploy planner's route
+    first (the RRT's where deploy finds none) and a further one only while the best so far
+    ends short of the ideal coverage value or is longer than :data:`ROUTE_WORTH` times the
+    ideal-end bound; a planner named plans all ``routes``. A candidate whose planner fails
+    is skipped; if all fail, the first error is raised. Every stage keeps the rules
+    tightened by the safety margins (:func:`planning_checker`, unless a checker is given);
+    the lower bounds are of the rules as written. ``progress`` is called with each stage as
+    it ends and its route's index; ``trim`` adds the ``trimmed`` stage (:func:`smooth_stages`).
     """
+    auto = planner == "auto"
     planner, routes = choose_planner(planner, routes, scenario.n)
     if routes < 1:
         raise SwarmpathError(f"routes must be >= 1 (got {routes})", key="routes")
@@ -270,8 +278,13 @@ def run(scenario: Scenario, *, seed: int = 0, planner_options: dict | None = Non
     if scenario.team.is_moving:  # the API plans a moving start from where its brake stops (timing)
         raise SwarmpathError(f"{scenario.source}: team.start_velocity: the plan stages start at rest; "
                              "plan a moving start with swarmpath.run", key="start_velocity")
-    best, error, trials = None, None, []
+    bounds = _IdealBound(scenario)
+    best, error, trials, settled = None, None, [], None
     for k, (name, plan_seed) in enumerate(candidates(planner, seed, routes)):
+        if auto and best is not None:
+            settled = bounds.settled(best[1][-1].W)
+            if settled:
+                break
         try:
             planned = plan_stage(scenario, checker, seed=plan_seed, planner_options=planner_options, planner=name)
         except SwarmpathError as exc:
@@ -283,11 +296,11 @@ def run(scenario: Scenario, *, seed: int = 0, planner_options: dict | None = Non
                      "message": planned.message})
         if progress:
             progress(raw, k)
-        if best is not None and -best[0][0] >= planned.ideal_value * (1 - 1e-9) > planned.coverage_value:
-            # A route whose end is short of the ideal value, when one at the ideal is kept, is not
-            # smoothed: the shortcut and the minimiser keep the end, and the free end only moves
-            # it back where the value does not drop (it could rise; rarely to the ideal). At
-            # 100 MAVs an RRT route's smoothing takes minutes.
+        if best is not None and -best[0][0] > planned.coverage_value + 1e-6:  # (the key rounds to 1e-6)
+            # A route whose end is short of the kept route's coverage value is not smoothed: the
+            # shortcut and the minimiser keep the end, and the free end only moves it back where
+            # the value does not drop (it could rise; rarely past another route's end, never
+            # past the ideal). At 100 MAVs an RRT route's smoothing takes minutes.
             trials.append({"planner": planned.planner, "seed": plan_seed, "length": raw.length,
                            "coverage_value": planned.coverage_value, "time_s": raw.time_s, "smoothed": False})
             continue
@@ -303,13 +316,47 @@ def run(scenario: Scenario, *, seed: int = 0, planner_options: dict | None = Non
         raise error
     _, stages, planned, kept = best
     stages[0].info.update(routes_tried=len(trials), route_kept=kept, trials=trials)
-    paths = shortest_paths(scenario)
-    bound = metrics.lower_bound(scenario, stages[-1].W, paths=paths)
-    ideal = metrics.lower_bound_ideal_end(scenario, stages[-1].W, paths=paths)
+    if settled:
+        stages[0].info["routes_settled"] = settled
+    bound = metrics.lower_bound(scenario, stages[-1].W, paths=bounds.paths)
     options = {"seed": seed, "planner": {k: v for k, v in (planner_options or {}).items() if v is not None},
                "smoothing": {"min_points": smoothing.min_points, "shortcut_iterations": smoothing.shortcut_iterations,
                              "optimizer": smoothing.optimizer, "fixed_end": smoothing.fixed_end}}
-    return RunResult(stages, bound, (planned.tree_nodes, planned.tree_parent), ideal, scenario=scenario, options=options)
+    return RunResult(stages, bound, (planned.tree_nodes, planned.tree_parent), bounds.of(stages[-1].W),
+                     scenario=scenario, options=options)
+
+
+class _IdealBound:
+    """The ideal-end bound of a run's paths, computed once (it depends on the start alone,
+    for every path that ends with the ideal coverage value), and whether it settles the
+    route choice."""
+
+    def __init__(self, scenario: Scenario):
+        self.scenario, self._paths, self._value, self._known = scenario, None, None, False
+
+    @property
+    def paths(self) -> ShortestPaths:
+        """The rules-1-2 shortest paths of the rules as written, made on first use (one graph per map and radius)."""
+        if self._paths is None:
+            self._paths = shortest_paths(self.scenario)
+        return self._paths
+
+    def of(self, W: np.ndarray) -> float | None:
+        """``metrics.lower_bound_ideal_end`` of W."""
+        if not metrics.is_ideal_end(self.scenario, np.asarray(W)[-1]):
+            return None
+        if not self._known:
+            self._value, self._known = metrics.lower_bound_ideal_end(self.scenario, W, paths=self.paths), True
+        return self._value
+
+    def settled(self, W: np.ndarray) -> str | None:
+        """Why no other route can beat the final path W by more than :data:`ROUTE_WORTH`
+        (it ends at the ideal coverage value within that multiple of the bound), or None."""
+        bound = self.of(W)
+        if bound is None or not bound > 0:
+            return None
+        ratio = metrics.length(W) / bound
+        return f"{ratio:.3f} x the ideal-end bound" if ratio <= ROUTE_WORTH else None
 
 
 def candidates(planner: str, seed: int, routes: int) -> list[tuple[str, int]]:
@@ -349,7 +396,9 @@ def summary_table(result: RunResult) -> str:
         rough = sum(1 for t in raw_info["trials"] if t.get("smoothed") is False)
         lines.append(f"routes: {raw_info['routes_tried']} tried, kept {raw_info['route_kept'] + 1} "
                      f"({kept['planner']}, seed {kept['seed']})"
-                     + (f"; {rough} not smoothed (ends short of the kept route's ideal coverage value)" if rough else ""))
+                     + (f"; {rough} not smoothed (ends short of the kept route's coverage value)" if rough else "")
+                     + (f"; no other planned: the kept one is {raw_info['routes_settled']}"
+                        if "routes_settled" in raw_info else ""))
         if raw_info.get("message", "").startswith("deploy refused"):
             lines.append(raw_info["message"].split("; rrt:")[0])
     return "\n".join(lines)

@@ -640,11 +640,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0, help="random seed (same seed, same plan)")
     p.add_argument("--planner", choices=("auto", "rrt", "deploy"),
                    help="rrt (the thesis's) or deploy (a formation of ideal coverage reached along shortest "
-                        "paths; falls back to rrt where it finds no path); auto (default): deploy for teams of "
-                        "32 MAVs or more, else rrt")
+                        "paths; falls back to rrt where it finds no path); auto (default): deploy first, then an "
+                        "RRT route only where deploy's plan ends short of the ideal coverage value or is longer "
+                        "than 1.10 x the ideal-end bound")
     p.add_argument("--routes", type=int,
                    help="candidate routes: the planner's, then RRT paths of derived seeds, each shortcut and "
-                        "minimised; the best certified one is kept (default: 2, 1 for teams of 32 MAVs or more)")
+                        "minimised; the best certified one is kept (default: at most 2 with auto, else 1)")
     _planner_options(p)
     _smoothing_options(p)
     g = p.add_argument_group("the flight the plan is made for")

@@ -44,7 +44,7 @@ def test_run_writes_a_certified_plan_figure_and_summary(tmp_path, cli):
 @pytest.mark.parametrize("args, text", [
     (["run", "forest", "--out", "{tmp}", "--step", "-1"], "planner.step must be > 0"),
     (["run", "forest", "--out", "{tmp}", "--min-points", "1"], "--min-points must be >= 2"),
-    (["run", "forest", "--out", "{tmp}", "--iterations", "3"], "no goal area reached within planner.iterations=3"),
+    (["run", "forest", "--out", "{tmp}", "--planner", "rrt", "--iterations", "3"], "no goal area reached within planner.iterations=3"),
     (["run", "forest", "--out", "{tmp}/plan.json/x"], "cannot create the output folder"),
 ])
 def test_run_bad_input(tmp_path, args, text, cli):

@@ -1,38 +1,40 @@
 """The planner ``swarmpath run`` chooses, on generated maps: time, certification, quality (issue 24).
 
-Three tables, one command (each case a whole ``pipeline.run(planner="auto")`` in its own
-process, on maps of :mod:`swarmpath.scenario.generate` with seeds no test or other
-benchmark uses)::
+Three tables, one command (each case a whole plain ``api.run`` in its own process, as users
+get it: ``planner_name="auto"``, snap's safety margins for the light level from the tracking
+envelope, the trimmed stage; on maps of :mod:`swarmpath.scenario.generate` with seeds no
+test or other benchmark uses)::
 
     .venv/bin/python benchmarks/bench_planner_choice.py                       # all three tables
     .venv/bin/python benchmarks/bench_planner_choice.py --tables mid --cases 7
     .venv/bin/python benchmarks/bench_planner_choice.py --old ../old          # beside an older checkout
-    .venv/bin/python benchmarks/bench_planner_choice.py --margins 0.03        # safety margins of 3 cm
+    .venv/bin/python benchmarks/bench_planner_choice.py --margins 0.03        # scenarios giving margins of 3 cm
 
 ``mid``
-    13-31 MAVs, every family (``--cases`` maps each, seeds from 10000): every run
+    13-31 MAVs, every family (``--cases`` maps each, seeds from 31000): every run
     certified, median run time, the largest, length / ideal-end bound.
 ``tight``
-    2-12 MAVs, every family, seeds from 20000, each goal area replaced by a rectangle
+    2-12 MAVs, every family, seeds from 32000, each goal area replaced by a rectangle
     about its centre that holds the team's footprints with little room (a grid of cells
     ``max(footprint, min_separation)`` apart, 5 % to spare; kept where it lies in the
     bounds and clear of obstacles). A map counts as holding the team where a witness
     shows it can: n cells of a lattice at one of 64 offsets (footprints inside the goals,
     centres in free space), linked (``FeasibilityChecker.edges_among``) and valid as a
-    configuration. The share of those maps whose run ends at the ideal coverage value.
+    configuration, under the rules the run plans with (its margins). The share of those
+    maps whose run ends at the ideal coverage value.
 ``large``
-    32-60 MAVs, warehouse and passages maps (seeds from 30000): certified runs, the
+    32-60 MAVs, warehouse and passages maps (seeds from 33000): certified runs, the
     largest time, fallbacks to the RRT.
 
 Each row of a table is one code tree: this one, and with ``--old DIR`` the checkout in
-DIR (e.g. ``git worktree add ../old b6242d5``), whose ``pipeline.run`` is called the same
-way (``planner="auto"``, ``routes=None``); ``--old-cases`` limits the old one to the first
+DIR (e.g. ``git worktree add ../old c4bcd18``), whose ``api.run`` is called the same
+way; ``--old-cases`` limits the old one to the first
 cases of each table (it can take minutes a case). Times are CPU seconds of the case's
 process (the shared machine's load leaves them steady; wall-clock is printed beside):
 the run, its planning stages (plan, shortcut, minimise of every route tried) and the
 lower bounds apart. ``--timeout`` CPU seconds end a case (a row ``timeout``). A run is
-certified when a checker of the rules as written (and one of the tightened rules, with
-``--margins``) accepts its final path.
+certified when a checker of the rules as written and one of the rules the run kept (its
+margins) accept its final path.
 """
 
 from __future__ import annotations
@@ -51,9 +53,9 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 TABLES = {
-    "mid": {"families": ("polygons", "warehouse", "passages"), "mavs": (13, 31), "first": 10_000},
-    "tight": {"families": ("polygons", "warehouse", "passages"), "mavs": (2, 12), "first": 20_000},
-    "large": {"families": ("warehouse", "passages"), "mavs": (32, 60), "first": 30_000},
+    "mid": {"families": ("polygons", "warehouse", "passages"), "mavs": (13, 31), "first": 31_000},
+    "tight": {"families": ("polygons", "warehouse", "passages"), "mavs": (2, 12), "first": 32_000},
+    "large": {"families": ("warehouse", "passages"), "mavs": (32, 60), "first": 33_000},
 }
 #: Done-when targets (issue 24), printed beside each table.
 TARGETS = {
@@ -133,7 +135,8 @@ def run_case(table: str, family: str, seed: int, margins: float, timeout_s: floa
     from swarmpath.errors import SwarmpathError
     from swarmpath.geometry.feasibility import FeasibilityChecker
     from swarmpath.optimisation.fast import warm_up
-    from swarmpath.pipeline import planning_checker, run
+    from swarmpath.api import run
+    from swarmpath.pipeline import planning_checker
     from swarmpath.scenario.io import scenario_from_mapping
 
     row = {"table": table, "family": family, "seed": seed}
@@ -160,6 +163,19 @@ def run_case(table: str, family: str, seed: int, margins: float, timeout_s: floa
                 spent["bounds"] += time.process_time() - c0
 
         setattr(metrics, name, timed)
+    # The graph both bounds share is built in the run (pipeline._IdealBound.paths): its time is the bounds'.
+    from swarmpath import pipeline
+
+    built = pipeline._IdealBound.paths.fget
+
+    def graph(self, _built=built):
+        c0 = time.process_time()
+        try:
+            return _built(self)
+        finally:
+            spent["bounds"] += time.process_time() - c0
+
+    pipeline._IdealBound.paths = property(graph)
 
     def overrun(signum, frame):
         raise TimeoutError
@@ -170,7 +186,7 @@ def run_case(table: str, family: str, seed: int, margins: float, timeout_s: floa
         resource.setrlimit(resource.RLIMIT_CPU, (int(used + timeout_s) + 1, resource.RLIM_INFINITY))
     c0, t0 = time.process_time(), time.perf_counter()
     try:
-        result = run(scenario, seed=seed, planner="auto", routes=None)
+        result = run(scenario, seed=seed)
     except Exception as exc:  # noqa: BLE001 - every failure is a row
         # The limit's signal may land in compiled code (Numba returns a SystemError whose context it is).
         kind = "timeout" if isinstance(exc, TimeoutError) or isinstance(exc.__context__, TimeoutError) else \
@@ -178,7 +194,7 @@ def run_case(table: str, family: str, seed: int, margins: float, timeout_s: floa
         return {**row, "outcome": kind, "message": f"{type(exc).__name__}: {exc}"[:200], "cpu_s": time.process_time() - c0}
     cpu, wall = time.process_time() - c0, time.perf_counter() - t0
     W = result.final.W
-    certified = FeasibilityChecker(scenario).is_valid_path(W) and planning_checker(scenario).is_valid_path(W)
+    certified = FeasibilityChecker(scenario).is_valid_path(W) and planning_checker(result.scenario).is_valid_path(W)
     value = metrics.coverage_value(scenario, W[-1])
     info = result.stages[0].info
     trials = info.get("trials", [])
@@ -217,6 +233,7 @@ def summary(rows: list[dict], table: str) -> dict:
     ran = [r for r in rows if r.get("outcome") != "no map"]
     done = [r for r in ran if r["outcome"] == "certified"]
     cpu = np.array([r.get("cpu_s", np.nan) for r in ran], dtype=float)
+    wall = np.array([r.get("wall_s", np.nan) for r in ran], dtype=float)
     stages = np.array([r["stages_s"] for r in done], dtype=float)
     bounds = np.array([r["bounds_s"] for r in done], dtype=float)
     ratios = np.array([r["ratio"] for r in done if r.get("ratio")], dtype=float)
@@ -224,6 +241,8 @@ def summary(rows: list[dict], table: str) -> dict:
                                                           max((r["n"] for r in ran), default=0)),
            "cpu_median": float(np.nanmedian(cpu)) if cpu.size else np.nan,
            "cpu_max": float(np.nanmax(cpu)) if cpu.size else np.nan,
+           "wall_median": float(np.nanmedian(wall)) if np.isfinite(wall).any() else np.nan,
+           "wall_max": float(np.nanmax(wall)) if np.isfinite(wall).any() else np.nan,
            "stages_median": float(np.median(stages)) if stages.size else np.nan,
            "stages_max": float(stages.max()) if stages.size else np.nan,
            "bounds_median": float(np.median(bounds)) if bounds.size else np.nan,
@@ -243,7 +262,8 @@ def print_table(table: str, results: dict[str, list[dict]]) -> None:
     spec = TABLES[table]
     print(f"\n### {table}: {spec['mavs'][0]}-{spec['mavs'][1]} MAVs, {', '.join(spec['families'])} "
           f"(seeds from {spec['first']})\n\nTarget: {TARGETS[table]}.\n")
-    head = ["code", "maps", "MAVs", "certified", "run CPU s: median", "max", "stages s: median", "max",
+    head = ["code", "maps", "MAVs", "certified", "run CPU s: median", "max", "wall s: median", "max",
+            "stages s: median", "max",
             "bounds s: median", "length / ideal-end bound: median", "max", "at ideal", "deploy kept", "RRT fallbacks"]
     if table == "tight":
         head += ["hold the team", "of those at ideal"]
@@ -252,7 +272,8 @@ def print_table(table: str, results: dict[str, list[dict]]) -> None:
     for label, rows in results.items():
         s = summary(rows, table)
         cells = [label, s["maps"], f"{s['n'][0]}-{s['n'][1]}", f"{s['certified']}/{s['maps']}",
-                 f"{s['cpu_median']:.1f}", f"{s['cpu_max']:.1f}", f"{s['stages_median']:.1f}", f"{s['stages_max']:.1f}",
+                 f"{s['cpu_median']:.1f}", f"{s['cpu_max']:.1f}", f"{s['wall_median']:.1f}", f"{s['wall_max']:.1f}",
+                 f"{s['stages_median']:.1f}", f"{s['stages_max']:.1f}",
                  f"{s['bounds_median']:.1f}", f"{s['ratio_median']:.3f}", f"{s['ratio_max']:.3f}",
                  f"{s['at_ideal']}/{s['certified']}", s["deploy_kept"], s["fallbacks"]]
         if table == "tight":
@@ -272,7 +293,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--tables", nargs="+", choices=tuple(TABLES), default=list(TABLES))
     ap.add_argument("--cases", type=int, nargs="+", default=[7, 12, 5],
                     help="maps per family, per table in the order given (mid 7, tight 12, large 5)")
-    ap.add_argument("--margins", type=float, default=0.0, help="safety margins, m (obstacle, separation, range)")
+    ap.add_argument("--margins", type=float, default=0.0, help="safety margins the scenarios give, m (obstacle, separation, range; default: run chooses them)")
     ap.add_argument("--old", type=Path, help="an older checkout to run beside this one (its root folder)")
     ap.add_argument("--old-cases", type=int, help="the old checkout only on this many maps per family")
     ap.add_argument("--workers", type=int, default=1, help="cases at once (each its own process)")
@@ -300,8 +321,9 @@ def main(argv: list[str] | None = None) -> int:
                     jobs.append((label, tree, (table, family, spec["first"] + k, args.margins, args.timeout)))
     holds = {}  # the witness, judged here (this tree's checker) once per map
     if "tight" in args.tables:
+        from swarmpath.api import flight_margins
         from swarmpath.errors import SwarmpathError
-        from swarmpath.geometry.feasibility import FeasibilityChecker
+        from swarmpath.pipeline import planning_checker
         from swarmpath.scenario.io import scenario_from_mapping
 
         for _, _, (table, family, seed, margins, _) in jobs:
@@ -310,7 +332,8 @@ def main(argv: list[str] | None = None) -> int:
                     scenario = scenario_from_mapping(case_mapping(table, family, seed, margins), label="tight.yaml")
                 except (ValueError, SwarmpathError):  # no room for the team; a start short of the margins
                     continue
-                holds[(family, seed)] = holds_team(scenario, FeasibilityChecker(scenario.with_margins()))
+                solved, _ = flight_margins(scenario)  # the margins the plain run plans with
+                holds[(family, seed)] = holds_team(solved, planning_checker(solved))
     rows: dict[tuple[str, str], list[dict]] = {}
     t0 = time.perf_counter()
     with ThreadPoolExecutor(args.workers) as pool, tqdm(total=len(jobs), unit="case", file=sys.stderr) as bar:

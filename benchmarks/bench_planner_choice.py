@@ -345,12 +345,12 @@ def main(argv: list[str] | None = None) -> int:
                 row["holds"] = holds[(row["family"], row["seed"])]
             rows.setdefault((row["table"], label), []).append(row)
             bar.update()
+            if args.json:  # every row so far: a run cut short keeps what it measured
+                args.json.write_text(json.dumps([r for rs in rows.values() for r in rs], indent=1))
     print(f"bench_planner_choice: Python {platform.python_version()}, {os.cpu_count()} CPUs, load "
           f"{os.getloadavg()[0]:.1f}; margins {args.margins:g} m; {time.perf_counter() - t0:.0f} s wall")
     for table in args.tables:
         print_table(table, {label: rows.get((table, label), []) for label in trees})
-    if args.json:
-        args.json.write_text(json.dumps([r for rs in rows.values() for r in rs], indent=1))
     return 0
 
 

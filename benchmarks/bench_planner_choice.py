@@ -34,7 +34,7 @@ process (the shared machine's load leaves them steady; wall-clock is printed bes
 the run, its planning stages (plan, shortcut, minimise of every route tried) and the
 lower bounds apart. ``--timeout`` CPU seconds end a case (a row ``timeout``). A run is
 certified when a checker of the rules as written and one of the rules the run kept (its
-margins) accept its final path.
+margins, less the timing's allowance where the trimmed stage used it) accept its final path.
 """
 
 from __future__ import annotations
@@ -137,7 +137,7 @@ def run_case(table: str, family: str, seed: int, margins: float, timeout_s: floa
     from swarmpath.optimisation.fast import warm_up
     from swarmpath.api import run
     from swarmpath.pipeline import planning_checker
-    from swarmpath.scenario.io import scenario_from_mapping
+    from swarmpath.scenario.io import scenario_from_mapping, with_safety
 
     row = {"table": table, "family": family, "seed": seed}
     try:
@@ -194,7 +194,10 @@ def run_case(table: str, family: str, seed: int, margins: float, timeout_s: floa
         return {**row, "outcome": kind, "message": f"{type(exc).__name__}: {exc}"[:200], "cpu_s": time.process_time() - c0}
     cpu, wall = time.process_time() - c0, time.perf_counter() - t0
     W = result.final.W
-    certified = FeasibilityChecker(scenario).is_valid_path(W) and planning_checker(result.scenario).is_valid_path(W)
+    # The trimmed stage keeps the margins less the allowance the timing may use (api.run).
+    flight = result.options.get("flight", {})
+    rules = with_safety(result.scenario, flight["timing_margins"]) if flight.get("allowance") else result.scenario
+    certified = FeasibilityChecker(scenario).is_valid_path(W) and planning_checker(rules).is_valid_path(W)
     value = metrics.coverage_value(scenario, W[-1])
     info = result.stages[0].info
     trials = info.get("trials", [])

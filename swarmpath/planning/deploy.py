@@ -121,13 +121,14 @@ def route_space(checker) -> ShortestPaths:
 def lattices(scenario, checker) -> list[np.ndarray]:
     """Candidate cell centres (m, 2), one lattice per goal area and corner it is aligned with.
 
-    Cells are ``max(w, min_separation)`` by ``max(h, min_separation)`` apart, so their
+    Cells are ``max(w, min_separation)`` by ``max(h, min_separation)`` apart (the checker's
+    separation, with its safety margin), so their
     footprints are disjoint and their centres keep separation; each footprint lies inside
     the union of the goal areas and each centre where the checker lets a MAV stand (rules
     1 and 2).
     """
     w, h = scenario.camera.footprint
-    sep = scenario.constraints.min_separation
+    sep = checker.min_separation
     sx, sy = max(w, sep), max(h, sep)
     goal = metrics.goal_region(scenario)
     shapely.prepare(goal)
@@ -226,7 +227,7 @@ def best_coverage_end(scenario, checker, paths: ShortestPaths, power: int = 2) -
     start = np.asarray(scenario.team.start, dtype=float)
     n = len(start)
     w, h = scenario.camera.footprint
-    least = FORMATION_SPACING * scenario.constraints.min_separation
+    least = FORMATION_SPACING * checker.min_separation
     goal = metrics.goal_region(scenario)
     best, best_key = None, None
     for sx, sy in dict.fromkeys([(max(w, least), max(h, least)), (least, least)]):

@@ -75,6 +75,17 @@ def test_a_goal_too_small_gets_the_best_coverage_formation():
     assert metrics.coverage(scenario, end) >= 0.8
 
 
+def test_the_formation_keeps_the_separation_margin():
+    # Footprints 0.6 m, separation 0.5 m and a margin of 0.2 m: cells 0.6 m apart break the
+    # separation kept; 0.7 m apart, three fit the 2.05 m strip side by side, at the ideal.
+    scenario = variant("corridor", camera={"footprint": [0.6, 0.6]},
+                       world={"goal_areas": [[[24, 14], [26.05, 14], [26.05, 14.65], [24, 14.65]]]},
+                       safety={"separation_margin": 0.2})
+    checker = FeasibilityChecker(scenario.with_margins())
+    end = choose_end(scenario, checker, route_space(checker))
+    assert checker.is_valid_config(end) and metrics.is_ideal_end(scenario, end)
+
+
 def test_coordinated_motion_waits_where_routes_meet():
     # Three MAVs whose routes all pass one corner: they must file past it, one after another.
     scenario = bundled("corridor")

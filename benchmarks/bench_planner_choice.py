@@ -240,8 +240,8 @@ def summary(rows: list[dict], table: str) -> dict:
     stages = np.array([r["stages_s"] for r in done], dtype=float)
     bounds = np.array([r["bounds_s"] for r in done], dtype=float)
     ratios = np.array([r["ratio"] for r in done if r.get("ratio")], dtype=float)
-    out = {"maps": len(ran), "certified": len(done), "n": (min((r["n"] for r in ran), default=0),
-                                                          max((r["n"] for r in ran), default=0)),
+    sizes = [r["n"] for r in ran if "n" in r]  # a case cut short before its map was read has none
+    out = {"maps": len(ran), "certified": len(done), "n": (min(sizes, default=0), max(sizes, default=0)),
            "cpu_median": float(np.nanmedian(cpu)) if cpu.size else np.nan,
            "cpu_max": float(np.nanmax(cpu)) if cpu.size else np.nan,
            "wall_median": float(np.nanmedian(wall)) if np.isfinite(wall).any() else np.nan,

@@ -186,7 +186,10 @@ def run_case(table: str, family: str, seed: int, margins: float, timeout_s: floa
         resource.setrlimit(resource.RLIMIT_CPU, (int(used + timeout_s) + 1, resource.RLIM_INFINITY))
     c0, t0 = time.process_time(), time.perf_counter()
     try:
-        result = run(scenario, seed=seed)
+        # The first route's raw stage says whether deploy refused and the RRT planned it.
+        first = []
+        result = run(scenario, seed=seed, progress=lambda stage, k: first.append(stage.info) if k == 0 and
+                     stage.name == "raw" else None)
     except Exception as exc:  # noqa: BLE001 - every failure is a row
         # The limit's signal may land in compiled code (Numba returns a SystemError whose context it is).
         kind = "timeout" if isinstance(exc, TimeoutError) or isinstance(exc.__context__, TimeoutError) else \
@@ -206,7 +209,7 @@ def run_case(table: str, family: str, seed: int, margins: float, timeout_s: floa
     return {**row, "outcome": "certified" if certified else "INFEASIBLE", "cpu_s": cpu, "wall_s": wall,
             "bounds_s": spent["bounds"], "stages_s": sum(t["time_s"] for t in trials),
             "planner": kept["planner"], "routes": len(trials) or 1,
-            "fallback": info.get("message", "").startswith("deploy refused"),
+            "fallback": bool(first) and first[0].get("message", "").startswith("deploy refused"),
             "coverage": value / row["ideal_value"], "at_ideal": bool(metrics.is_ideal_end(scenario, W[-1])),
             "ratio": result.final.length / ideal if ideal else None}
 

@@ -83,6 +83,10 @@ SHORTCUT_ITERATIONS = {"reuse": 20, "detour": 20, "full": 200}
 #: After a loss the rest re-arranges round the gap, which the RRT does faster (16 MAVs: 0.87 s
 #: against deploy's 3.9 s; 9 MAVs: deploy refused the goal after 0.42 s).
 DEPLOY_FIRST = ("goal",)
+#: Teams of at most this many MAVs re-plan from scratch with the RRT first after other triggers
+#: (a loss: 16 MAVs 0.87 s against deploy's 3.9 s); larger ones with deploy first (the RRT's
+#: joint steps break a large team's links: fields-100 stalled at 28 % of the ideal coverage).
+RRT_FIRST_UP_TO = 31
 
 
 @dataclass(frozen=True)
@@ -471,22 +475,20 @@ class Replanner:
         return out if checker.is_valid_path(out) else None
 
     def _full(self, q, scenario, checker, route, rng, trigger):
-        """A path from scratch: the planner of the team's size
-        (:func:`~swarmpath.pipeline.choose_planner`), after a goal move with the ``auto``
-        planner the deployment planner first (:data:`DEPLOY_FIRST`, on the world's cached route
-        space). With ``auto``, where the first end falls short of the ideal coverage value (the
+        """A path from scratch: the planner named, or with ``auto`` after a goal move the
+        deployment planner first (:data:`DEPLOY_FIRST`, on the world's cached route space, and
+        for teams above :data:`RRT_FIRST_UP_TO`), else the RRT first. With ``auto``, where the first end falls short of the ideal coverage value (the
         RRT's greedy steps stall a few cm from a tight goal) or the first refuses, the other
         planner's too (deploy assigns a formation of ideal value where the goals hold one), the
         better end kept."""
         from swarmpath.pipeline import PLANNERS, SmoothingConfig, choose_planner, plan_stage, smooth_stages
         from swarmpath.planning.deploy import deploy
 
-        planner, _ = choose_planner(self.policy.planner, 1, scenario.n)
-        order = [planner]
-        if self.policy.planner == "auto":
-            if trigger in DEPLOY_FIRST:
-                order = ["deploy"]
-            order += [p for p in PLANNERS if p not in order]
+        if self.policy.planner == "auto":  # deploy first after a goal move, else the RRT (faster from a stop)
+            first = "deploy" if trigger in DEPLOY_FIRST or scenario.n > RRT_FIRST_UP_TO else "rrt"
+            order = [first] + [p for p in PLANNERS if p != first]
+        else:
+            order = [choose_planner(self.policy.planner, 1, scenario.n)[0]]
         ideal = ideal_value(scenario)
         best, error = None, None
         for name in order:

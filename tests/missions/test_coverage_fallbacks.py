@@ -10,7 +10,7 @@ import pytest
 from swarmpath import metrics, pipeline
 from swarmpath.errors import SwarmpathError
 from swarmpath.missions.events import events_from_mapping
-from swarmpath.missions.loop import MissionOptions, MissionRun, fly_missions
+from swarmpath.missions.loop import MissionOptions, MissionRun, fly_missions, initial_plan
 from swarmpath.missions.replan import Replanner, ideal_value
 from swarmpath.missions.world import Timeline
 from swarmpath.scenario.io import load_scenario, resolve_scenario, scenario_from_mapping
@@ -87,7 +87,12 @@ def test_a_tight_goal_after_a_loss_is_reached():
                           "goal_areas": [[[19.581, 1.85], [19.581, 3.188], [22.428, 3.188], [22.428, 1.85]]]}]}
     scenario = load_scenario(resolve_scenario("corridor"))
     options = MissionOptions(level="moderate", margins=Safety(0.15, 0.15, 0.15), latency=0.05, engine="reference")
-    run = MissionRun(scenario, events_from_mapping(events, scenario), options=options, seed=426601324)
+    # the events were drawn against the RRT's plan before take-off (auto then chose the RRT)
+    from dataclasses import replace
+
+    initial = initial_plan(scenario, replace(options, planner="rrt"), seed=426601324)
+    run = MissionRun(scenario, events_from_mapping(events, scenario), options=options, seed=426601324,
+                     initial=initial)
     (result,) = fly_missions([run])
     assert result.success, result.verdict.reasons
     assert [r.outcome for r in result.replans if r.trigger == "goal"] == ["replanned"]

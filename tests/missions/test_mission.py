@@ -163,10 +163,14 @@ def test_keep_judges_what_a_change_can_break_as_the_whole_check_does(strip):
     # oracle: the keep test judging every piece with every rule (certified=False)
     from swarmpath.missions.events import Event
 
-    scenario, plan = strip
+    # the RRT's plans (deploy's keep the links so well that no loss here breaks them): both
+    # outcomes are met
+    scenario, _ = strip
+    rrt = MissionOptions(**{**OPTIONS.__dict__, "planner": "rrt"})
+    plan = initial_plan(scenario, rrt)
     run = MissionRun(scenario, (), options=OPTIONS, initial=plan)
     line = scenario_from_mapping({**STRIP, "team": {"start": [[1, 4], [2.4, 4], [3.8, 4]]}}, label="line.yaml")
-    line_plan = initial_plan(line, OPTIONS)
+    line_plan = initial_plan(line, rrt)
     line_run = MissionRun(line, (), options=OPTIONS, initial=line_plan)
     rng = np.random.default_rng(0)
     agree = {"lose": [0, 0], "obstacle": [0, 0]}

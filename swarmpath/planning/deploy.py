@@ -48,6 +48,13 @@ This planner decides the end first and plans the way to it after:
    translation, so on open ground consecutive hops merge into one segment). A hop the
    checker refuses is halved, up to :data:`SUBDIVISIONS` times; the shortest is flown as
    in step 3. The last hop goes to step 1's formation.
+5. *In file.* Where the routes keep the team linked flown in step but break the rules
+   so (a forecast at 100 instants, :func:`in_step_feasible`), they meet in a door or an
+   aisle narrower than the team, where no waiting in step lets it through (generated
+   warehouse and passages maps of 32-60 MAVs stalled or ran out of budget so). The team
+   then flies one behind the other into a compact formation of lattice neighbours
+   (:func:`file_end`) first, steps 3 and 4 after; elsewhere the file is the last resort
+   (:mod:`swarmpath.planning.deploy_file`).
 
 The path is then shortcut and minimised as every planner's is (:mod:`swarmpath.pipeline`).
 Raises :class:`~swarmpath.errors.SwarmpathError` (one line) when no connected formation
@@ -69,6 +76,8 @@ from swarmpath import metrics
 from swarmpath.errors import SwarmpathError
 from swarmpath.geometry.visibility import ShortestPaths, obstacle_union
 from swarmpath.planning.base import PlanResult, PlanStatus
+from swarmpath.planning.deploy_file import Routes as _Routes
+from swarmpath.planning.deploy_file import cell_tree, file_order, fly_file, neighbour_links
 
 #: Distance the routes keep from obstacles and bounds beyond the planning radius, m: the
 #: checker's slack is 1e-6 m, so routes touching corners exactly would be refused by rounding.
@@ -288,30 +297,6 @@ def _greedy_cover(cells: np.ndarray, score: np.ndarray, goal, footprint, n: int,
         return k
 
     return _grow(checker.edges_among(cells), n, checker, take)
-
-
-class _Routes:
-    """Polylines (one per MAV) and positions at arc-length progress along them, vectorised."""
-
-    def __init__(self, routes: list[np.ndarray]):
-        m = max(len(R) for R in routes)
-        self.pts = np.stack([np.vstack([R, np.repeat(R[-1:], m - len(R), axis=0)]) for R in routes])  # (n, m, 2)
-        seg = np.linalg.norm(np.diff(self.pts, axis=1), axis=-1)
-        self.cum = np.concatenate([np.zeros((len(routes), 1)), np.cumsum(seg, axis=1)], axis=1)  # (n, m)
-        self.bends = [np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(R, axis=0), axis=1))]) for R in routes]
-        self.length = self.cum[:, -1]
-        self._rows = np.arange(len(routes))
-
-    def at(self, s: np.ndarray) -> np.ndarray:
-        """Positions (..., n, 2) at progress s (..., n), m along each route."""
-        k = np.clip(np.sum(self.cum <= s[..., None], axis=-1) - 1, 0, self.cum.shape[1] - 2)
-        a, b = self.cum[self._rows, k], self.cum[self._rows, k + 1]
-        t = np.clip((s - a) / np.where(b > a, b - a, 1.0), 0.0, 1.0)[..., None]
-        return (1 - t) * self.pts[self._rows, k] + t * self.pts[self._rows, k + 1]
-
-    def next_bend(self, s: np.ndarray) -> np.ndarray:
-        """Arc length of each route's next vertex beyond s (its length at the end)."""
-        return np.array([c[min(np.searchsorted(c, si + 1e-9), len(c) - 1)] for si, c in zip(s, self.bends)])
 
 
 def coordinate(routes: list[np.ndarray], checker, paths: ShortestPaths, *, rng: np.random.Generator,
@@ -544,7 +529,8 @@ def _attempts(scenario, checker, paths: ShortestPaths, start: np.ndarray, rng):
     """Ways to the formation, in turn, each made only when the ones before it failed:
     each returns (W, joint steps, how). Along the MAVs' own routes first, then waypoint
     formations; the other way round when the team does not stay connected in step on
-    its routes (see module, step 4)."""
+    its routes (see module, step 4); in file first where the routes meet in a door
+    (step 5), last elsewhere."""
     first = _routes_to(scenario, checker, paths, start, ASSIGNMENT_POWERS[0])
 
     def formations():
@@ -555,13 +541,67 @@ def _attempts(scenario, checker, paths: ShortestPaths, start: np.ndarray, rng):
         W, rounds, swaps = coordinate(routes, checker, paths, rng=rng)
         return W, rounds, f"along the MAVs' routes ({swaps} places traded)"
 
+    def in_file():
+        end = file_end(scenario, checker, paths, start)
+        W, rounds = file_attempt(start, first[0] if end is None else end, checker, paths)
+        return W, rounds, "in file"
+
     wide = not in_step_connected(first[1], checker)
+    # Routes that keep the team linked in step but break the rules so meet in a door or an
+    # aisle narrower than the team: in file first (and last wherever else).
+    crowded = not wide and not in_step_feasible(first[1], checker)
+    if crowded:
+        yield in_file
     if wide:
         yield formations
     for routes in _route_sets(scenario, checker, paths, start, first):
         yield lambda routes=routes: along(routes)
     if not wide:
         yield formations
+    if not crowded:
+        yield in_file
+
+
+def in_step_feasible(routes: list[np.ndarray], checker, samples: int = 100) -> bool:
+    """Whether the checker accepts the team at ``samples`` instants flying its routes in
+    step (as :func:`in_step_connected`, every rule): where the routes meet in a door or an
+    aisle it does not. A forecast, not a certificate."""
+    R = _Routes(routes)
+    return bool(checker.is_valid_configs(R.at(np.linspace(0.0, 1.0, samples + 1)[:, None] * R.length[None])).all())
+
+
+def file_end(scenario, checker, paths: ShortestPaths, start: np.ndarray) -> np.ndarray | None:
+    """A compact formation (n, 2) for the file: n cells of one of :func:`lattices`, nearest
+    the team first, each a lattice neighbour of one taken
+    (:func:`~swarmpath.planning.deploy_file.neighbour_links`), so links in it keep the
+    slack of a cell's spacing to the range; the lattice of least mean length kept. None
+    where no lattice holds n so."""
+    n = len(start)
+    best, best_cost = None, np.inf
+    for cells in lattices(scenario, checker):
+        D = paths.distances(start, cells).mean(axis=0)
+        cells, D = cells[np.isfinite(D)], D[np.isfinite(D)]
+        if len(cells) < n:
+            continue
+        taken = _grow(neighbour_links(cells, checker), n, checker, lambda options: options[np.argmin(D[options])])
+        if taken is not None and D[taken].sum() < best_cost and checker.is_valid_config(cells[taken]):
+            best, best_cost = cells[taken], D[taken].sum()
+    return best
+
+
+def file_attempt(start: np.ndarray, end: np.ndarray, checker, paths: ShortestPaths) -> tuple[np.ndarray, int]:
+    """The team flown in file into the formation's cells (:mod:`swarmpath.planning.deploy_file`):
+    W (r, n, 2) and the joint steps tried."""
+    entry = int(np.argmin(paths.distances(start, end).min(axis=0)))  # the cell nearest the team
+    tree = cell_tree(end, entry, checker)
+    rank, cells = file_order(paths.distances(start, end[entry][None])[:, 0], tree)
+    heads = paths.routes(start, np.repeat(end[entry][None], len(start), axis=0))
+    if any(r is None for r in heads):
+        raise SwarmpathError("deploy planner: some MAV has no free path to the formation")
+    routes = [None] * len(start)
+    for mav, cell in zip(rank, cells):
+        routes[mav] = np.vstack([heads[mav], tree.path(cell)[1:]])
+    return fly_file(routes, rank, end[entry], checker, stride=STRIDE)
 
 
 def in_step_connected(routes: list[np.ndarray], checker, samples: int = 100) -> bool:

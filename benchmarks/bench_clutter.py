@@ -27,7 +27,7 @@ import platform
 import subprocess
 import sys
 import time
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import ThreadPoolExecutor, as_completed
 from pathlib import Path
 
 import numpy as np
@@ -177,13 +177,16 @@ def main(argv: list[str] | None = None) -> int:
           file=sys.stderr)
     results: dict[str, list[dict]] = {label: [] for label in trees}
     with ThreadPoolExecutor(args.workers) as pool:
-        futures = [(label, pool.submit(_spawn, tree, a, args.timeout)) for label, tree, a in jobs]
-        for label, fut in futures:
+        futures = {pool.submit(_spawn, tree, a, args.timeout): label for label, tree, a in jobs}
+        for fut in as_completed(futures):
+            label = futures[fut]
             r = {**fut.result(), "code": label}
             results[label].append(r)
             print(f"{label} {r['family']}-{r['seed']} n {r.get('n', '?')}: {r['outcome']} "
                   f"{r.get('cpu_s', float('nan')):.1f} CPU s, {r.get('wall_s', float('nan')):.1f} s; "
                   f"{r.get('message', '')[:160]}", file=sys.stderr, flush=True)
+    for rows in results.values():
+        rows.sort(key=lambda r: (r["seed"], r["family"]))
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps([r for rows in results.values() for r in rows], indent=1))

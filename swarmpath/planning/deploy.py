@@ -53,7 +53,9 @@ This planner decides the end first and plans the way to it after:
    aisle narrower than the team, where no waiting in step lets it through (generated
    warehouse and passages maps of 32-60 MAVs stalled or ran out of budget so). The team
    then flies one behind the other into a compact formation of lattice neighbours
-   (:func:`file_end`) first, steps 3 and 4 after; elsewhere the file is the last resort
+   (:func:`file_end`), after step 3 on a budget of joint steps (two per stride of the
+   longest route and per MAV: a few MAVs wait their turn so, a crowd does not), before
+   steps 3 and 4 in full; elsewhere the file is the last resort
    (:mod:`swarmpath.planning.deploy_file`).
 
 The path is then shortcut and minimised as every planner's is (:mod:`swarmpath.pipeline`).
@@ -300,8 +302,10 @@ def _greedy_cover(cells: np.ndarray, score: np.ndarray, goal, footprint, n: int,
 
 
 def coordinate(routes: list[np.ndarray], checker, paths: ShortestPaths, *, rng: np.random.Generator,
-               stride: float = STRIDE, patience: int = PATIENCE) -> tuple[np.ndarray, int, int]:
-    """A feasible joint path along the routes (see module, step 3).
+               stride: float = STRIDE, patience: int = PATIENCE,
+               budget: int | None = None) -> tuple[np.ndarray, int, int]:
+    """A feasible joint path along the routes (see module, step 3), within ``budget`` joint
+    steps (default: 50 per stride of the longest route and per MAV, and 1000).
 
     Returns W (r, n, 2), the joint steps tried and the places swapped. A MAV that stands
     at its place in the way of another's route there trades places with it (the standing
@@ -320,7 +324,7 @@ def coordinate(routes: list[np.ndarray], checker, paths: ShortestPaths, *, rng: 
     W = [R.at(s)]
     rounds, stuck, lead, swaps = 0, 0, 1, 0
     I, J = np.triu_indices(n, 1)
-    budget = 50 * (int(R.length.max() / stride) + n) + 1000
+    budget = budget or 50 * (int(R.length.max() / stride) + n) + 1000
     while np.any(s < R.length - 1e-12):
         rounds += 1
         L = R.length
@@ -537,8 +541,8 @@ def _attempts(scenario, checker, paths: ShortestPaths, start: np.ndarray, rng):
         W, rounds, flown = fly_formations(start, first[0], checker, paths, rng=rng)
         return W, rounds, f"through {flown} waypoint formations"
 
-    def along(routes):
-        W, rounds, swaps = coordinate(routes, checker, paths, rng=rng)
+    def along(routes, budget=None):
+        W, rounds, swaps = coordinate(routes, checker, paths, rng=rng, budget=budget)
         return W, rounds, f"along the MAVs' routes ({swaps} places traded)"
 
     def in_file():
@@ -550,7 +554,9 @@ def _attempts(scenario, checker, paths: ShortestPaths, start: np.ndarray, rng):
     # Routes that keep the team linked in step but break the rules so meet in a door or an
     # aisle narrower than the team: in file first (and last wherever else).
     crowded = not wide and not in_step_feasible(first[1], checker)
-    if crowded:
+    if crowded:  # a few MAVs wait their turn along their routes at once, a crowd does not
+        longest = max(float(np.sum(np.linalg.norm(np.diff(r, axis=0), axis=1))) for r in first[1])
+        yield lambda: along(first[1], budget=2 * (int(np.ceil(longest / STRIDE)) + len(start)))
         yield in_file
     if wide:
         yield formations
@@ -599,7 +605,7 @@ def file_attempt(start: np.ndarray, end: np.ndarray, checker, paths: ShortestPat
     if any(r is None for r in heads):
         raise SwarmpathError("deploy planner: some MAV has no free path to the formation")
     routes = [None] * len(start)
-    for mav, cell in zip(rank, cells):
+    for mav, cell in zip(rank, cells):  # to the entry, then down the tree
         routes[mav] = np.vstack([heads[mav], tree.path(cell)[1:]])
     return fly_file(routes, rank, end[entry], checker, stride=STRIDE)
 

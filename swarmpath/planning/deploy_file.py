@@ -15,7 +15,8 @@ flies its own shortest route to its place, all at one speed, and they go in turn
   ``max_range / min_neighbors``, so a file keeps its links): where routes meet at a
   corner from two sides, two MAVs a gap apart along them keep ``gap / sqrt(2)``.
 * *Waves.* A joint step advances the clock a stride, cut where any moving MAV reaches the
-  next bend of its route (so every MAV flies straight pieces of its route). The checker
+  next bend of its route (so every MAV flies straight pieces of its route and the file
+  keeps its gaps: MAVs that stop at bends and catch up after stalled the file). The checker
   judges it; where it refuses, one batch of proposals is judged at once (the MAVs from
   each rank on wait, the MAVs up to each rank wait, each mover alone waits, half a step)
   and the feasible one that moves the team furthest is kept: the MAVs that wait keep
@@ -163,16 +164,16 @@ def fly_file(routes: list[np.ndarray], rank: np.ndarray, entry: np.ndarray, chec
         rounds += 1
         if rounds > budget:
             raise SwarmpathError(f"deploy planner: the file reached no formation within {budget} joint steps")
-        # The clock's next stride, cut at the next bend of any MAV that moves in it.
+        # Who moves in the clock's next stride.
         want = np.clip(clock + step - t0, 0.0, L)
         moving = want > s + 1e-12
         if not moving.any():  # everyone waits for their turn: jump to the next start
             clock = float(np.min(np.where(s < L - 1e-12, t0 + s, np.inf)))
             continue
+        # The step ends where the first mover reaches the next bend of its route.
         bend = R.next_bend(s)
         dt = float(min(step, np.min(bend[moving] - s[moving] + np.maximum(t0[moving] + s[moving] - clock, 0.0))))
-        target = np.minimum(np.clip(clock + dt - t0, 0.0, L), np.where(moving, bend, s))
-        target = np.maximum(target, s)
+        target = np.maximum(np.minimum(np.clip(clock + dt - t0, 0.0, L), np.where(moving, bend, s)), s)
         q0 = W[-1]
         q1 = R.at(target)
         if checker.is_valid_motion(q0, q1):

@@ -25,14 +25,14 @@ def door_map(seed: int):
 
 @pytest.mark.parametrize("seed", [1, 2, 3, 4])
 def test_a_team_whose_routes_meet_in_a_door_files_through_it(seed):
-    # Flown in step, the routes break the rules in the door (yet keep the team linked): the
-    # file goes first, and its path is the checker's, ends at the ideal coverage value.
+    # Flown in step, the routes break the rules in the door (yet keep the team linked):
+    # along the routes on a budget or in file, the path is the checker's and ends ideal.
     scenario = door_map(seed)
     checker = FeasibilityChecker(scenario)
     _, routes = _routes_to(scenario, checker, route_space(checker), scenario.team.start, 2)
     assert in_step_connected(routes, checker) and not in_step_feasible(routes, checker)
     result = deploy(scenario, checker, rng=np.random.default_rng(0))
-    assert result.message.endswith("in file")
+    assert result.message.endswith("in file") or "along the MAVs' routes" in result.message
     assert np.array_equal(result.W[0], scenario.team.start)
     assert FeasibilityChecker(scenario).is_valid_path(result.W) and metrics.is_ideal_end(scenario, result.W[-1])
 

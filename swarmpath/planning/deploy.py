@@ -48,14 +48,14 @@ This planner decides the end first and plans the way to it after:
    translation, so on open ground consecutive hops merge into one segment). A hop the
    checker refuses is halved, up to :data:`SUBDIVISIONS` times; the shortest is flown as
    in step 3. The last hop goes to step 1's formation.
-5. *In file.* Where the routes keep the team linked flown in step but break the rules
-   so (a forecast at 100 instants, :func:`in_step_feasible`), they meet in a door or an
-   aisle narrower than the team, where no waiting in step lets it through (generated
+5. *In file.* Where MAVs flying their routes in step meet (a forecast of separation at
+   100 instants, :func:`in_step_separated`), the routes meet in a door or an aisle
+   narrower than the team, where no waiting in step lets it through (generated
    warehouse and passages maps of 32-60 MAVs stalled or ran out of budget so). The team
    then flies one behind the other into a compact formation of lattice neighbours
    (:func:`file_end`), after step 3 on a budget of joint steps (two per stride of the
    longest route and per MAV: a few MAVs wait their turn so, a crowd does not), before
-   steps 3 and 4 in full; elsewhere the file is the last resort
+   step 3 in full (after step 4 where it goes first); elsewhere the file is the last resort
    (:mod:`swarmpath.planning.deploy_file`).
 
 The path is then shortcut and minimised as every planner's is (:mod:`swarmpath.pipeline`).
@@ -533,8 +533,8 @@ def _attempts(scenario, checker, paths: ShortestPaths, start: np.ndarray, rng):
     """Ways to the formation, in turn, each made only when the ones before it failed:
     each returns (W, joint steps, how). Along the MAVs' own routes first, then waypoint
     formations; the other way round when the team does not stay connected in step on
-    its routes (see module, step 4); in file first where the routes meet in a door
-    (step 5), last elsewhere."""
+    its routes (see module, step 4); in file before the routes in full where MAVs meet
+    on them (step 5), last elsewhere."""
     first = _routes_to(scenario, checker, paths, start, ASSIGNMENT_POWERS[0])
 
     def formations():
@@ -551,15 +551,15 @@ def _attempts(scenario, checker, paths: ShortestPaths, start: np.ndarray, rng):
         return W, rounds, "in file"
 
     wide = not in_step_connected(first[1], checker)
-    # Routes that keep the team linked in step but break the rules so meet in a door or an
-    # aisle narrower than the team: in file first (and last wherever else).
-    crowded = not wide and not in_step_feasible(first[1], checker)
+    # Routes whose MAVs meet flown in step meet in a door or an aisle narrower than the
+    # team: in file first (and last wherever else).
+    crowded = not in_step_separated(first[1], checker)
+    if wide:
+        yield formations
     if crowded:  # a few MAVs wait their turn along their routes at once, a crowd does not
         longest = max(float(np.sum(np.linalg.norm(np.diff(r, axis=0), axis=1))) for r in first[1])
         yield lambda: along(first[1], budget=2 * (int(np.ceil(longest / STRIDE)) + len(start)))
         yield in_file
-    if wide:
-        yield formations
     for routes in _route_sets(scenario, checker, paths, start, first):
         yield lambda routes=routes: along(routes)
     if not wide:
@@ -568,12 +568,14 @@ def _attempts(scenario, checker, paths: ShortestPaths, start: np.ndarray, rng):
         yield in_file
 
 
-def in_step_feasible(routes: list[np.ndarray], checker, samples: int = 100) -> bool:
-    """Whether the checker accepts the team at ``samples`` instants flying its routes in
-    step (as :func:`in_step_connected`, every rule): where the routes meet in a door or an
-    aisle it does not. A forecast, not a certificate."""
+def in_step_separated(routes: list[np.ndarray], checker, samples: int = 100) -> bool:
+    """Whether the MAVs keep separation (the checker's rule 3, every pair) at ``samples``
+    instants flying their routes in step (as :func:`in_step_connected`): where the routes
+    meet in a door or an aisle they do not. A forecast, not a certificate."""
     R = _Routes(routes)
-    return bool(checker.is_valid_configs(R.at(np.linspace(0.0, 1.0, samples + 1)[:, None] * R.length[None])).all())
+    P = R.at(np.linspace(0.0, 1.0, samples + 1)[:, None] * R.length[None])
+    I, J = np.triu_indices(len(routes), 1)
+    return bool(checker.pair_motions_valid(P[:, I], P[:, I], P[:, J], P[:, J]).all())
 
 
 def file_end(scenario, checker, paths: ShortestPaths, start: np.ndarray) -> np.ndarray | None:

@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 from planning_cases import bundled
 from swarmpath import metrics
 from swarmpath.geometry.feasibility import FeasibilityChecker
-from swarmpath.planning.deploy import (_routes_to, deploy, file_attempt, file_end, in_step_connected, in_step_feasible,
+from swarmpath.planning.deploy import (_routes_to, deploy, file_attempt, file_end, in_step_separated,
                                        route_space)
 from swarmpath.planning.deploy_file import _waves, cell_tree, file_order, neighbour_links
 from swarmpath.scenario.generate import passage_scenario, team_parameters
@@ -25,12 +25,12 @@ def door_map(seed: int):
 
 @pytest.mark.parametrize("seed", [1, 2, 3, 4])
 def test_a_team_whose_routes_meet_in_a_door_files_through_it(seed):
-    # Flown in step, the routes break the rules in the door (yet keep the team linked):
+    # Flown in step, MAVs on the routes meet in the door:
     # along the routes on a budget or in file, the path is the checker's and ends ideal.
     scenario = door_map(seed)
     checker = FeasibilityChecker(scenario)
     _, routes = _routes_to(scenario, checker, route_space(checker), scenario.team.start, 2)
-    assert in_step_connected(routes, checker) and not in_step_feasible(routes, checker)
+    assert not in_step_separated(routes, checker)
     result = deploy(scenario, checker, rng=np.random.default_rng(0))
     assert result.message.endswith("in file") or "along the MAVs' routes" in result.message
     assert np.array_equal(result.W[0], scenario.team.start)

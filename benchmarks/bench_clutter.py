@@ -42,8 +42,7 @@ TARGET = ">= 95 % certified, each <= 120 s"
 
 def run_case(stage: str, planner: str, family: str, seed: int, timeout_s: float) -> dict:
     """One case in this process; a row of figures."""
-    import resource
-    import signal
+    from bench_planner_choice import limit_cpu
 
     from swarmpath import api, metrics
     from swarmpath.errors import SwarmpathError
@@ -64,13 +63,7 @@ def run_case(stage: str, planner: str, family: str, seed: int, timeout_s: float)
 
         warm_up()  # the kernels' loading is no part of the run
 
-    def overrun(signum, frame):
-        raise TimeoutError
-
-    signal.signal(signal.SIGXCPU, overrun)
-    used = resource.getrusage(resource.RUSAGE_SELF).ru_utime
-    if timeout_s:
-        resource.setrlimit(resource.RLIMIT_CPU, (int(used + timeout_s) + 1, resource.RLIM_INFINITY))
+    limit_cpu(timeout_s)
     c0, t0 = time.process_time(), time.perf_counter()
     try:
         if stage == "plan":

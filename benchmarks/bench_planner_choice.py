@@ -70,6 +70,21 @@ WITNESS_OFFSETS = 8
 # ---------------------------------------------------------------- maps
 
 
+def limit_cpu(timeout_s: float | None) -> None:
+    """Raise TimeoutError in this process once it has used ``timeout_s`` more CPU seconds
+    (SIGXCPU at the soft CPU limit; None or 0: no limit)."""
+    import resource
+    import signal
+
+    def overrun(signum, frame):
+        raise TimeoutError
+
+    signal.signal(signal.SIGXCPU, overrun)
+    used = resource.getrusage(resource.RUSAGE_SELF).ru_utime
+    if timeout_s:
+        resource.setrlimit(resource.RLIMIT_CPU, (int(used + timeout_s) + 1, resource.RLIM_INFINITY))
+
+
 def case_mapping(table: str, family: str, seed: int, margins: float) -> dict:
     """The scenario mapping of one case (the tight table's goals replaced, see the module)."""
     from swarmpath.scenario.generate import random_scenario, tight_goals
@@ -128,9 +143,6 @@ def holds_team(scenario, checker) -> bool:
 
 def run_case(table: str, family: str, seed: int, margins: float, timeout_s: float) -> dict:
     """One whole run in this process; a row of figures (the worker's side)."""
-    import resource
-    import signal
-
     from swarmpath import metrics
     from swarmpath.errors import SwarmpathError
     from swarmpath.geometry.feasibility import FeasibilityChecker
@@ -177,13 +189,7 @@ def run_case(table: str, family: str, seed: int, margins: float, timeout_s: floa
 
     pipeline._IdealBound.paths = property(graph)
 
-    def overrun(signum, frame):
-        raise TimeoutError
-
-    signal.signal(signal.SIGXCPU, overrun)
-    used = resource.getrusage(resource.RUSAGE_SELF).ru_utime
-    if timeout_s:
-        resource.setrlimit(resource.RLIMIT_CPU, (int(used + timeout_s) + 1, resource.RLIM_INFINITY))
+    limit_cpu(timeout_s)
     c0, t0 = time.process_time(), time.perf_counter()
     try:
         # The first route's raw stage says whether deploy refused and the RRT planned it.

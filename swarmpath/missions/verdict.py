@@ -25,6 +25,10 @@ from swarmpath.simulation.verdict import FlightViolation, _clearance, _closest, 
 #: At the end the flying MAVs are at rest: slower than this, m/s, and this near their end, m.
 REST_SPEED = 0.1
 REST_DISTANCE = 0.15
+#: s over which the speed at rest is averaged (the net displacement over the flight's last
+#: REST_WINDOW s): a MAV holding its place in gusts sways at about REST_SPEED from sample to
+#: sample while it stays put.
+REST_WINDOW = 1.0
 
 
 @dataclass(frozen=True)
@@ -191,7 +195,7 @@ def judge_mission(run, flight: Flight) -> MissionVerdict:
     best_reported = bool(value < ideal * (1 - 1e-6) and value >= ideal * (1 - 1e-6) - run.short - 1e-9)
     if value < ideal * (1 - 1e-6) and not best_reported:
         reasons.append(f"the last plan ends with coverage value {value:.3f} of the ideal {ideal:.3f} m^2")
-    speed = np.linalg.norm(flight.velocities[-1, mavs, :2], axis=-1).max()
+    speed = _rest_speed(flight, mavs)
     off = np.linalg.norm(flight.positions[-1, mavs, :2] - last, axis=-1).max()
     at_rest = bool(speed < REST_SPEED and off < REST_DISTANCE)
     finished = run.holding is None and end >= run.reference.end
@@ -200,7 +204,8 @@ def judge_mission(run, flight: Flight) -> MissionVerdict:
         why = f": {last_try.detail}" if last_try is not None else ""
         reasons.append(f"the team did not finish its mission by t={end:.1f} s{why}")
     elif not at_rest:
-        reasons.append(f"the team is not at rest at its end (speed {speed:.2f} m/s, {off:.2f} m off)")
+        reasons.append(f"the team is not at rest at its end (mean speed over the last {REST_WINDOW:g} s "
+                       f"{speed:.2f} m/s, {off:.2f} m off)")
     failed = [r for r in run.replans if r.outcome == "failed"]
     if failed:
         reasons.append(f"{len(failed)} re-plans found no certified brake, first: {failed[0].detail}")
@@ -208,6 +213,15 @@ def judge_mission(run, flight: Flight) -> MissionVerdict:
                           coverage_value=float(value), ideal_value=float(ideal), at_rest=at_rest,
                           end_time=float(run.reference.end) if finished else None, splits=tuple(splits),
                           min_separation=float(least_sep), min_clearance=least_clear, best_reported=best_reported)
+
+
+def _rest_speed(flight: Flight, mavs) -> float:
+    """The flying MAVs' largest mean horizontal speed over the flight's last
+    :data:`REST_WINDOW` s (net displacement over the time), m/s."""
+    k = int(np.searchsorted(flight.t, flight.t[-1] - REST_WINDOW, side="right")) - 1
+    k = max(0, min(k, flight.t.size - 2))
+    moved = flight.positions[-1, mavs, :2] - flight.positions[k, mavs, :2]
+    return float(np.linalg.norm(moved, axis=-1).max() / (flight.t[-1] - flight.t[k]))
 
 
 def _broken(timeline, flight: Flight, t0: float) -> tuple[float | None, float | None]:

@@ -382,7 +382,6 @@ class Replanner:
         (:func:`~swarmpath.planning.deploy.formation_at`), as far as the first configuration
         where rule 4 holds with the margins; from there a plan from scratch. The joining part is
         timed and certified with rules 1 to 3 only: rule 4 is what the split broke."""
-        from scipy.optimize import linear_sum_assignment
 
         from swarmpath.planning.deploy import FORMATION_SPACING, coordinate, formation_at
 
@@ -401,7 +400,7 @@ class Replanner:
         cells = formation_at(anchor, len(mavs), FORMATION_SPACING * checker.min_separation, checker, [paths])
         if cells is None:
             raise SwarmpathError(f"no connected formation near ({anchor[0]:.2f}, {anchor[1]:.2f}) to join the team in")
-        _, cols = linear_sum_assignment(paths.distances(q, cells) ** 2)
+        cols = joining_cells(paths.distances(q, cells) ** 2)
         routes = paths.routes(q, cells[cols])
         if any(r is None for r in routes):
             raise SwarmpathError("some MAV has no free path to join the team")
@@ -515,6 +514,22 @@ class Replanner:
             return W
         _, smoothed = smooth_stages(W, checker, seed=int(rng.integers(2**31)), config=SmoothingConfig())
         return smoothed.W
+
+
+def joining_cells(cost: np.ndarray) -> np.ndarray:
+    """The cell of each MAV (row) of least total ``cost`` (inf where a MAV has no free path to
+    a cell). Raises SwarmpathError where no assignment has a finite cost."""
+    from scipy.optimize import linear_sum_assignment
+
+    reach = np.isfinite(cost)
+    if reach.any(axis=1).all() and reach.any(axis=0).all():
+        # unreachable pairs priced above any assignment of reachable ones (scipy refuses an
+        # inf matrix with no finite assignment, and may not see that one exists)
+        big = (cost[reach].max(initial=0.0) + 1.0) * cost.shape[0]
+        _, cols = linear_sum_assignment(np.where(reach, cost, big))
+        if reach[np.arange(cost.shape[0]), cols].all():
+            return cols
+    raise SwarmpathError("some MAV has no free path to join the team")
 
 
 def guarded(scenario: Scenario, margins: Safety) -> Scenario:

@@ -216,3 +216,19 @@ def test_an_end_short_of_the_ideal_succeeds_only_as_the_best_the_plan_reported(s
     verdict = judge_mission(run, result.flight)
     assert not verdict.success and not verdict.best_reported
     assert any("coverage value" in r for r in verdict.reasons)
+
+
+
+def test_joining_cells_are_assigned_where_paths_exist_and_refused_where_none_do():
+    from swarmpath.errors import SwarmpathError
+    from swarmpath.missions.replan import joining_cells
+
+    inf = np.inf
+    # the cheaper diagonal needs an unreachable pair: the only finite assignment is taken
+    assert joining_cells(np.array([[1.0, inf], [2.0, 9.0]])).tolist() == [0, 1]
+    assert joining_cells(np.array([[inf, 1.0], [1.0, inf]])).tolist() == [1, 0]
+    for cost in (np.array([[inf, inf], [1.0, 2.0]]),   # MAV 0 reaches no cell
+                 np.array([[1.0, inf], [2.0, inf]]),   # no MAV reaches cell 1
+                 np.array([[1.0, inf], [1.0, inf]])):
+        with pytest.raises(SwarmpathError, match="no free path to join the team"):
+            joining_cells(cost)

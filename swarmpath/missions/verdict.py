@@ -192,8 +192,9 @@ def judge_mission(run, flight: Flight) -> MissionVerdict:
     # Short of the ideal by no more than the last plan reported as its planners' best (the
     # plan before take-off: the run's routes; a re-plan: both planners asked): the contract's
     # "best value the run reports", flagged. A hold reports no shortfall.
-    best_reported = bool(value < ideal * (1 - 1e-6) and value >= ideal * (1 - 1e-6) - run.short - 1e-9)
-    if value < ideal * (1 - 1e-6) and not best_reported:
+    below = value < ideal * (1 - 1e-6)
+    best_reported = bool(below and value >= ideal * (1 - 1e-6) - run.short - 1e-9)
+    if below and not best_reported:
         reasons.append(f"the last plan ends with coverage value {value:.3f} of the ideal {ideal:.3f} m^2")
     speed = _rest_speed(flight, mavs)
     off = np.linalg.norm(flight.positions[-1, mavs, :2] - last, axis=-1).max()

@@ -1,6 +1,7 @@
 """A mission's replay: `swarmpath view` and `export --format mcap` of a mission folder show its
 events and switches where they happen; a lost MAV draws no edge after its loss."""
 
+import contextlib
 import json
 import re
 import sys
@@ -78,18 +79,26 @@ def test_view_and_mcap_of_a_mission_folder(folder):
     assert main(["export", str(d / "strip.json"), str(d / "out"), "--format", "csv", "--out", str(d / "csv")]) == 2
 
 
-def test_the_page_marks_what_has_happened_by_the_sliders_time(folder):
+@contextlib.contextmanager
+def mission_page(scenario_file: Path, folder: Path, page: Path):
+    """The mission folder's page (`swarmpath view`) open in headless chromium (skips without it)."""
     from browser import Browser, find_chromium
 
     exe = find_chromium()
     if exe is None:
         pytest.skip("headless chromium is not installed (apt-get install chromium)")
-    d, scenario, result = folder
-    page = d / "page-browser.html"
-    assert main(["view", str(d / "strip.json"), str(d / "out"), "--out", str(page)]) == 0
+    assert main(["view", str(scenario_file), str(folder), "--out", str(page)]) == 0
     browser = Browser(exe)
     try:
         browser.open(page.as_uri())
+        yield browser
+    finally:
+        browser.close()
+
+
+def test_the_page_marks_what_has_happened_by_the_sliders_time(folder):
+    d, scenario, result = folder
+    with mission_page(d / "strip.json", d / "out", d / "page-browser.html") as browser:
         counts = []
         for t in (1.0, 2.1, result.plans[1].meta["mission"]["t0"] + 0.05, 3.0):
             browser.evaluate(f"window.swarmpath.viewers[0].setTime({t})")
@@ -99,8 +108,6 @@ def test_the_page_marks_what_has_happened_by_the_sliders_time(folder):
         assert counts[3][0] == "2"
         assert "event: MAV 2 lost" in browser.evaluate("document.querySelector('.sp-status').textContent")
         assert browser.problems() == []
-    finally:
-        browser.close()
 
 
 @pytest.fixture(scope="module")
@@ -134,17 +141,8 @@ def test_the_flights_own_violations_are_marked(split_and_goal):
 
 
 def test_the_page_draws_the_goal_areas_in_force(split_and_goal):
-    from browser import Browser, find_chromium
-
-    exe = find_chromium()
-    if exe is None:
-        pytest.skip("headless chromium is not installed (apt-get install chromium)")
     d, scenario, result = split_and_goal
-    page = d / "page-goal.html"
-    assert main(["view", str(d / "line.json"), str(d / "out"), "--out", str(page)]) == 0
-    browser = Browser(exe)
-    try:
-        browser.open(page.as_uri())
+    with mission_page(d / "line.json", d / "out", d / "page-goal.html") as browser:
         goals = []
         for t in (1.0, 5.9, 6.1, 20.0):
             browser.evaluate(f"window.swarmpath.viewers[0].setTime({t})")
@@ -154,5 +152,3 @@ def test_the_page_draws_the_goal_areas_in_force(split_and_goal):
         assert goals == ["0", 0, "0", 0, "1", 1, "1", 1]
         assert "goal areas replaced" in browser.evaluate("document.querySelector('.sp-viewer').textContent")
         assert browser.problems() == []
-    finally:
-        browser.close()
